@@ -1,0 +1,1 @@
+//! Cairn robot agent (under construction).

@@ -1,0 +1,3 @@
+//! Cairn coordinator: collects bids, assigns targets exactly, broadcasts assignments.
+
+pub mod solve;

@@ -1,0 +1,9 @@
+//! Criterion benchmarks for the pure core. Run with `cargo bench -p cairn-core`.
+#![allow(clippy::unwrap_used)]
+
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn bench_placeholder(_c: &mut Criterion) {}
+
+criterion_group!(benches, bench_placeholder);
+criterion_main!(benches);

@@ -1,0 +1,1 @@
+//! Cairn wire contract (under construction).

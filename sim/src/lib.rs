@@ -1,0 +1,6 @@
+//! Cairn simulator: worlds from real maps, simulated vehicles and lasers, a simulated lossy
+//! network, the lockstep benchmark runner and the demo.
+
+pub mod mapcmd;
+pub mod net;
+pub mod world;

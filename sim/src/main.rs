@@ -1,0 +1,46 @@
+//! `cairn-sim`: worlds, benchmarks and the demo.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(name = "cairn-sim", version, about = "Cairn simulator, benchmarks and demo")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect and convert map files.
+    Map {
+        #[command(subcommand)]
+        command: MapCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum MapCommand {
+    /// Print one JSON object with the map's size, resolution and cell counts.
+    Info {
+        /// A ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
+        path: PathBuf,
+        /// Cell size in metres, for files that carry none (bare images, `.map`).
+        #[arg(long)]
+        resolution: Option<f64>,
+    },
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Map { command } => match command {
+            MapCommand::Info { path, resolution } => {
+                let json = cairn_sim::mapcmd::info(&path, resolution)?;
+                println!("{json}");
+                Ok(())
+            }
+        },
+    }
+}

@@ -1,0 +1,1 @@
+//! `cairn-sim map …` commands (under construction).

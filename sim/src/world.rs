@@ -1,0 +1,1 @@
+//! Simulated world (under construction).

@@ -1,0 +1,1 @@
+//! Helpers for Cairn multi-process tests.
