@@ -1,0 +1,310 @@
+//! Log-odds occupancy mapping in growing tiles, one layer per robot, merged by a join.
+//!
+//! # Model
+//!
+//! Each cell holds the log-odds `l = ln(p / (1 - p))` of being occupied; `l = 0` (p = 0.5) is the
+//! prior and means *unknown*. A laser beam is a binary Bayes filter update (seeds 000 and 002):
+//! `l += l_free` for every cell the beam crosses before its end point, `l += l_occ` in the cell of
+//! the end point, nothing beyond it; every update is clamped to `[l_min, l_max]` so that a cell
+//! can change its mind (OctoMap's clamping). A reading at or beyond the range limit, or a dropout
+//! (NaN or +inf), clears the beam up to the limit and marks nothing occupied. See
+//! [`SensorModel`] for the defaults and [`OccupancyMap::insert_scan`] for the exact rules.
+//!
+//! Log-odds are stored as fixed-point integers ([`LOGODDS_SCALE`] units per nat, `i16`). Integer
+//! arithmetic is what makes the merged map a pure function of its inputs: sums of integers do not
+//! depend on their order, sums of floats do.
+//!
+//! # Storage
+//!
+//! Cells live in square tiles of [`TILE_SIZE`]² cells, allocated on first write and keyed by
+//! signed tile coordinates ([`TileKey`]) in `BTreeMap`s, so the map grows in every direction and
+//! iterates in a fixed order. Cell `(x, y)` is the square `origin + [x, x+1) · resolution` (and
+//! likewise in y); the origin and resolution are fixed when the map is made.
+//!
+//! # Layers and merging
+//!
+//! Every observation lives in exactly one *layer*: the layer of the robot that made it. A robot
+//! inserts its scans into its own layer, whose tiles carry a version that the robot bumps on every
+//! change; versions come from one counter per layer (the layer *clock*), so "everything since
+//! version v" is a range query. Peers exchange whole tiles as [`TileDelta`]s. A map keeps, for
+//! each `(robot, tile)`, the tile with the highest version it has seen. Taking the maximum is a
+//! semilattice join: applying a set of deltas in any order, any grouping, with any duplicates
+//! gives the same held set, hence the same map (tested bit for bit).
+//!
+//! The fused value of a cell is `clamp(Σ_layers l_layer, l_min, l_max)`. Summing treats the layers
+//! as independent evidence, which they are: one robot's readings appear only in its own layer,
+//! and a layer is *replaced* (never added again) when a newer version arrives, so receiving a
+//! tile twice, or a newer version of it, never counts a reading twice. Two robots that see the
+//! same wall are two independent measurements, and the sum rightly grows more certain. What the
+//! sum cannot undo is a robot's own error, e.g. a wall smeared by bad odometry: that evidence is
+//! counted once, at its face value. The per-layer clamp bounds how much any single robot can
+//! contribute, and the final clamp keeps the fused map in the same range as a single layer.
+//!
+//! Sync: [`OccupancyMap::digest`] lists what a map holds, [`OccupancyMap::missing_from`] says
+//! what to ask a peer for, [`OccupancyMap::newer_than`] what to send it.
+//!
+//! # Exports
+//!
+//! Dense windows as log-odds (`Grid<f32>`, 0.0 = unknown), ternary cells (`Grid<Cell>`), ROS
+//! values (`Grid<i8>`, -1 unknown, 0..100) and PNG; a [`Mirror`] refreshes a dense copy inside a
+//! dirty rectangle; [`OccupancyMap::entropy`] sums cell entropies (seed 000).
+//!
+//! # Determinism
+//!
+//! No hashing, no clock, no randomness; every iteration is over `BTreeMap`s or in row-major order.
+//! The same scans and deltas give the same bytes on every run.
+
+mod export;
+mod merge;
+mod model;
+mod store;
+#[cfg(test)]
+mod tests;
+
+pub use crate::fleet::RobotId;
+pub use export::{CellThresholds, EntropyReport, MAX_EXPORT_CELLS, Mirror, MirrorRefresh};
+pub use merge::{ApplyOutcome, DigestEntry, TileDelta};
+pub use model::{LOGODDS_SCALE, Scan, SensorModel};
+pub use store::{MapLimits, OccupancyMap, ScanUpdate};
+
+/// Cells along one edge of a tile.
+pub const TILE_SIZE: i64 = 64;
+/// `log2(TILE_SIZE)`.
+const TILE_SHIFT: u32 = 6;
+/// Cells in one tile.
+pub const TILE_CELLS: usize = (TILE_SIZE * TILE_SIZE) as usize;
+/// Largest absolute tile coordinate a map accepts (2^20 tiles of 64 cells: ±3 350 km at 5 cm).
+pub const MAX_TILE_COORD: i32 = 1 << 20;
+
+/// Signed coordinates of a tile: tile `(x, y)` holds cells `x·64 .. x·64+63` (and likewise in y).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct TileKey {
+    /// Tile column.
+    pub x: i32,
+    /// Tile row.
+    pub y: i32,
+}
+
+impl TileKey {
+    /// The tile holding cell `(cx, cy)`. Cells beyond the `i32` tile range saturate; such tiles
+    /// are outside [`MAX_TILE_COORD`] and refused wherever they could be created.
+    #[inline]
+    pub fn of_cell(cx: i64, cy: i64) -> TileKey {
+        let sat = |v: i64| (v >> TILE_SHIFT).clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        TileKey {
+            x: sat(cx),
+            y: sat(cy),
+        }
+    }
+
+    /// Whether both coordinates are within ±[`MAX_TILE_COORD`].
+    #[inline]
+    pub fn in_range(self) -> bool {
+        self.x.unsigned_abs() <= MAX_TILE_COORD as u32
+            && self.y.unsigned_abs() <= MAX_TILE_COORD as u32
+    }
+
+    /// The cells of this tile.
+    pub fn rect(self) -> CellRect {
+        let (x0, y0) = (self.x as i64 * TILE_SIZE, self.y as i64 * TILE_SIZE);
+        CellRect {
+            x0,
+            y0,
+            x1: x0 + TILE_SIZE,
+            y1: y0 + TILE_SIZE,
+        }
+    }
+}
+
+/// A rectangle of cells, half-open: `x0 <= x < x1`, `y0 <= y < y1`. Empty when `x1 <= x0` or
+/// `y1 <= y0`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub struct CellRect {
+    /// First column.
+    pub x0: i64,
+    /// First row.
+    pub y0: i64,
+    /// One past the last column.
+    pub x1: i64,
+    /// One past the last row.
+    pub y1: i64,
+}
+
+impl CellRect {
+    /// The rectangle of the single cell `(x, y)`.
+    pub fn cell(x: i64, y: i64) -> CellRect {
+        CellRect {
+            x0: x,
+            y0: y,
+            x1: x + 1,
+            y1: y + 1,
+        }
+    }
+
+    /// True when the rectangle holds no cell.
+    pub fn is_empty(&self) -> bool {
+        self.x1 <= self.x0 || self.y1 <= self.y0
+    }
+
+    /// Columns (0 when empty).
+    pub fn width(&self) -> i64 {
+        (self.x1 - self.x0).max(0)
+    }
+
+    /// Rows (0 when empty).
+    pub fn height(&self) -> i64 {
+        (self.y1 - self.y0).max(0)
+    }
+
+    /// Number of cells.
+    pub fn area(&self) -> i64 {
+        self.width().saturating_mul(self.height())
+    }
+
+    /// Whether cell `(x, y)` is inside.
+    pub fn contains(&self, x: i64, y: i64) -> bool {
+        x >= self.x0 && x < self.x1 && y >= self.y0 && y < self.y1
+    }
+
+    /// Whether `other` lies entirely inside (an empty `other` always does).
+    pub fn contains_rect(&self, other: &CellRect) -> bool {
+        other.is_empty()
+            || (other.x0 >= self.x0
+                && other.x1 <= self.x1
+                && other.y0 >= self.y0
+                && other.y1 <= self.y1)
+    }
+
+    /// The smallest rectangle holding both (an empty side is ignored).
+    pub fn union(&self, other: &CellRect) -> CellRect {
+        if self.is_empty() {
+            return *other;
+        }
+        if other.is_empty() {
+            return *self;
+        }
+        CellRect {
+            x0: self.x0.min(other.x0),
+            y0: self.y0.min(other.y0),
+            x1: self.x1.max(other.x1),
+            y1: self.y1.max(other.y1),
+        }
+    }
+
+    /// The cells in both (possibly empty).
+    pub fn intersection(&self, other: &CellRect) -> CellRect {
+        CellRect {
+            x0: self.x0.max(other.x0),
+            y0: self.y0.max(other.y0),
+            x1: self.x1.min(other.x1),
+            y1: self.y1.min(other.y1),
+        }
+    }
+
+    /// Grows the rectangle by `cells` on every side.
+    pub fn expanded(&self, cells: i64) -> CellRect {
+        CellRect {
+            x0: self.x0 - cells,
+            y0: self.y0 - cells,
+            x1: self.x1 + cells,
+            y1: self.y1 + cells,
+        }
+    }
+
+    /// The tiles the rectangle overlaps, in `TileKey` order (empty rectangle: none).
+    pub fn tiles(&self) -> Vec<TileKey> {
+        if self.is_empty() {
+            return Vec::new();
+        }
+        let lo = TileKey::of_cell(self.x0, self.y0);
+        let hi = TileKey::of_cell(self.x1 - 1, self.y1 - 1);
+        let mut out = Vec::new();
+        for x in lo.x..=hi.x {
+            for y in lo.y..=hi.y {
+                out.push(TileKey { x, y });
+            }
+        }
+        out
+    }
+}
+
+/// Everything that can go wrong in this module. Nothing is changed when an error is returned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OccupancyError {
+    /// The resolution must be finite and positive, the origin finite.
+    #[error("invalid map geometry: resolution {resolution} m, origin {origin:?}")]
+    InvalidGeometry {
+        /// Given resolution, metres.
+        resolution: f64,
+        /// Given origin, metres.
+        origin: [f64; 2],
+    },
+    /// A sensor model, threshold or limit parameter is unusable.
+    #[error("invalid parameter {name}: {reason}")]
+    InvalidParameter {
+        /// Which parameter.
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A pose with a non-finite component.
+    #[error("pose {0:?} is not finite")]
+    InvalidPose([f64; 3]),
+    /// A scan whose header cannot be used.
+    #[error("invalid scan: {0}")]
+    InvalidScan(String),
+    /// A scan or delta would reach tiles beyond ±`MAX_TILE_COORD`.
+    #[error("tile ({x}, {y}) is beyond ±{MAX_TILE_COORD}")]
+    TileOutOfRange {
+        /// Tile column.
+        x: i64,
+        /// Tile row.
+        y: i64,
+    },
+    /// A delta's cell array does not have `TILE_CELLS` entries.
+    #[error("delta has {got} cells, expected {expected}")]
+    CellCount {
+        /// Required count.
+        expected: usize,
+        /// Count received.
+        got: usize,
+    },
+    /// A delta cell lies outside the clamping range `[min, max]` (fixed-point).
+    #[error("delta cell {index} has log-odds {value}, outside [{min}, {max}]")]
+    ValueOutOfRange {
+        /// Row-major index within the tile.
+        index: usize,
+        /// The offending value.
+        value: i16,
+        /// Lowest allowed.
+        min: i16,
+        /// Highest allowed.
+        max: i16,
+    },
+    /// Version 0 means "nothing" and cannot be sent.
+    #[error("delta version 0 is reserved")]
+    ZeroVersion,
+    /// Accepting this would exceed the map's robot limit.
+    #[error("more than {limit} robot layers")]
+    TooManyRobots {
+        /// The limit.
+        limit: usize,
+    },
+    /// Accepting this would exceed the map's tile limit.
+    #[error("more than {limit} layer tiles")]
+    TooManyTiles {
+        /// The limit.
+        limit: usize,
+    },
+    /// An export window too large to allocate.
+    #[error("window of {cells} cells exceeds the export limit of {limit}")]
+    WindowTooLarge {
+        /// Cells asked for.
+        cells: i64,
+        /// Largest allowed.
+        limit: i64,
+    },
+    /// PNG encoding failed.
+    #[error("PNG encoding failed: {0}")]
+    Png(String),
+}

@@ -1,0 +1,718 @@
+//! Tests of scan insertion, the merge laws, sync and exports.
+
+use std::collections::BTreeSet;
+
+use proptest::prelude::*;
+
+use super::*;
+use crate::Cell;
+use crate::raycast::traverse;
+
+const A: RobotId = RobotId(1);
+const B: RobotId = RobotId(2);
+
+fn model() -> SensorModel {
+    SensorModel {
+        max_range: 4.0,
+        ..SensorModel::default()
+    }
+}
+
+fn map() -> OccupancyMap {
+    OccupancyMap::with_model(0.1, [0.0, 0.0], model(), MapLimits::default()).unwrap()
+}
+
+fn q(map: &OccupancyMap) -> model::Quantized {
+    map.model().quantize().unwrap()
+}
+
+fn scan(ranges: Vec<f32>) -> Scan {
+    let n = ranges.len().max(1) as f64;
+    Scan {
+        angle_min: -std::f64::consts::PI,
+        angle_increment: 2.0 * std::f64::consts::PI / n,
+        range_min: 0.1,
+        range_max: 5.0,
+        ranges,
+    }
+}
+
+fn one_beam(range: f32) -> Scan {
+    Scan {
+        angle_min: 0.0,
+        angle_increment: 0.0,
+        range_min: 0.1,
+        range_max: 5.0,
+        ranges: vec![range],
+    }
+}
+
+/// Fixed-point fused value.
+fn fx(m: &OccupancyMap, x: i64, y: i64) -> i32 {
+    m.fused_fixed(x, y)
+}
+
+/// Everything observable about a map's content, for bit-for-bit comparisons.
+fn snapshot(m: &OccupancyMap) -> (Vec<DigestEntry>, Vec<TileDelta>, Option<Vec<u32>>) {
+    let digest = m.digest();
+    let tiles = digest
+        .iter()
+        .map(|e| m.tile_delta(e.robot, e.tile).unwrap())
+        .collect();
+    let fused = m.tile_bounds().map(|r| {
+        m.to_logodds(r)
+            .unwrap()
+            .data()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect()
+    });
+    (digest, tiles, fused)
+}
+
+#[test]
+fn a_beam_frees_its_path_marks_its_end_and_nothing_beyond() {
+    let mut m = map();
+    let q = q(&m);
+    // Robot at the centre of cell (0, 0) looking along +x, return at 1.0 m = cell 10.
+    let up = m.insert_scan(A, [0.05, 0.05, 0.0], &one_beam(1.0)).unwrap();
+    for x in 0..10 {
+        assert_eq!(fx(&m, x, 0), i32::from(q.free), "cell {x}");
+    }
+    assert_eq!(fx(&m, 10, 0), i32::from(q.occ));
+    for x in 11..60 {
+        assert_eq!(fx(&m, x, 0), 0, "beyond the hit, cell {x}");
+    }
+    assert_eq!(fx(&m, 5, 1), 0);
+    assert_eq!(
+        up.dirty,
+        CellRect {
+            x0: 0,
+            y0: 0,
+            x1: 11,
+            y1: 1
+        }
+    );
+    assert_eq!(up.tiles, vec![TileKey { x: 0, y: 0 }]);
+    assert_eq!(up.version, 1);
+    assert_eq!(
+        m.layer_logodds_at(A, 10, 0),
+        f32::from(q.occ) / LOGODDS_SCALE
+    );
+    assert_eq!(m.layer_logodds_at(B, 10, 0), 0.0);
+}
+
+#[test]
+fn max_range_and_dropouts_clear_but_never_mark() {
+    let q = q(&map());
+    for r in [5.0f32, 7.0, f32::NAN, f32::INFINITY] {
+        let mut m = map();
+        m.insert_scan(A, [0.05, 0.05, 0.0], &one_beam(r)).unwrap();
+        // Cleared to min(max_range 4 m, range_max 5 m) = 40 cells, nothing occupied.
+        for x in 0..=40 {
+            assert_eq!(fx(&m, x, 0), i32::from(q.free), "range {r}, cell {x}");
+        }
+        assert_eq!(fx(&m, 41, 0), 0, "range {r}");
+    }
+    // A return beyond max_range (4 m) but within range_max clears to max_range, no hit.
+    let mut m = map();
+    m.insert_scan(A, [0.05, 0.05, 0.0], &one_beam(4.5)).unwrap();
+    assert!((0..=40).all(|x| fx(&m, x, 0) == i32::from(q.free)));
+    assert_eq!(fx(&m, 45, 0), 0);
+    // Dropouts leave the map alone when the model says so.
+    let mut m = OccupancyMap::with_model(
+        0.1,
+        [0.0, 0.0],
+        SensorModel {
+            clear_on_dropout: false,
+            ..model()
+        },
+        MapLimits::default(),
+    )
+    .unwrap();
+    let up = m
+        .insert_scan(A, [0.05, 0.05, 0.0], &one_beam(f32::NAN))
+        .unwrap();
+    assert!(up.dirty.is_empty() && up.tiles.is_empty());
+    assert_eq!(m.bounds(), None);
+}
+
+#[test]
+fn too_short_readings_are_ignored() {
+    let mut m = map();
+    for r in [0.05f32, -1.0, f32::NEG_INFINITY] {
+        let up = m.insert_scan(A, [0.05, 0.05, 0.0], &one_beam(r)).unwrap();
+        assert!(up.tiles.is_empty());
+    }
+    assert_eq!(m.bounds(), None);
+    assert!(m.digest().is_empty());
+}
+
+#[test]
+fn a_hit_beats_a_pass_through_in_the_same_scan_and_cells_update_once() {
+    let mut m = map();
+    let q = q(&m);
+    // Beam 0 ends in cell (10, 0); beam 1 passes through it to cell (20, 0); beam 2 repeats 1.
+    let s = Scan {
+        angle_min: 0.0,
+        angle_increment: 0.0,
+        range_min: 0.1,
+        range_max: 5.0,
+        ranges: vec![1.0, 2.0, 2.0],
+    };
+    m.insert_scan(A, [0.05, 0.05, 0.0], &s).unwrap();
+    assert_eq!(fx(&m, 10, 0), i32::from(q.occ));
+    assert_eq!(fx(&m, 20, 0), i32::from(q.occ));
+    assert_eq!(fx(&m, 15, 0), i32::from(q.free));
+    assert_eq!(fx(&m, 3, 0), i32::from(q.free));
+}
+
+#[test]
+fn repeated_scans_clamp() {
+    let mut m = map();
+    let q = q(&m);
+    for i in 1..=20 {
+        let up = m.insert_scan(A, [0.05, 0.05, 0.0], &one_beam(1.0)).unwrap();
+        // Once both the free and the hit cells are clamped, nothing changes any more.
+        if up.tiles.is_empty() {
+            assert!(i > 4);
+        }
+    }
+    assert_eq!(fx(&m, 10, 0), i32::from(q.max));
+    assert_eq!(fx(&m, 5, 0), i32::from(q.min));
+    assert!(m.layer_clock(A) < 20);
+}
+
+#[test]
+fn the_map_grows_in_every_direction() {
+    let mut m = map();
+    for (i, pose) in [[-30.0, -30.0, 0.5], [40.0, -7.0, 2.0], [-3.0, 55.0, -1.0]]
+        .into_iter()
+        .enumerate()
+    {
+        let up = m.insert_scan(A, pose, &scan(vec![1.5; 90])).unwrap();
+        assert!(!up.tiles.is_empty());
+        assert_eq!(up.version, i as u64 + 1);
+        let (cx, cy) = m.world_to_cell(pose[0], pose[1]);
+        assert!(fx(&m, cx, cy) < 0, "robot cell free at {pose:?}");
+        assert!(up.dirty.contains(cx, cy));
+    }
+    let b = m.bounds().unwrap();
+    assert!(b.x0 < -300 && b.y0 < -300 && b.x1 > 400 && b.y1 > 550);
+    let tb = m.tile_bounds().unwrap();
+    assert!(tb.contains_rect(&b));
+}
+
+#[test]
+fn sensor_offset_moves_the_beam_origin() {
+    let mut m = OccupancyMap::with_model(
+        0.1,
+        [0.0, 0.0],
+        SensorModel {
+            sensor_offset: [0.0, 1.0, 0.0],
+            ..model()
+        },
+        MapLimits::default(),
+    )
+    .unwrap();
+    // Robot at (0.05, 0.05) facing +y: the laser sits 1 m to its left, at x = -0.95.
+    m.insert_scan(A, [0.05, 0.05, std::f64::consts::FRAC_PI_2], &one_beam(1.0))
+        .unwrap();
+    let (lx, ly) = m.world_to_cell(-0.95, 0.05);
+    assert!(fx(&m, lx, ly) < 0);
+    assert!(fx(&m, lx, ly + 10) > 0);
+    assert_eq!(fx(&m, 0, 0), 0);
+}
+
+#[test]
+fn bad_input_is_refused_and_changes_nothing() {
+    let mut m = map();
+    m.insert_scan(A, [0.0, 0.0, 0.0], &scan(vec![2.0; 36]))
+        .unwrap();
+    let before = snapshot(&m);
+    assert!(matches!(
+        m.insert_scan(A, [f64::NAN, 0.0, 0.0], &scan(vec![1.0])),
+        Err(OccupancyError::InvalidPose(_))
+    ));
+    let mut s = scan(vec![1.0]);
+    s.angle_increment = f64::INFINITY;
+    assert!(matches!(
+        m.insert_scan(A, [0.0; 3], &s),
+        Err(OccupancyError::InvalidScan(_))
+    ));
+    assert!(matches!(
+        m.insert_scan(A, [1e12, 0.0, 0.0], &scan(vec![1.0])),
+        Err(OccupancyError::TileOutOfRange { .. })
+    ));
+    let good = m.tile_delta(A, TileKey { x: 0, y: 0 }).unwrap();
+    let mut short = good.clone();
+    short.cells = vec![0; 10].into_boxed_slice();
+    short.version += 1;
+    assert_eq!(
+        m.apply_delta(&short),
+        Err(OccupancyError::CellCount {
+            expected: TILE_CELLS,
+            got: 10
+        })
+    );
+    let mut far = good.clone();
+    far.tile = TileKey {
+        x: MAX_TILE_COORD + 1,
+        y: 0,
+    };
+    assert!(matches!(
+        m.apply_delta(&far),
+        Err(OccupancyError::TileOutOfRange { .. })
+    ));
+    let mut zero = good.clone();
+    zero.robot = B;
+    zero.version = 0;
+    assert_eq!(m.apply_delta(&zero), Err(OccupancyError::ZeroVersion));
+    let mut hot = good.clone();
+    hot.version += 1;
+    hot.cells[7] = i16::MAX;
+    assert!(matches!(
+        m.apply_delta(&hot),
+        Err(OccupancyError::ValueOutOfRange {
+            index: 7,
+            value: i16::MAX,
+            ..
+        })
+    ));
+    assert_eq!(snapshot(&m), before);
+}
+
+#[test]
+fn limits_are_enforced() {
+    let limits = MapLimits {
+        max_robots: 1,
+        max_layer_tiles: 200,
+    };
+    let mut m = OccupancyMap::with_model(0.1, [0.0, 0.0], model(), limits).unwrap();
+    m.insert_scan(A, [0.0; 3], &scan(vec![2.0; 8])).unwrap();
+    assert_eq!(
+        m.insert_scan(B, [0.0; 3], &scan(vec![2.0; 8])),
+        Err(OccupancyError::TooManyRobots { limit: 1 })
+    );
+    let mut d = m.tile_delta(A, TileKey { x: 0, y: 0 }).unwrap();
+    d.robot = B;
+    assert_eq!(
+        m.apply_delta(&d),
+        Err(OccupancyError::TooManyRobots { limit: 1 })
+    );
+    let mut far = 0;
+    let err = loop {
+        far += 10;
+        match m.insert_scan(A, [far as f64, 0.0, 0.0], &scan(vec![2.0; 8])) {
+            Ok(_) => continue,
+            Err(e) => break e,
+        }
+    };
+    assert_eq!(err, OccupancyError::TooManyTiles { limit: 200 });
+}
+
+#[test]
+fn invalid_models_are_refused() {
+    let bad = [
+        SensorModel {
+            l_occ: -0.1,
+            ..model()
+        },
+        SensorModel {
+            l_free: 0.2,
+            ..model()
+        },
+        SensorModel {
+            l_max: 100.0,
+            ..model()
+        },
+        SensorModel {
+            l_min: f64::NAN,
+            ..model()
+        },
+        SensorModel {
+            max_range: 0.0,
+            ..model()
+        },
+        SensorModel {
+            max_range: 1e6,
+            ..model()
+        },
+    ];
+    for m in bad {
+        assert!(
+            matches!(
+                OccupancyMap::with_model(0.1, [0.0, 0.0], m, MapLimits::default()),
+                Err(OccupancyError::InvalidParameter { .. })
+            ),
+            "{m:?}"
+        );
+    }
+    assert!(matches!(
+        OccupancyMap::new(0.0, [0.0, 0.0]),
+        Err(OccupancyError::InvalidGeometry { .. })
+    ));
+}
+
+#[test]
+fn two_robots_are_summed_and_clamped() {
+    let mut m = map();
+    let q = q(&m);
+    m.insert_scan(A, [0.05, 0.05, 0.0], &one_beam(1.0)).unwrap();
+    m.insert_scan(B, [0.05, 0.05, 0.0], &one_beam(1.0)).unwrap();
+    assert_eq!(fx(&m, 10, 0), 2 * i32::from(q.occ));
+    assert_eq!(fx(&m, 4, 0), 2 * i32::from(q.free));
+    for _ in 0..10 {
+        m.insert_scan(A, [0.05, 0.05, 0.0], &one_beam(1.0)).unwrap();
+        m.insert_scan(B, [0.05, 0.05, 0.0], &one_beam(1.0)).unwrap();
+    }
+    assert_eq!(fx(&m, 10, 0), i32::from(q.max));
+    assert_eq!(fx(&m, 4, 0), i32::from(q.min));
+}
+
+#[test]
+fn deltas_rebuild_a_robots_map_exactly_and_duplicates_are_stale() {
+    let mut a = map();
+    let mut b = map();
+    let mut sent = 0;
+    for i in 0..6 {
+        let pose = [i as f64 * 0.7, (i as f64 * 0.3).sin(), i as f64];
+        let up = a.insert_scan(A, pose, &scan(vec![2.5; 180])).unwrap();
+        for d in a.deltas_since(A, sent) {
+            assert!(up.tiles.contains(&d.tile));
+            assert!(matches!(
+                b.apply_delta(&d),
+                Ok(ApplyOutcome::Applied { .. })
+            ));
+            assert_eq!(
+                b.apply_delta(&d),
+                Ok(ApplyOutcome::Stale { held: d.version })
+            );
+        }
+        sent = up.version;
+    }
+    assert_eq!(snapshot(&a), snapshot(&b));
+    assert_eq!(a.bounds(), b.bounds());
+    assert_eq!(b.layer_clock(A), a.layer_clock(A));
+}
+
+#[test]
+fn digests_sync_two_maps_to_the_same_state() {
+    let mut a = map();
+    let mut b = map();
+    a.insert_scan(A, [0.0, 0.0, 0.0], &scan(vec![3.0; 120]))
+        .unwrap();
+    a.insert_scan(A, [2.0, 0.0, 0.0], &scan(vec![3.0; 120]))
+        .unwrap();
+    b.insert_scan(B, [1.0, 1.0, 0.0], &scan(vec![2.0; 120]))
+        .unwrap();
+    // a asks b for what it misses, and pushes what b lacks.
+    let want = a.missing_from(&b.digest());
+    assert!(!want.is_empty() && want.iter().all(|e| e.robot == B));
+    for e in &want {
+        a.apply_delta(&b.tile_delta(e.robot, e.tile).unwrap())
+            .unwrap();
+    }
+    for d in a.newer_than(&b.digest()) {
+        assert_eq!(d.robot, A);
+        b.apply_delta(&d).unwrap();
+    }
+    assert!(a.missing_from(&b.digest()).is_empty());
+    assert!(b.missing_from(&a.digest()).is_empty());
+    assert!(a.newer_than(&b.digest()).is_empty());
+    assert_eq!(snapshot(&a), snapshot(&b));
+}
+
+#[test]
+fn exports_agree_with_cell_values() {
+    let mut m = map();
+    m.insert_scan(A, [0.05, 0.05, 0.0], &scan(vec![1.0, 2.0, f32::NAN, 3.0]))
+        .unwrap();
+    let rect = m.bounds().unwrap().expanded(3);
+    let lo = m.to_logodds(rect).unwrap();
+    let cells = m.to_cells(rect, &CellThresholds::default()).unwrap();
+    let ros = m.to_ros(rect).unwrap();
+    assert_eq!(
+        lo.geometry().origin,
+        [rect.x0 as f64 * 0.1, rect.y0 as f64 * 0.1]
+    );
+    let mut seen = BTreeSet::new();
+    for y in rect.y0..rect.y1 {
+        for x in rect.x0..rect.x1 {
+            let (gx, gy) = (x - rect.x0, y - rect.y0);
+            let l = *lo.get(gx, gy).unwrap();
+            assert_eq!(l, m.logodds_at(x, y));
+            let c = *cells.get(gx, gy).unwrap();
+            let r = *ros.get(gx, gy).unwrap();
+            match c {
+                Cell::Unknown => assert_eq!(r, -1),
+                Cell::Free => assert!((0..45).contains(&r), "{r}"),
+                Cell::Occupied => assert!(r > 55, "{r}"),
+            }
+            seen.insert(c);
+        }
+    }
+    assert_eq!(seen.len(), 3);
+    // The PNG decodes to the same picture, north up.
+    let png = m.to_png(rect, &CellThresholds::default()).unwrap();
+    let img = image::load_from_memory(&png).unwrap().to_luma8();
+    assert_eq!(
+        (img.width() as i64, img.height() as i64),
+        (rect.width(), rect.height())
+    );
+    for (px, py, p) in img.enumerate_pixels() {
+        let c = *cells.get(px as i64, rect.height() - 1 - py as i64).unwrap();
+        let want = match c {
+            Cell::Occupied => 0,
+            Cell::Free => 254,
+            Cell::Unknown => 205,
+        };
+        assert_eq!(p.0[0], want);
+    }
+    assert!(matches!(
+        m.to_logodds(CellRect {
+            x0: 0,
+            y0: 0,
+            x1: 1 << 20,
+            y1: 1 << 20
+        }),
+        Err(OccupancyError::WindowTooLarge { .. })
+    ));
+    assert!(matches!(
+        m.to_cells(
+            rect,
+            &CellThresholds {
+                free_below: 0.6,
+                occupied_above: 0.4
+            }
+        ),
+        Err(OccupancyError::InvalidParameter { .. })
+    ));
+}
+
+#[test]
+fn mirrors_refreshed_incrementally_equal_a_full_export() {
+    let mut m = map();
+    let mut cells = Mirror::new(32);
+    let mut lo = Mirror::new(0);
+    let th = CellThresholds::default();
+    let mut reallocated = 0;
+    for i in 0..12 {
+        let pose = [i as f64 * 0.9 - 3.0, (i as f64).cos() * 2.0, i as f64 * 0.4];
+        let up = m.insert_scan(A, pose, &scan(vec![2.2; 240])).unwrap();
+        if let MirrorRefresh::Reallocated(_) = m.refresh_cells(&mut cells, up.dirty, &th).unwrap() {
+            reallocated += 1;
+        }
+        m.refresh_logodds(&mut lo, up.dirty).unwrap();
+    }
+    // A delta from another robot refreshes its tile.
+    let mut other = map();
+    other
+        .insert_scan(B, [-2.0, 0.0, 0.0], &scan(vec![1.0; 60]))
+        .unwrap();
+    for d in other.deltas_since(B, 0) {
+        if let ApplyOutcome::Applied { dirty, .. } = m.apply_delta(&d).unwrap() {
+            m.refresh_cells(&mut cells, dirty, &th).unwrap();
+            m.refresh_logodds(&mut lo, dirty).unwrap();
+        }
+    }
+    assert!(
+        reallocated < 12,
+        "the margin should spare some re-allocations"
+    );
+    assert_eq!(
+        cells.grid().unwrap(),
+        &m.to_cells(cells.rect(), &th).unwrap()
+    );
+    assert_eq!(lo.grid().unwrap(), &m.to_logodds(lo.rect()).unwrap());
+    assert!(cells.rect().contains_rect(&m.bounds().unwrap()));
+    assert_eq!(
+        m.refresh_cells(&mut cells, CellRect::default(), &th)
+            .unwrap(),
+        MirrorRefresh::Unchanged
+    );
+}
+
+#[test]
+fn entropy_counts_unknown_cells_as_one_bit() {
+    let mut m = map();
+    let area = CellRect {
+        x0: -100,
+        y0: -100,
+        x1: 100,
+        y1: 100,
+    };
+    let empty = m.entropy(area);
+    assert_eq!(empty.bits, 40_000.0);
+    assert_eq!((empty.known_cells, empty.unknown_cells), (0, 40_000));
+    m.insert_scan(A, [0.0, 0.0, 0.0], &scan(vec![2.0; 360]))
+        .unwrap();
+    let after = m.entropy(area);
+    assert!(after.bits < empty.bits);
+    assert_eq!(after.known_cells + after.unknown_cells, 40_000);
+    // Free cells (p = 0.4) carry H = 0.971 bits, hit cells (p = 0.7) 0.881 bits.
+    let h_free = export::binary_entropy(model::logit(0.4));
+    assert!((h_free - 0.970_95).abs() < 1e-4);
+    assert!(after.known_bits() < after.known_cells as f64 * h_free + 1e-9);
+    assert!(after.known_bits() > after.known_cells as f64 * 0.88);
+    // Deterministic: the same map gives the same bits.
+    assert_eq!(m.entropy(area).bits.to_bits(), after.bits.to_bits());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Property tests.
+
+/// A layer tile's content as a pure function of `(robot, tile, version)`: a sender never reuses
+/// a version for different content, and the laws are only claimed under that rule.
+fn content(robot: u32, tile: TileKey, version: u64, q: &model::Quantized) -> Box<[i16]> {
+    let mut s = u64::from(robot).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (tile.x as u64) << 32
+        ^ tile.y as u64
+        ^ version.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    let span = i64::from(q.max) - i64::from(q.min) + 1;
+    (0..TILE_CELLS)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            // Mostly unknown, like real tiles.
+            if s.is_multiple_of(4) {
+                (i64::from(q.min) + ((s >> 8) as i64).rem_euclid(span)) as i16
+            } else {
+                0
+            }
+        })
+        .collect()
+}
+
+fn delta_strategy() -> impl Strategy<Value = (u32, i32, i32, u64)> {
+    (0u32..3, -1i32..2, -1i32..1, 1u64..5)
+}
+
+fn build(keys: &[(u32, i32, i32, u64)]) -> OccupancyMap {
+    let mut m = map();
+    let qm = q(&m);
+    for &(r, x, y, v) in keys {
+        let tile = TileKey { x, y };
+        let d = TileDelta {
+            robot: RobotId(r),
+            tile,
+            version: v,
+            cells: content(r, tile, v, &qm),
+        };
+        m.apply_delta(&d).unwrap();
+    }
+    m
+}
+
+/// The state-based join: everything `other` holds that `m` lacks.
+fn join(mut m: OccupancyMap, other: &OccupancyMap) -> OccupancyMap {
+    for d in other.newer_than(&m.digest()) {
+        m.apply_delta(&d).unwrap();
+    }
+    m
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn merge_ignores_order_and_duplicates(
+        keys in prop::collection::vec(delta_strategy(), 1..14),
+        perm in any::<prop::sample::Index>(),
+        dups in prop::collection::vec(any::<prop::sample::Index>(), 0..6),
+    ) {
+        let base = build(&keys);
+        let mut shuffled = keys.clone();
+        // A rotation plus reversal, driven by the sampled index, and some re-sent deltas.
+        let k = perm.index(shuffled.len());
+        shuffled.rotate_left(k);
+        shuffled.reverse();
+        for d in &dups {
+            shuffled.push(keys[d.index(keys.len())]);
+        }
+        prop_assert_eq!(snapshot(&base), snapshot(&build(&shuffled)));
+    }
+
+    #[test]
+    fn join_is_commutative_associative_idempotent(
+        x in prop::collection::vec(delta_strategy(), 0..8),
+        y in prop::collection::vec(delta_strategy(), 0..8),
+        z in prop::collection::vec(delta_strategy(), 0..8),
+    ) {
+        let (a, b, c) = (build(&x), build(&y), build(&z));
+        prop_assert_eq!(snapshot(&join(a.clone(), &b)), snapshot(&join(b.clone(), &a)));
+        prop_assert_eq!(
+            snapshot(&join(join(a.clone(), &b), &c)),
+            snapshot(&join(a.clone(), &join(b.clone(), &c)))
+        );
+        prop_assert_eq!(snapshot(&join(a.clone(), &a)), snapshot(&a));
+        // And the join holds exactly the union of the inputs, highest version per key.
+        let all: Vec<_> = x.iter().chain(&y).chain(&z).copied().collect();
+        prop_assert_eq!(snapshot(&join(join(a, &b), &c)), snapshot(&build(&all)));
+    }
+
+    #[test]
+    fn scan_insertion_invariants(
+        first in prop::collection::vec(prop_oneof![0.0f32..6.0, Just(f32::NAN)], 1..40),
+        second in prop::collection::vec(prop_oneof![0.0f32..6.0, Just(f32::NAN)], 1..40),
+        x in -2.0f64..2.0, y in -2.0f64..2.0, yaw in -4.0f64..4.0,
+    ) {
+        let mut m = map();
+        let qm = q(&m);
+        m.insert_scan(A, [0.3, -0.2, 0.1], &scan(first)).unwrap();
+        let before = m.clone();
+        let s = scan(second);
+        let up = m.insert_scan(A, [x, y, yaw], &s).unwrap();
+
+        // Recompute, beam by beam, which cells this scan hits and crosses.
+        let mut hits = BTreeSet::new();
+        let mut crossed = BTreeSet::new();
+        let start = [x / 0.1, y / 0.1];
+        for (i, &r) in s.ranges.iter().enumerate() {
+            let r = f64::from(r);
+            let (len, hit) = if r.is_nan() || r >= 5.0 {
+                (4.0, false)
+            } else if r < 0.1 {
+                continue;
+            } else if r > 4.0 {
+                (4.0, false)
+            } else {
+                (r, true)
+            };
+            let a = yaw + s.angle_min + i as f64 * s.angle_increment;
+            let end = [start[0] + len / 0.1 * a.cos(), start[1] + len / 0.1 * a.sin()];
+            if hit {
+                hits.insert((end[0].floor() as i64, end[1].floor() as i64));
+            }
+            traverse(start, end, |cx, cy| {
+                crossed.insert((cx, cy));
+                true
+            });
+        }
+        let window = up.dirty.expanded(70).union(&before.tile_bounds().unwrap_or_default());
+        let mut changed_tiles = BTreeSet::new();
+        for cy in window.y0..window.y1 {
+            for cx in window.x0..window.x1 {
+                let old = i32::from((before.layer_logodds_at(A, cx, cy) * LOGODDS_SCALE) as i16);
+                let new = i32::from((m.layer_logodds_at(A, cx, cy) * LOGODDS_SCALE) as i16);
+                let clamp = |v: i32| v.clamp(i32::from(qm.min), i32::from(qm.max));
+                let want = if hits.contains(&(cx, cy)) {
+                    clamp(old + i32::from(qm.occ))
+                } else if crossed.contains(&(cx, cy)) {
+                    clamp(old + i32::from(qm.free))
+                } else {
+                    old
+                };
+                prop_assert_eq!(new, want, "cell ({}, {})", cx, cy);
+                if new != old {
+                    prop_assert!(up.dirty.contains(cx, cy));
+                    changed_tiles.insert(TileKey::of_cell(cx, cy));
+                }
+                // One layer: the fused value is the layer value.
+                prop_assert_eq!(m.fused_fixed(cx, cy), new);
+            }
+        }
+        prop_assert_eq!(up.tiles, changed_tiles.into_iter().collect::<Vec<_>>());
+    }
+}
