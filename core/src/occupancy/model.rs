@@ -136,7 +136,8 @@ impl Scan {
     /// Checks the header fields (the ranges themselves may be anything).
     pub fn validate(&self) -> Result<(), OccupancyError> {
         let bad = |s: &str| Err(OccupancyError::InvalidScan(s.to_string()));
-        if !(self.angle_min.is_finite() && self.angle_increment.is_finite()) {
+        let last = self.angle_min + self.angle_increment * self.ranges.len() as f64;
+        if !(self.angle_min.is_finite() && self.angle_increment.is_finite() && last.is_finite()) {
             return bad("angles must be finite");
         }
         if !(self.range_min.is_finite() && self.range_min >= 0.0) {

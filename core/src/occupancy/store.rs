@@ -296,6 +296,9 @@ impl OccupancyMap {
         }
         scan.validate()?;
         let sensor = self.sensor_in_grid(pose);
+        if !(sensor.0.iter().all(|v| v.is_finite()) && sensor.1.is_finite()) {
+            return Err(OccupancyError::InvalidPose(pose));
+        }
         let sc = &mut self.scratch;
         sc.collect_beams(sensor, scan, &self.model, self.resolution);
         if sc.beams.is_empty() {
@@ -459,6 +462,10 @@ impl Scratch {
             let (s, c) = angle.sin_cos();
             let d = len / resolution;
             let end = [start[0] + d * c, start[1] + d * s];
+            if !(end[0].is_finite() && end[1].is_finite()) {
+                // Only reachable with coordinates near f64::MAX; such a beam has no cell.
+                continue;
+            }
             let cell = (end[0].floor() as i64, end[1].floor() as i64);
             x0 = x0.min(cell.0);
             y0 = y0.min(cell.1);

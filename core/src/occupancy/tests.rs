@@ -240,6 +240,16 @@ fn bad_input_is_refused_and_changes_nothing() {
         m.insert_scan(A, [0.0; 3], &s),
         Err(OccupancyError::InvalidScan(_))
     ));
+    s.angle_increment = 1e308;
+    s.ranges = vec![1.0; 4];
+    assert!(matches!(
+        m.insert_scan(A, [0.0; 3], &s),
+        Err(OccupancyError::InvalidScan(_))
+    ));
+    assert!(matches!(
+        m.insert_scan(A, [1e308, 0.0, 0.0], &scan(vec![1.0])),
+        Err(OccupancyError::InvalidPose(_))
+    ));
     assert!(matches!(
         m.insert_scan(A, [1e12, 0.0, 0.0], &scan(vec![1.0])),
         Err(OccupancyError::TileOutOfRange { .. })
