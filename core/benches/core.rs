@@ -5,5 +5,253 @@ use criterion::{Criterion, criterion_group, criterion_main};
 
 fn bench_placeholder(_c: &mut Criterion) {}
 
+// ---- frontiers, planning, information gain --------------------------------------------------
+
+mod exploration {
+    use std::hint::black_box;
+
+    use cairn_core::frontier::{CellRect, FrontierConfig, FrontierMap, find_frontier_cells};
+    use cairn_core::ig::{IgScratch, SensorSpec, information_gain, score_targets};
+    use cairn_core::planning::{CostField, UnknownPolicy, astar, inflate};
+    use cairn_core::{Cell, Grid, GridGeometry};
+    use criterion::{BenchmarkId, Criterion};
+
+    pub const SIDE: u32 = 2000;
+    const RES: f64 = 0.05;
+    /// Room pitch (cells), wall thickness, door width.
+    const ROOM: u32 = 100;
+    const WALL: u32 = 3;
+    const DOOR: u32 = 24;
+
+    /// Walls of a grid of rooms with a door in each wall: true where occupied.
+    fn is_wall(x: u32, y: u32) -> bool {
+        let (rx, ry) = (x % ROOM, y % ROOM);
+        let (cx, cy) = (x / ROOM, y / ROOM);
+        // Doors sit at a room-dependent offset so corridors do not line up perfectly.
+        let door_x = 20 + (cx * 37 + cy * 11) % (ROOM - DOOR - 40);
+        let door_y = 20 + (cx * 13 + cy * 29) % (ROOM - DOOR - 40);
+        let h_wall = ry < WALL && !(rx >= door_x && rx < door_x + DOOR);
+        let v_wall = rx < WALL && !(ry >= door_y && ry < door_y + DOOR);
+        // Every fourth room has a pillar in the middle.
+        let pillar =
+            (cx + cy).is_multiple_of(4) && (45..55).contains(&rx) && (45..55).contains(&ry);
+        h_wall || v_wall || pillar || x < WALL || y < WALL || x >= SIDE - WALL || y >= SIDE - WALL
+    }
+
+    /// Known region: left of a wavy boundary, minus a shadow patch in every fifth room.
+    fn is_known(x: u32, y: u32, shift: i64) -> bool {
+        let boundary = 1100.0 + 200.0 * (y as f64 / 150.0).sin() + shift as f64;
+        let (rx, ry) = (x % ROOM, y % ROOM);
+        let shadow = ((x / ROOM) * 3 + (y / ROOM)).is_multiple_of(5)
+            && rx > 70
+            && ry > 70
+            && rx < 92
+            && ry < 92;
+        (x as f64) < boundary && !shadow
+    }
+
+    pub fn geometry() -> GridGeometry {
+        GridGeometry {
+            width: SIDE,
+            height: SIDE,
+            resolution: RES,
+            origin: [-50.0, -50.0],
+        }
+    }
+
+    /// The rooms map with the known region pushed right by `shift` cells inside `reveal`.
+    pub fn snapshot(shift: i64, reveal: Option<CellRect>) -> Grid<Cell> {
+        let g = geometry();
+        let mut data = Vec::with_capacity(g.len());
+        for y in 0..SIDE {
+            for x in 0..SIDE {
+                let inside = reveal.is_some_and(|r| {
+                    (x as i64) >= r.x0
+                        && (x as i64) < r.x1
+                        && (y as i64) >= r.y0
+                        && (y as i64) < r.y1
+                });
+                let known = is_known(x, y, if inside { shift } else { 0 });
+                data.push(match (known, is_wall(x, y)) {
+                    (false, _) => Cell::Unknown,
+                    (true, true) => Cell::Occupied,
+                    (true, false) => Cell::Free,
+                });
+            }
+        }
+        Grid::from_vec(g, data).unwrap()
+    }
+
+    pub fn logodds(grid: &Grid<Cell>) -> Grid<f32> {
+        grid.map(|c| match c {
+            Cell::Unknown => 0.0,
+            Cell::Free => -4.0,
+            Cell::Occupied => 4.0,
+        })
+    }
+
+    /// A 12 m scan's dirty rectangle (480×480 cells) straddling the known/unknown boundary.
+    pub fn scan_rect() -> CellRect {
+        CellRect {
+            x0: 900,
+            y0: 760,
+            x1: 1380,
+            y1: 1240,
+        }
+    }
+
+    pub fn bench(c: &mut Criterion) {
+        let before = snapshot(0, None);
+        let after = snapshot(120, Some(scan_rect()));
+        let cfg = FrontierConfig::default();
+
+        let mut group = c.benchmark_group("frontier");
+        group.sample_size(20);
+        group.bench_function("detect_full_2000", |b| {
+            b.iter(|| black_box(find_frontier_cells(black_box(&before)).unwrap().len()))
+        });
+        group.bench_function("map_new_2000", |b| {
+            b.iter(|| black_box(FrontierMap::new(black_box(&before)).unwrap().len()))
+        });
+        let mut map = FrontierMap::new(&before).unwrap();
+        let mut flip = false;
+        group.bench_function("update_incremental_480", |b| {
+            // Alternate between the two snapshots so the scan really flips frontier cells.
+            b.iter(|| {
+                flip = !flip;
+                let g = if flip { &after } else { &before };
+                map.update(g, scan_rect()).unwrap();
+            })
+        });
+        let map = FrontierMap::new(&before).unwrap();
+        group.bench_function("targets_full_recluster_2000", |b| {
+            b.iter(|| black_box(map.targets(&before, &cfg).unwrap().len()))
+        });
+        group.finish();
+
+        let trav = inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap();
+        let start = (500, 500);
+        let mut group = c.benchmark_group("planning");
+        group.sample_size(10);
+        group.bench_function("inflate_2000_r0.2", |b| {
+            b.iter(|| black_box(inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap()))
+        });
+        group.bench_function("cost_field_2000", |b| {
+            b.iter(|| black_box(CostField::compute(&trav, start).unwrap().cost(1000, 1000)))
+        });
+        let field = CostField::compute(&trav, start).unwrap();
+        let goal = (1050, 1450);
+        group.bench_function("astar_2000_far", |b| {
+            b.iter(|| black_box(astar(&trav, start, goal).unwrap().map(|p| p.cost)))
+        });
+        group.bench_function("path_extract", |b| {
+            b.iter(|| black_box(field.path_to(goal).map(|p| p.cells.len())))
+        });
+        group.finish();
+
+        let lo = logodds(&before);
+        let targets = map.targets(&before, &cfg).unwrap();
+        let viewpoints: Vec<[f64; 3]> = targets
+            .iter()
+            .filter_map(|t| t.viewpoint)
+            .take(100)
+            .map(|v| [v.world[0], v.world[1], 0.0])
+            .collect();
+        assert_eq!(
+            viewpoints.len(),
+            100,
+            "the bench map must offer 100 viewpoints"
+        );
+        let mut group = c.benchmark_group("ig");
+        group.sample_size(20);
+        for skip in [false, true] {
+            let sensor = SensorSpec {
+                skip_shadowed: skip,
+                ..SensorSpec::default()
+            };
+            let mut scratch = IgScratch::new();
+            let name = if skip { "skip_shadowed" } else { "exact" };
+            group.bench_with_input(
+                BenchmarkId::new("100_viewpoints_360_beams_8m", name),
+                &sensor,
+                |b, s| {
+                    b.iter(|| {
+                        viewpoints
+                            .iter()
+                            .map(|p| information_gain(&lo, *p, s, &mut scratch).unwrap())
+                            .sum::<f64>()
+                    })
+                },
+            );
+        }
+        let sensor = SensorSpec::default();
+        let mut scratch = IgScratch::new();
+        group.bench_function("score_all_targets", |b| {
+            b.iter(|| {
+                black_box(
+                    score_targets(&targets, &field, &lo, &sensor, 0.5, &mut scratch)
+                        .unwrap()
+                        .len(),
+                )
+            })
+        });
+        group.finish();
+    }
+
+    /// Prints the sizes the benches work on and the accuracy of the beam-skipping speed-up, so
+    /// the figures can be read in context.
+    pub fn report() {
+        let before = snapshot(0, None);
+        let cells = find_frontier_cells(&before).unwrap();
+        let map = FrontierMap::new(&before).unwrap();
+        let targets = map.targets(&before, &FrontierConfig::default()).unwrap();
+        let trav = inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap();
+        let field = CostField::compute(&trav, (500, 500)).unwrap();
+        let g = before.geometry();
+        let reachable = (0..g.len())
+            .filter(|&i| {
+                let (x, y) = g.coords(i);
+                field.cost(x as i64, y as i64).is_finite()
+            })
+            .count();
+        let lo = logodds(&before);
+        let mut scratch = IgScratch::new();
+        let (mut exact, mut skip, mut worst) = (0.0, 0.0, 0.0f64);
+        for t in targets.iter().filter_map(|t| t.viewpoint).take(100) {
+            let p = [t.world[0], t.world[1], 0.0];
+            let e = information_gain(&lo, p, &SensorSpec::default(), &mut scratch).unwrap();
+            let s = information_gain(
+                &lo,
+                p,
+                &SensorSpec {
+                    skip_shadowed: true,
+                    ..SensorSpec::default()
+                },
+                &mut scratch,
+            )
+            .unwrap();
+            exact += e;
+            skip += s;
+            worst = worst.max((e - s) / e.max(1e-9));
+        }
+        eprintln!(
+            "bench map {SIDE}x{SIDE}: {} frontier cells, {} targets ({} with viewpoints), {} cells reachable from (500, 500); \
+             IG over 100 viewpoints exact {exact:.0} bits, skip_shadowed {skip:.0} bits ({:.2}% less, worst viewpoint {:.2}% less)",
+            cells.len(),
+            targets.len(),
+            targets.iter().filter(|t| t.viewpoint.is_some()).count(),
+            reachable,
+            100.0 * (exact - skip) / exact,
+            100.0 * worst,
+        );
+    }
+}
+
+fn bench_exploration(c: &mut Criterion) {
+    exploration::report();
+    exploration::bench(c);
+}
+
 criterion_group!(benches, bench_placeholder);
-criterion_main!(benches);
+criterion_group!(exploration_benches, bench_exploration);
+criterion_main!(benches, exploration_benches);

@@ -1,0 +1,229 @@
+//! Clustering frontier cells into targets, splitting large clusters and choosing viewpoints.
+
+use std::collections::VecDeque;
+
+use super::{BitGrid, FrontierConfig, FrontierError, Target, Viewpoint, check_size};
+use crate::grid::{Cell, Grid};
+use crate::planning::disc_offsets;
+use crate::raycast::traverse;
+
+const NEIGHBOURS_8: [(i64, i64); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (-1, 1),
+    (1, -1),
+    (-1, -1),
+];
+
+/// Clusters frontier cells (ascending indices, as from [`super::find_frontier_cells`]) into
+/// targets, sorted by their smallest cell index and numbered in that order.
+///
+/// Components are 8-connected. A component of `n > max_target_cells` cells is cut into
+/// `k = ⌈n / max⌉` pieces of at most `⌈n / k⌉` cells: each piece is a breadth-first chunk grown
+/// from the smallest remaining cell, so every piece is connected. Pieces are kept whatever their
+/// size; `min_cluster_cells` applies to whole components.
+///
+/// The viewpoint is the target's cell nearest its centroid that has clearance (no occupied cell
+/// within `robot_radius_m`, the disc [`crate::planning::inflate`] uses, so a viewpoint is
+/// traversable under [`crate::planning::UnknownPolicy::Blocked`] or `Penalty`); a frontier cell
+/// sees unknown space through its own face. Failing that, the nearest free cell with clearance
+/// within `viewpoint_search_m` of the centroid that has a line of sight through free cells to
+/// the target's cell nearest the centroid. Ties go to the smaller index.
+pub fn cluster(
+    grid: &Grid<Cell>,
+    cells: &[u32],
+    config: &FrontierConfig,
+) -> Result<Vec<Target>, FrontierError> {
+    check_size(grid.geometry())?;
+    let n = grid.geometry().len();
+    let mut bits = BitGrid::new(n);
+    for &c in cells {
+        if c as usize >= n || grid.data()[c as usize] != Cell::Free {
+            return Err(FrontierError::NotAFrontierCell(c));
+        }
+        bits.set(c as usize, true);
+    }
+    let mut sorted = cells.to_vec();
+    sorted.sort_unstable();
+    sorted.dedup();
+    cluster_bits(grid, &bits, &sorted, config)
+}
+
+/// [`cluster`] on a bit set of frontier cells and its ascending list.
+pub(super) fn cluster_bits(
+    grid: &Grid<Cell>,
+    bits: &BitGrid,
+    sorted: &[u32],
+    config: &FrontierConfig,
+) -> Result<Vec<Target>, FrontierError> {
+    config.validate()?;
+    let g = grid.geometry();
+    let (w, h) = (g.width as i64, g.height as i64);
+    let mut visited = BitGrid::new(g.len());
+    let mut taken = BitGrid::new(g.len());
+    let mut queue = VecDeque::new();
+    let mut component = Vec::new();
+    let mut pieces: Vec<Vec<u32>> = Vec::new();
+    let neighbours = |i: u32| {
+        let (x, y) = ((i as i64) % w, (i as i64) / w);
+        NEIGHBOURS_8.into_iter().filter_map(move |(dx, dy)| {
+            let (nx, ny) = (x + dx, y + dy);
+            (nx >= 0 && ny >= 0 && nx < w && ny < h).then_some((ny * w + nx) as u32)
+        })
+    };
+    for &seed in sorted {
+        if visited.get(seed as usize) {
+            continue;
+        }
+        component.clear();
+        visited.set(seed as usize, true);
+        queue.push_back(seed);
+        while let Some(c) = queue.pop_front() {
+            component.push(c);
+            for nb in neighbours(c) {
+                if bits.get(nb as usize) && !visited.get(nb as usize) {
+                    visited.set(nb as usize, true);
+                    queue.push_back(nb);
+                }
+            }
+        }
+        if component.len() < config.min_cluster_cells as usize {
+            continue;
+        }
+        let max = config.max_target_cells as usize;
+        if component.len() <= max {
+            let mut piece = component.clone();
+            piece.sort_unstable();
+            pieces.push(piece);
+            continue;
+        }
+        let k = component.len().div_ceil(max);
+        let chunk = component.len().div_ceil(k);
+        component.sort_unstable();
+        let mut next = 0;
+        loop {
+            while next < component.len() && taken.get(component[next] as usize) {
+                next += 1;
+            }
+            let Some(&start) = component.get(next) else {
+                break;
+            };
+            let mut piece = Vec::with_capacity(chunk);
+            taken.set(start as usize, true);
+            queue.clear();
+            queue.push_back(start);
+            while let Some(c) = queue.pop_front() {
+                piece.push(c);
+                for nb in neighbours(c) {
+                    if piece.len() + queue.len() >= chunk {
+                        break;
+                    }
+                    if bits.get(nb as usize) && !taken.get(nb as usize) {
+                        taken.set(nb as usize, true);
+                        queue.push_back(nb);
+                    }
+                }
+            }
+            piece.sort_unstable();
+            pieces.push(piece);
+        }
+    }
+    pieces.sort_unstable_by_key(|p| p[0]);
+    let clearance = disc_offsets(config.robot_radius_m, g.resolution);
+    let mut targets = Vec::with_capacity(pieces.len());
+    for (id, cells) in pieces.into_iter().enumerate() {
+        targets.push(make_target(grid, id as u32, cells, &clearance, config));
+    }
+    Ok(targets)
+}
+
+fn make_target(
+    grid: &Grid<Cell>,
+    id: u32,
+    cells: Vec<u32>,
+    clearance: &[(i64, i64)],
+    config: &FrontierConfig,
+) -> Target {
+    let g = grid.geometry();
+    let w = g.width as i64;
+    let xy = |i: u32| ((i as i64) % w, (i as i64) / w);
+    let (mut sx, mut sy) = (0.0, 0.0);
+    let (mut x0, mut y0, mut x1, mut y1) = (i64::MAX, i64::MAX, i64::MIN, i64::MIN);
+    for &c in &cells {
+        let (x, y) = xy(c);
+        sx += x as f64;
+        sy += y as f64;
+        x0 = x0.min(x);
+        y0 = y0.min(y);
+        x1 = x1.max(x);
+        y1 = y1.max(y);
+    }
+    let n = cells.len() as f64;
+    // Centroid in continuous cell coordinates (cell centres at +0.5).
+    let (cx, cy) = (sx / n + 0.5, sy / n + 0.5);
+    let centroid = [
+        g.origin[0] + cx * g.resolution,
+        g.origin[1] + cy * g.resolution,
+    ];
+    let d2 = |x: i64, y: i64| {
+        let dx = x as f64 + 0.5 - cx;
+        let dy = y as f64 + 0.5 - cy;
+        dx * dx + dy * dy
+    };
+    let mut by_distance: Vec<(f64, u32)> = cells
+        .iter()
+        .map(|&c| {
+            let (x, y) = xy(c);
+            (d2(x, y), c)
+        })
+        .collect();
+    by_distance.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let has_clearance = |x: i64, y: i64| {
+        grid.get(x, y) == Some(&Cell::Free)
+            && clearance
+                .iter()
+                .all(|&(dx, dy)| grid.get(x + dx, y + dy) != Some(&Cell::Occupied))
+    };
+    let mut chosen = by_distance
+        .iter()
+        .map(|&(_, c)| xy(c))
+        .find(|&(x, y)| has_clearance(x, y));
+    if chosen.is_none() {
+        let anchor = xy(by_distance[0].1);
+        let r = config.viewpoint_search_m / g.resolution;
+        let ri = r.ceil() as i64;
+        let (ccx, ccy) = (cx.floor() as i64, cy.floor() as i64);
+        let mut candidates = Vec::new();
+        for y in (ccy - ri).max(0)..=(ccy + ri).min(g.height as i64 - 1) {
+            for x in (ccx - ri).max(0)..=(ccx + ri).min(w - 1) {
+                let d = d2(x, y);
+                if d <= r * r {
+                    candidates.push((d, (y * w + x) as u32));
+                }
+            }
+        }
+        candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        chosen = candidates.iter().map(|&(_, c)| xy(c)).find(|&(x, y)| {
+            has_clearance(x, y)
+                && traverse(
+                    [x as f64 + 0.5, y as f64 + 0.5],
+                    [anchor.0 as f64 + 0.5, anchor.1 as f64 + 0.5],
+                    |tx, ty| grid.get(tx, ty) == Some(&Cell::Free),
+                )
+        });
+    }
+    Target {
+        id,
+        size_cells: cells.len() as u32,
+        extent_m: ((x1 - x0).max(y1 - y0) + 1) as f64 * g.resolution,
+        centroid,
+        viewpoint: chosen.map(|(x, y)| Viewpoint {
+            cell: (x, y),
+            world: g.cell_center(x, y),
+        }),
+        cells,
+    }
+}
