@@ -3,4 +3,5 @@
 
 pub mod mapcmd;
 pub mod net;
+pub mod rng;
 pub mod world;

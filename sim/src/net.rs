@@ -1,1 +1,0 @@
-//! Simulated network (under construction).

@@ -1,1 +1,0 @@
-//! Simulated world (under construction).

@@ -1,0 +1,275 @@
+//! Start placement and the footprint-reachable region of a world.
+
+use std::collections::VecDeque;
+
+use cairn_core::{Grid, GridGeometry};
+use rand::Rng;
+use serde::Deserialize;
+
+use super::WorldError;
+use super::pose::Pose2;
+use super::vehicle::Blocked;
+
+/// How robots are placed at the start.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, tag = "mode", rename_all = "snake_case")]
+pub enum StartConfig {
+    /// A team deployed from one entry point: a square lattice of robots around a free spot, all
+    /// in one connected region, yaw 0.
+    Auto {
+        /// The entry point, world metres; the nearest free footprint position is used. `None`
+        /// picks a free footprint position uniformly at random from the start stream of the
+        /// root seed.
+        #[serde(default)]
+        near: Option<[f64; 2]>,
+        /// Free gap between two robots' bodies, and twice the free gap to walls, metres.
+        /// `None`: the footprint radius.
+        #[serde(default)]
+        gap: Option<f64>,
+    },
+    /// Explicit poses `[x m, y m, yaw rad]`, one per robot.
+    Fixed {
+        /// The poses.
+        poses: Vec<[f64; 3]>,
+    },
+}
+
+impl Default for StartConfig {
+    fn default() -> Self {
+        StartConfig::Auto {
+            near: None,
+            gap: None,
+        }
+    }
+}
+
+/// Cells whose centre is a legal position for a disc of radius `r`, 4-connected to `seed`,
+/// in breadth-first order.
+fn component(blocked: &Blocked, r: f64, seed: (i64, i64)) -> (Vec<bool>, Vec<usize>) {
+    let g = *blocked.geometry();
+    let mut inside = vec![false; g.len()];
+    let mut order = Vec::new();
+    let legal = |x: i64, y: i64| {
+        let c = g.cell_center(x, y);
+        g.contains(x, y) && !blocked.disc_hits(c[0], c[1], r)
+    };
+    let Some(si) = g.index(seed.0, seed.1) else {
+        return (inside, order);
+    };
+    if !legal(seed.0, seed.1) {
+        return (inside, order);
+    }
+    let mut queue = VecDeque::from([si]);
+    inside[si] = true;
+    while let Some(i) = queue.pop_front() {
+        order.push(i);
+        let (x, y) = g.coords(i);
+        let (x, y) = (i64::from(x), i64::from(y));
+        for (nx, ny) in [(x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)] {
+            if let Some(ni) = g.index(nx, ny) {
+                if !inside[ni] && legal(nx, ny) {
+                    inside[ni] = true;
+                    queue.push_back(ni);
+                }
+            }
+        }
+    }
+    (inside, order)
+}
+
+/// The free cells a robot of radius `r` starting at world `start` can cover with its body:
+/// cells whose centre lies within `r` of a reachable centre position, where centre positions are
+/// cell centres whose disc is legal, 4-connected to the start cell.
+///
+/// The connection test checks the disc at cell centres only, so a gap a hair narrower than the
+/// footprint may count as passable; this is a metric denominator, not a motion planner.
+pub(crate) fn reachable(
+    blocked: &Blocked,
+    r: f64,
+    start: [f64; 2],
+) -> Result<Grid<bool>, WorldError> {
+    let g = *blocked.geometry();
+    let cell = g.world_to_cell(start[0], start[1]);
+    let (inside, order) = component(blocked, r, cell);
+    if order.is_empty() {
+        return Err(WorldError::PointBlocked {
+            x: start[0],
+            y: start[1],
+        });
+    }
+    let rc = r / g.resolution;
+    let reach = rc.floor() as i64;
+    let offsets: Vec<(i64, i64)> = (-reach..=reach)
+        .flat_map(|dy| (-reach..=reach).map(move |dx| (dx, dy)))
+        .filter(|(dx, dy)| ((dx * dx + dy * dy) as f64) <= rc * rc)
+        .collect();
+    let mut out = vec![false; g.len()];
+    for i in order {
+        let (x, y) = g.coords(i);
+        for (dx, dy) in &offsets {
+            let (nx, ny) = (i64::from(x) + dx, i64::from(y) + dy);
+            if let Some(ni) = g.index(nx, ny) {
+                if !blocked.at(nx, ny) {
+                    out[ni] = true;
+                }
+            }
+        }
+    }
+    debug_assert!(inside.len() == out.len());
+    Grid::from_vec(g, out).ok_or(WorldError::GeometryMismatch)
+}
+
+/// The in-grid cell nearest to `cell` (breadth-first over the grid) whose centre is a legal
+/// position for a disc of radius `r`.
+fn nearest_legal(blocked: &Blocked, r: f64, cell: (i64, i64)) -> Option<(i64, i64)> {
+    let g = *blocked.geometry();
+    let cx = cell.0.clamp(0, i64::from(g.width) - 1);
+    let cy = cell.1.clamp(0, i64::from(g.height) - 1);
+    let legal = |x: i64, y: i64| {
+        let c = g.cell_center(x, y);
+        !blocked.disc_hits(c[0], c[1], r)
+    };
+    let max_ring = i64::from(g.width.max(g.height));
+    for ring in 0..=max_ring {
+        // Visit the ring's cells in a fixed order so ties resolve the same way every run.
+        for dy in -ring..=ring {
+            for dx in -ring..=ring {
+                if dx.abs() != ring && dy.abs() != ring {
+                    continue;
+                }
+                let (x, y) = (cx + dx, cy + dy);
+                if g.contains(x, y) && legal(x, y) {
+                    return Some((x, y));
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Square-lattice positions around `anchor`, nearest first, inside its connected region.
+fn lattice(
+    blocked: &Blocked,
+    r: f64,
+    gap: f64,
+    anchor: (i64, i64),
+    robots: usize,
+) -> Option<Vec<Pose2>> {
+    let g: GridGeometry = *blocked.geometry();
+    let body = r + 0.5 * gap;
+    let (inside, _) = component(blocked, body, anchor);
+    let centre = g.cell_center(anchor.0, anchor.1);
+    let pitch = 2.0 * r + gap;
+    let span = ((g.width.max(g.height) as f64 * g.resolution) / pitch).ceil() as i64 + 1;
+    let mut placed: Vec<Pose2> = Vec::with_capacity(robots);
+    // Grow the lattice ring by ring (Chebyshev rings, each sorted by distance then by a fixed
+    // index order), so the team stays compact and the order is reproducible.
+    for ring in 0..=span {
+        let mut cells: Vec<(i64, i64)> = Vec::new();
+        for j in -ring..=ring {
+            for i in -ring..=ring {
+                if i.abs() == ring || j.abs() == ring {
+                    cells.push((i, j));
+                }
+            }
+        }
+        cells.sort_by_key(|&(i, j)| (i * i + j * j, j, i));
+        for (i, j) in cells {
+            let x = centre[0] + i as f64 * pitch;
+            let y = centre[1] + j as f64 * pitch;
+            let (gx, gy) = g.world_to_cell(x, y);
+            let in_region = g.index(gx, gy).is_some_and(|k| inside[k]);
+            if in_region && !blocked.disc_hits(x, y, body) {
+                placed.push(Pose2::new(x, y, 0.0));
+                if placed.len() == robots {
+                    return Some(placed);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// The start poses for `robots` robots of radius `r`.
+pub(crate) fn place<R: Rng + ?Sized>(
+    blocked: &Blocked,
+    r: f64,
+    robots: usize,
+    config: &StartConfig,
+    rng: &mut R,
+) -> Result<Vec<Pose2>, WorldError> {
+    match config {
+        StartConfig::Fixed { poses } => {
+            if poses.len() != robots {
+                return Err(WorldError::Placement {
+                    robots,
+                    reason: format!("{} fixed poses given", poses.len()),
+                });
+            }
+            let poses: Vec<Pose2> = poses.iter().map(|p| Pose2::new(p[0], p[1], p[2])).collect();
+            for (i, p) in poses.iter().enumerate() {
+                let overlaps_earlier = poses[..i].iter().any(|q| q.distance(p) < 2.0 * r);
+                if !p.is_finite() || blocked.disc_hits(p.x, p.y, r) || overlaps_earlier {
+                    return Err(WorldError::StartBlocked { robot: i });
+                }
+            }
+            Ok(poses)
+        }
+        StartConfig::Auto { near, gap } => {
+            let gap = gap.unwrap_or(r);
+            if !(gap.is_finite() && gap >= 0.0) {
+                return Err(WorldError::InvalidConfig(format!(
+                    "start.gap must be >= 0 (got {gap})"
+                )));
+            }
+            let body = r + 0.5 * gap;
+            let g = *blocked.geometry();
+            if let Some(p) = near {
+                if !(p[0].is_finite() && p[1].is_finite()) {
+                    return Err(WorldError::InvalidConfig(
+                        "start.near must be finite".into(),
+                    ));
+                }
+                let anchor =
+                    nearest_legal(blocked, body, g.world_to_cell(p[0], p[1])).ok_or_else(|| {
+                        WorldError::Placement {
+                            robots,
+                            reason: "no free spot large enough".into(),
+                        }
+                    })?;
+                return lattice(blocked, r, gap, anchor, robots).ok_or_else(|| {
+                    WorldError::Placement {
+                        robots,
+                        reason: "the region around the entry point is too small".into(),
+                    }
+                });
+            }
+            let legal: Vec<usize> = (0..g.len())
+                .filter(|&i| {
+                    let (x, y) = g.coords(i);
+                    let c = g.cell_center(i64::from(x), i64::from(y));
+                    !blocked.disc_hits(c[0], c[1], body)
+                })
+                .collect();
+            if legal.is_empty() {
+                return Err(WorldError::Placement {
+                    robots,
+                    reason: "no free spot large enough".into(),
+                });
+            }
+            // A random spot may fall in a closet too small for the team; a few seeded retries
+            // keep the choice reproducible while avoiding that.
+            for _ in 0..16 {
+                let k = legal[rng.random_range(0..legal.len())];
+                let (x, y) = g.coords(k);
+                if let Some(p) = lattice(blocked, r, gap, (i64::from(x), i64::from(y)), robots) {
+                    return Ok(p);
+                }
+            }
+            Err(WorldError::Placement {
+                robots,
+                reason: "no region found that fits the team".into(),
+            })
+        }
+    }
+}
