@@ -1,0 +1,191 @@
+//! Tile cell encodings: int8 quantised log-odds, raw or run-length encoded.
+//!
+//! A cell's log-odds `l` travels as `q = round(l / logodds_scale)` clamped to `[-127, 127]`
+//! (−128 decodes but is never produced, so quantisation is symmetric); `q = 0` is unknown. Integers
+//! are what makes merging deterministic: receivers sum layers' `q` (or `q·scale` computed once per
+//! value), never floats accumulated in arrival order.
+
+use crate::v1::CellEncoding;
+use crate::{MessageKind, ProtoError};
+
+/// Longest run of one RLE pair.
+pub const MAX_RUN: usize = 255;
+
+/// Quantises a log-odds value with `scale` log-odds per step; NaN counts as unknown (0).
+pub fn quantize(logodds: f32, scale: f32) -> i8 {
+    let q = (logodds / scale).round();
+    if q.is_nan() {
+        0
+    } else {
+        // `as` saturates; the clamp keeps -128 out so quantisation stays symmetric.
+        (q.clamp(-127.0, 127.0)) as i8
+    }
+}
+
+/// The log-odds a quantum stands for.
+pub fn dequantize(q: i8, scale: f32) -> f32 {
+    f32::from(q) * scale
+}
+
+/// Encodes cells (row-major, row 0 at the bottom) as `encoding` describes.
+/// `CellEncoding::Unspecified` encodes as raw int8; receivers reject the enum value itself.
+pub fn encode_cells(cells: &[i8], encoding: CellEncoding) -> Vec<u8> {
+    match encoding {
+        CellEncoding::I8Rle => encode_rle(cells),
+        CellEncoding::I8 | CellEncoding::Unspecified => cells.iter().map(|&q| q as u8).collect(),
+    }
+}
+
+/// Picks the smaller of the raw and RLE encodings (raw on a tie).
+pub fn encode_cells_compact(cells: &[i8]) -> (CellEncoding, Vec<u8>) {
+    let rle = encode_rle(cells);
+    if rle.len() < cells.len() {
+        (CellEncoding::I8Rle, rle)
+    } else {
+        (CellEncoding::I8, encode_cells(cells, CellEncoding::I8))
+    }
+}
+
+fn encode_rle(cells: &[i8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < cells.len() {
+        let q = cells[i];
+        let run = cells[i..]
+            .iter()
+            .take(MAX_RUN)
+            .take_while(|&&c| c == q)
+            .count();
+        out.push(run as u8);
+        out.push(q as u8);
+        i += run;
+    }
+    out
+}
+
+/// Checks that `bytes` expand to exactly `count` cells under `encoding`, without allocating.
+pub(crate) fn check_cells(
+    bytes: &[u8],
+    encoding: CellEncoding,
+    count: usize,
+) -> Result<(), ProtoError> {
+    let kind = MessageKind::TileDelta;
+    match encoding {
+        CellEncoding::I8 => {
+            if bytes.len() != count {
+                return Err(ProtoError::Inconsistent {
+                    kind,
+                    field: "cells",
+                    detail: "raw int8 cells must be tile_size^2 bytes",
+                });
+            }
+        }
+        CellEncoding::I8Rle => {
+            if bytes.len() % 2 != 0 {
+                return Err(ProtoError::Inconsistent {
+                    kind,
+                    field: "cells",
+                    detail: "RLE cells must be (count, value) byte pairs",
+                });
+            }
+            let mut total = 0usize;
+            for pair in bytes.chunks_exact(2) {
+                if pair[0] == 0 {
+                    return Err(ProtoError::Inconsistent {
+                        kind,
+                        field: "cells",
+                        detail: "RLE run of length 0",
+                    });
+                }
+                total += usize::from(pair[0]);
+            }
+            if total != count {
+                return Err(ProtoError::Inconsistent {
+                    kind,
+                    field: "cells",
+                    detail: "RLE runs must expand to tile_size^2 cells",
+                });
+            }
+        }
+        CellEncoding::Unspecified => {
+            return Err(ProtoError::MissingField {
+                kind,
+                field: "encoding",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Expands `bytes` to `count` cells, checking the layout first.
+pub fn decode_cells(
+    bytes: &[u8],
+    encoding: CellEncoding,
+    count: usize,
+) -> Result<Vec<i8>, ProtoError> {
+    check_cells(bytes, encoding, count)?;
+    Ok(match encoding {
+        CellEncoding::I8Rle => {
+            let mut cells = Vec::with_capacity(count);
+            for pair in bytes.chunks_exact(2) {
+                cells.extend(std::iter::repeat_n(pair[1] as i8, usize::from(pair[0])));
+            }
+            cells
+        }
+        CellEncoding::I8 | CellEncoding::Unspecified => bytes.iter().map(|&b| b as i8).collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn quantization_is_symmetric_and_saturating() {
+        assert_eq!(quantize(0.0, 0.1), 0);
+        assert_eq!(quantize(f32::NAN, 0.1), 0);
+        assert_eq!(quantize(1e9, 0.1), 127);
+        assert_eq!(quantize(-1e9, 0.1), -127);
+        assert_eq!(quantize(0.85, 0.1), 9);
+        assert_eq!(quantize(-0.85, 0.1), -9);
+        assert!((dequantize(9, 0.1) - 0.9).abs() < 1e-6);
+    }
+
+    #[test]
+    fn rle_of_an_unknown_tile_is_tiny() {
+        let cells = vec![0i8; 64 * 64];
+        let (enc, bytes) = encode_cells_compact(&cells);
+        assert_eq!(enc, CellEncoding::I8Rle);
+        assert_eq!(bytes.len(), 2 * (4096usize).div_ceil(MAX_RUN));
+        assert_eq!(decode_cells(&bytes, enc, 4096), Ok(cells));
+    }
+
+    #[test]
+    fn bad_layouts_are_inconsistent() {
+        let r = |b: &[u8], e, n| decode_cells(b, e, n).map_err(|e| e.reason());
+        use crate::RejectReason::{Inconsistent, MissingField};
+        assert_eq!(r(&[1, 2, 3], CellEncoding::I8, 4), Err(Inconsistent));
+        assert_eq!(r(&[4, 0, 1], CellEncoding::I8Rle, 4), Err(Inconsistent));
+        assert_eq!(r(&[0, 0, 4, 0], CellEncoding::I8Rle, 4), Err(Inconsistent));
+        assert_eq!(r(&[3, 0], CellEncoding::I8Rle, 4), Err(Inconsistent));
+        assert_eq!(r(&[3, 0, 2, 1], CellEncoding::I8Rle, 4), Err(Inconsistent));
+        assert_eq!(r(&[0; 4], CellEncoding::Unspecified, 4), Err(MissingField));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn both_encodings_round_trip(
+            cells in prop::collection::vec(prop_oneof![Just(0i8), Just(-40i8), any::<i8>()], 0..2000)
+        ) {
+            for enc in [CellEncoding::I8, CellEncoding::I8Rle] {
+                let bytes = encode_cells(&cells, enc);
+                prop_assert_eq!(decode_cells(&bytes, enc, cells.len()), Ok(cells.clone()));
+            }
+            let (enc, bytes) = encode_cells_compact(&cells);
+            prop_assert!(bytes.len() <= cells.len());
+            prop_assert_eq!(decode_cells(&bytes, enc, cells.len()), Ok(cells));
+        }
+    }
+}

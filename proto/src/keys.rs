@@ -1,0 +1,749 @@
+//! Zenoh key expressions of the contract, as pure string builders and parsers (no zenoh
+//! dependency).
+//!
+//! Everything of one fleet lives under `cairn/<fleet>/`. Whatever a robot publishes lives under
+//! `cairn/<fleet>/robot/<id>/`, so access control can let a robot publish only as itself
+//! (`cairn/<fleet>/robot/<its id>/**`) and only the coordinator on `cairn/<fleet>/coord/**`.
+//!
+//! - Fleet names: 1..=32 characters from `[a-z0-9_-]`, starting with a letter or digit.
+//! - Robot and coordinator ids: decimal `0..=`[`MAX_ID`] without leading zeros (`robot/7`, not
+//!   `robot/007`), so every id has exactly one key.
+//!
+//! [`KEY_SPECS`] lists every key with its publisher, subscribers, rate, payload and QoS; the
+//! README's key table is a rendering of it, and a test keeps the two equal.
+
+use std::fmt;
+
+use thiserror::Error;
+
+use crate::MessageKind;
+use crate::limits::MAX_ID;
+
+/// First chunk of every Cairn key.
+pub const ROOT: &str = "cairn";
+
+/// Longest fleet name, bytes.
+pub const MAX_FLEET_LEN: usize = 32;
+
+/// A key that is not a valid Cairn key.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum KeyError {
+    /// The key does not start with `cairn/`.
+    #[error("key {0:?} is not under cairn/")]
+    NotCairn(String),
+    /// The fleet name breaks the naming rule.
+    #[error(
+        "fleet name {0:?} must be 1..=32 characters of [a-z0-9_-], starting with a letter or digit"
+    )]
+    BadFleet(String),
+    /// The id chunk is not a canonical decimal id within `0..=MAX_ID`.
+    #[error("id {0:?} must be a decimal number 0..=65535 without leading zeros")]
+    BadId(String),
+    /// The key has a shape no Cairn key has.
+    #[error("key {0:?} is not a known Cairn key")]
+    Unknown(String),
+}
+
+/// A validated fleet name.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Fleet(String);
+
+impl Fleet {
+    /// Checks the naming rule.
+    pub fn new(name: &str) -> Result<Fleet, KeyError> {
+        let valid_char =
+            |c: char| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_' || c == '-';
+        let starts_ok = name
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_lowercase() || c.is_ascii_digit());
+        if !starts_ok || name.len() > MAX_FLEET_LEN || !name.chars().all(valid_char) {
+            return Err(KeyError::BadFleet(name.to_owned()));
+        }
+        Ok(Fleet(name.to_owned()))
+    }
+
+    /// The name.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Display for Fleet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// The per-robot topics under `cairn/<fleet>/robot/<id>/`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum RobotTopic {
+    /// `odom`: [`MessageKind::Odometry`].
+    Odom,
+    /// `scan`: [`MessageKind::LaserScan`].
+    Scan,
+    /// `cmd_vel`: [`MessageKind::VelocityCommand`].
+    CmdVel,
+    /// `pose`: [`MessageKind::PoseEstimate`].
+    Pose,
+    /// `status`: [`MessageKind::RobotStatus`].
+    Status,
+    /// `bid`: [`MessageKind::BidReport`].
+    Bid,
+    /// `intent`: [`MessageKind::Intent`].
+    Intent,
+    /// `map/tiles`: the robot's own layer, [`MessageKind::TileDelta`].
+    MapTiles,
+    /// `map/digest`: what the robot holds, [`MessageKind::MapDigest`].
+    MapDigest,
+    /// `map/pull`: the robot's queryable; queries carry a [`MessageKind::TileRequest`], replies
+    /// are [`MessageKind::TileDelta`]s of any layer the robot holds.
+    MapPull,
+}
+
+impl RobotTopic {
+    /// Every topic, in a fixed order.
+    pub const ALL: [RobotTopic; 10] = [
+        RobotTopic::Odom,
+        RobotTopic::Scan,
+        RobotTopic::CmdVel,
+        RobotTopic::Pose,
+        RobotTopic::Status,
+        RobotTopic::Bid,
+        RobotTopic::Intent,
+        RobotTopic::MapTiles,
+        RobotTopic::MapDigest,
+        RobotTopic::MapPull,
+    ];
+
+    /// The key chunks after `robot/<id>/`.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            RobotTopic::Odom => "odom",
+            RobotTopic::Scan => "scan",
+            RobotTopic::CmdVel => "cmd_vel",
+            RobotTopic::Pose => "pose",
+            RobotTopic::Status => "status",
+            RobotTopic::Bid => "bid",
+            RobotTopic::Intent => "intent",
+            RobotTopic::MapTiles => "map/tiles",
+            RobotTopic::MapDigest => "map/digest",
+            RobotTopic::MapPull => "map/pull",
+        }
+    }
+
+    /// The message kinds that travel on this topic.
+    pub fn payloads(self) -> &'static [MessageKind] {
+        match self {
+            RobotTopic::Odom => &[MessageKind::Odometry],
+            RobotTopic::Scan => &[MessageKind::LaserScan],
+            RobotTopic::CmdVel => &[MessageKind::VelocityCommand],
+            RobotTopic::Pose => &[MessageKind::PoseEstimate],
+            RobotTopic::Status => &[MessageKind::RobotStatus],
+            RobotTopic::Bid => &[MessageKind::BidReport],
+            RobotTopic::Intent => &[MessageKind::Intent],
+            RobotTopic::MapTiles => &[MessageKind::TileDelta],
+            RobotTopic::MapDigest => &[MessageKind::MapDigest],
+            RobotTopic::MapPull => &[MessageKind::TileRequest, MessageKind::TileDelta],
+        }
+    }
+
+    /// Whether the message's subject (robot, layer or holder) must equal the key's robot id. Not
+    /// on `map/pull`: requests come from other robots and replies relay other robots' layers.
+    pub fn binds_subject(self) -> bool {
+        self != RobotTopic::MapPull
+    }
+}
+
+/// A parsed Cairn key.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Key {
+    /// `cairn/<fleet>/robot/<id>/<topic>`.
+    Robot {
+        /// Fleet.
+        fleet: Fleet,
+        /// Robot id.
+        robot: u32,
+        /// Topic.
+        topic: RobotTopic,
+    },
+    /// `cairn/<fleet>/coord/assignment`.
+    Assignment {
+        /// Fleet.
+        fleet: Fleet,
+    },
+    /// `cairn/<fleet>/alive/robot/<id>` (liveliness token).
+    RobotAlive {
+        /// Fleet.
+        fleet: Fleet,
+        /// Robot id.
+        robot: u32,
+    },
+    /// `cairn/<fleet>/alive/coord/<id>` (liveliness token).
+    CoordinatorAlive {
+        /// Fleet.
+        fleet: Fleet,
+        /// Coordinator id.
+        coordinator: u32,
+    },
+    /// `cairn/<fleet>/sim/truth`.
+    SimTruth {
+        /// Fleet.
+        fleet: Fleet,
+    },
+}
+
+impl Key {
+    /// The fleet.
+    pub fn fleet(&self) -> &Fleet {
+        match self {
+            Key::Robot { fleet, .. }
+            | Key::Assignment { fleet }
+            | Key::RobotAlive { fleet, .. }
+            | Key::CoordinatorAlive { fleet, .. }
+            | Key::SimTruth { fleet } => fleet,
+        }
+    }
+
+    /// The robot id named by the key, if any.
+    pub fn robot(&self) -> Option<u32> {
+        match self {
+            Key::Robot { robot, .. } | Key::RobotAlive { robot, .. } => Some(*robot),
+            _ => None,
+        }
+    }
+
+    /// The message kinds that travel on the key (none on liveliness keys).
+    pub fn payloads(&self) -> &'static [MessageKind] {
+        match self {
+            Key::Robot { topic, .. } => topic.payloads(),
+            Key::Assignment { .. } => &[MessageKind::Assignment],
+            Key::SimTruth { .. } => &[MessageKind::GroundTruth],
+            Key::RobotAlive { .. } | Key::CoordinatorAlive { .. } => &[],
+        }
+    }
+
+    /// The key expression.
+    pub fn to_key_expr(&self) -> String {
+        match self {
+            Key::Robot {
+                fleet,
+                robot: id,
+                topic,
+            } => robot(fleet, *id, *topic),
+            Key::Assignment { fleet } => assignment(fleet),
+            Key::RobotAlive { fleet, robot } => robot_alive(fleet, *robot),
+            Key::CoordinatorAlive { fleet, coordinator } => coordinator_alive(fleet, *coordinator),
+            Key::SimTruth { fleet } => sim_truth(fleet),
+        }
+    }
+}
+
+impl fmt::Display for Key {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.to_key_expr())
+    }
+}
+
+/// `cairn/<fleet>`: the prefix of everything of one fleet.
+pub fn fleet_prefix(fleet: &Fleet) -> String {
+    format!("{ROOT}/{fleet}")
+}
+
+/// `cairn/<fleet>/**`: everything of one fleet (recorders, viewers).
+pub fn fleet_all(fleet: &Fleet) -> String {
+    format!("{ROOT}/{fleet}/**")
+}
+
+/// `cairn/<fleet>/robot/<id>/<topic>`.
+pub fn robot(fleet: &Fleet, robot: u32, topic: RobotTopic) -> String {
+    format!("{ROOT}/{fleet}/robot/{robot}/{}", topic.suffix())
+}
+
+/// `cairn/<fleet>/robot/*/<topic>`: one topic of every robot (e.g. all bids, all tiles).
+pub fn all_robots(fleet: &Fleet, topic: RobotTopic) -> String {
+    format!("{ROOT}/{fleet}/robot/*/{}", topic.suffix())
+}
+
+/// `cairn/<fleet>/robot/<id>/**`: everything robot `id` publishes (its access-control scope).
+pub fn robot_scope(fleet: &Fleet, robot: u32) -> String {
+    format!("{ROOT}/{fleet}/robot/{robot}/**")
+}
+
+/// `cairn/<fleet>/coord/assignment`.
+pub fn assignment(fleet: &Fleet) -> String {
+    format!("{ROOT}/{fleet}/coord/assignment")
+}
+
+/// `cairn/<fleet>/alive/robot/<id>`: the liveliness token a running agent declares.
+pub fn robot_alive(fleet: &Fleet, robot: u32) -> String {
+    format!("{ROOT}/{fleet}/alive/robot/{robot}")
+}
+
+/// `cairn/<fleet>/alive/robot/*`: the liveliness subscription that sees robots come and go.
+pub fn all_robots_alive(fleet: &Fleet) -> String {
+    format!("{ROOT}/{fleet}/alive/robot/*")
+}
+
+/// `cairn/<fleet>/alive/coord/<id>`: the liveliness token a running coordinator declares.
+pub fn coordinator_alive(fleet: &Fleet, coordinator: u32) -> String {
+    format!("{ROOT}/{fleet}/alive/coord/{coordinator}")
+}
+
+/// `cairn/<fleet>/alive/coord/*`: the liveliness subscription that sees coordinators.
+pub fn all_coordinators_alive(fleet: &Fleet) -> String {
+    format!("{ROOT}/{fleet}/alive/coord/*")
+}
+
+/// `cairn/<fleet>/sim/truth`.
+pub fn sim_truth(fleet: &Fleet) -> String {
+    format!("{ROOT}/{fleet}/sim/truth")
+}
+
+/// Parses a concrete (wildcard-free) key expression.
+pub fn parse(key: &str) -> Result<Key, KeyError> {
+    let unknown = || KeyError::Unknown(key.to_owned());
+    let rest = key
+        .strip_prefix(ROOT)
+        .and_then(|r| r.strip_prefix('/'))
+        .ok_or_else(|| KeyError::NotCairn(key.to_owned()))?;
+    let (fleet, rest) = rest.split_once('/').ok_or_else(unknown)?;
+    let fleet = Fleet::new(fleet)?;
+    let chunks: Vec<&str> = rest.split('/').collect();
+    match chunks.as_slice() {
+        ["coord", "assignment"] => Ok(Key::Assignment { fleet }),
+        ["sim", "truth"] => Ok(Key::SimTruth { fleet }),
+        ["alive", "robot", id] => Ok(Key::RobotAlive {
+            fleet,
+            robot: parse_id(id)?,
+        }),
+        ["alive", "coord", id] => Ok(Key::CoordinatorAlive {
+            fleet,
+            coordinator: parse_id(id)?,
+        }),
+        ["robot", id, topic @ ..] => {
+            let robot = parse_id(id)?;
+            let suffix = topic.join("/");
+            let topic = RobotTopic::ALL
+                .into_iter()
+                .find(|t| t.suffix() == suffix)
+                .ok_or_else(unknown)?;
+            Ok(Key::Robot {
+                fleet,
+                robot,
+                topic,
+            })
+        }
+        _ => Err(unknown()),
+    }
+}
+
+/// The robot id of a per-robot key on `topic` (e.g. to check a sample's key before decoding).
+pub fn robot_of(key: &str, topic: RobotTopic) -> Result<u32, KeyError> {
+    match parse(key)? {
+        Key::Robot {
+            robot, topic: t, ..
+        } if t == topic => Ok(robot),
+        _ => Err(KeyError::Unknown(key.to_owned())),
+    }
+}
+
+/// Parses a canonical decimal id: digits only, no sign, no leading zero, at most [`MAX_ID`].
+pub fn parse_id(s: &str) -> Result<u32, KeyError> {
+    let bad = || KeyError::BadId(s.to_owned());
+    let canonical = !s.is_empty() && s.len() <= 5 && s.bytes().all(|b| b.is_ascii_digit());
+    if !canonical || (s.len() > 1 && s.starts_with('0')) {
+        return Err(bad());
+    }
+    let id: u32 = s.parse().map_err(|_| bad())?;
+    if id > MAX_ID {
+        return Err(bad());
+    }
+    Ok(id)
+}
+
+/// Zenoh reliability, by the name of zenoh's `Reliability` variant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reliability {
+    /// Retransmitted on loss within a link.
+    Reliable,
+    /// Not retransmitted.
+    BestEffort,
+}
+
+/// Zenoh congestion control, by the name of zenoh's `CongestionControl` variant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Congestion {
+    /// Drop the sample when queues are full (the publisher never waits).
+    Drop,
+    /// Wait for queue space.
+    Block,
+}
+
+/// Zenoh priority, by the name of zenoh's `Priority` variant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Priority {
+    /// Highest.
+    RealTime,
+    /// Interactive, high.
+    InteractiveHigh,
+    /// Interactive, low.
+    InteractiveLow,
+    /// Data, high.
+    DataHigh,
+    /// zenoh's default.
+    Data,
+    /// Data, low.
+    DataLow,
+    /// Lowest.
+    Background,
+}
+
+/// The QoS a publisher (or replier) uses on a key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Reliability.
+    pub reliability: Reliability,
+    /// Congestion control.
+    pub congestion: Congestion,
+    /// Priority.
+    pub priority: Priority,
+}
+
+/// Which key builder a [`KeySpec`] describes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeyShape {
+    /// [`robot`] with a topic.
+    Robot(RobotTopic),
+    /// [`assignment`].
+    Assignment,
+    /// [`robot_alive`].
+    RobotAlive,
+    /// [`coordinator_alive`].
+    CoordinatorAlive,
+    /// [`sim_truth`].
+    SimTruth,
+}
+
+impl KeyShape {
+    /// The concrete key of this shape for `fleet` and `id` (the id is ignored by shapes without
+    /// one).
+    pub fn build(self, fleet: &Fleet, id: u32) -> String {
+        match self {
+            KeyShape::Robot(topic) => robot(fleet, id, topic),
+            KeyShape::Assignment => assignment(fleet),
+            KeyShape::RobotAlive => robot_alive(fleet, id),
+            KeyShape::CoordinatorAlive => coordinator_alive(fleet, id),
+            KeyShape::SimTruth => sim_truth(fleet),
+        }
+    }
+}
+
+/// One row of the key table: how a key is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KeySpec {
+    /// The key with `<fleet>` and `<id>` placeholders.
+    pub pattern: &'static str,
+    /// The builder.
+    pub shape: KeyShape,
+    /// Who publishes (or declares the token / queryable).
+    pub publisher: &'static str,
+    /// Who subscribes (or queries).
+    pub subscribers: &'static str,
+    /// Nominal rate.
+    pub rate: &'static str,
+    /// Payload messages; empty for liveliness tokens.
+    pub payloads: &'static [MessageKind],
+    /// QoS of the publisher; `None` for liveliness tokens.
+    pub qos: Option<Qos>,
+}
+
+const fn qos(reliability: Reliability, congestion: Congestion, priority: Priority) -> Option<Qos> {
+    Some(Qos {
+        reliability,
+        congestion,
+        priority,
+    })
+}
+
+use Reliability::{BestEffort, Reliable};
+
+/// Every key of the contract. Rationale for the QoS: sensor and command streams are best-effort
+/// and dropped under congestion, because the next sample supersedes a lost one (the driver's
+/// deadman timeout covers lost commands); map tiles are reliable but may be dropped, because the
+/// digest/pull anti-entropy repairs any loss; only the assignment blocks, because it is rare and a
+/// lost round delays every robot.
+pub const KEY_SPECS: &[KeySpec] = &[
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/odom",
+        shape: KeyShape::Robot(RobotTopic::Odom),
+        publisher: "robot driver or cairn-sim",
+        subscribers: "that robot's cairn-agent",
+        rate: "20-50 Hz",
+        payloads: &[MessageKind::Odometry],
+        qos: qos(BestEffort, Congestion::Drop, Priority::InteractiveHigh),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/scan",
+        shape: KeyShape::Robot(RobotTopic::Scan),
+        publisher: "robot driver or cairn-sim",
+        subscribers: "that robot's cairn-agent",
+        rate: "5-15 Hz",
+        payloads: &[MessageKind::LaserScan],
+        qos: qos(BestEffort, Congestion::Drop, Priority::DataHigh),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/cmd_vel",
+        shape: KeyShape::Robot(RobotTopic::CmdVel),
+        publisher: "that robot's cairn-agent",
+        subscribers: "robot driver or cairn-sim",
+        rate: "10 Hz",
+        payloads: &[MessageKind::VelocityCommand],
+        qos: qos(BestEffort, Congestion::Drop, Priority::RealTime),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/pose",
+        shape: KeyShape::Robot(RobotTopic::Pose),
+        publisher: "that robot's cairn-agent",
+        subscribers: "cairn-coordinator, peers, viewers",
+        rate: "10 Hz",
+        payloads: &[MessageKind::PoseEstimate],
+        qos: qos(BestEffort, Congestion::Drop, Priority::InteractiveLow),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/status",
+        shape: KeyShape::Robot(RobotTopic::Status),
+        publisher: "that robot's cairn-agent",
+        subscribers: "cairn-coordinator, viewers, test harness",
+        rate: "1 Hz",
+        payloads: &[MessageKind::RobotStatus],
+        qos: qos(Reliable, Congestion::Drop, Priority::DataLow),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/bid",
+        shape: KeyShape::Robot(RobotTopic::Bid),
+        publisher: "that robot's cairn-agent",
+        subscribers: "cairn-coordinator",
+        rate: "every bid period (~1 Hz)",
+        payloads: &[MessageKind::BidReport],
+        qos: qos(Reliable, Congestion::Drop, Priority::InteractiveLow),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/intent",
+        shape: KeyShape::Robot(RobotTopic::Intent),
+        publisher: "that robot's cairn-agent (no coordinator heard)",
+        subscribers: "peers' cairn-agent",
+        rate: "on change, and 1 Hz",
+        payloads: &[MessageKind::Intent],
+        qos: qos(Reliable, Congestion::Drop, Priority::InteractiveLow),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/map/tiles",
+        shape: KeyShape::Robot(RobotTopic::MapTiles),
+        publisher: "that robot's cairn-agent (its own layer)",
+        subscribers: "peers' cairn-agent, viewers",
+        rate: "on change, at most 1 Hz per tile",
+        payloads: &[MessageKind::TileDelta],
+        qos: qos(Reliable, Congestion::Drop, Priority::Data),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/map/digest",
+        shape: KeyShape::Robot(RobotTopic::MapDigest),
+        publisher: "that robot's cairn-agent",
+        subscribers: "peers' cairn-agent",
+        rate: "0.2-1 Hz",
+        payloads: &[MessageKind::MapDigest],
+        qos: qos(BestEffort, Congestion::Drop, Priority::DataLow),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/map/pull",
+        shape: KeyShape::Robot(RobotTopic::MapPull),
+        publisher: "that robot's cairn-agent (queryable; replies)",
+        subscribers: "peers' cairn-agent (queries)",
+        rate: "on demand",
+        payloads: &[MessageKind::TileRequest, MessageKind::TileDelta],
+        qos: qos(Reliable, Congestion::Drop, Priority::DataLow),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/coord/assignment",
+        shape: KeyShape::Assignment,
+        publisher: "the active cairn-coordinator",
+        subscribers: "every cairn-agent, viewers",
+        rate: "every round (~1 Hz)",
+        payloads: &[MessageKind::Assignment],
+        qos: qos(Reliable, Congestion::Block, Priority::InteractiveHigh),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/alive/robot/<id>",
+        shape: KeyShape::RobotAlive,
+        publisher: "that robot's cairn-agent (liveliness token)",
+        subscribers: "cairn-coordinator, peers (liveliness)",
+        rate: "while running",
+        payloads: &[],
+        qos: None,
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/alive/coord/<id>",
+        shape: KeyShape::CoordinatorAlive,
+        publisher: "a cairn-coordinator (liveliness token)",
+        subscribers: "every cairn-agent, standby coordinators (liveliness)",
+        rate: "while running",
+        payloads: &[],
+        qos: None,
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/sim/truth",
+        shape: KeyShape::SimTruth,
+        publisher: "cairn-sim",
+        subscribers: "evaluators, viewers, test harness",
+        rate: "10 Hz (sim time)",
+        payloads: &[MessageKind::GroundTruth],
+        qos: qos(BestEffort, Congestion::Drop, Priority::DataLow),
+    },
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fleet() -> Fleet {
+        Fleet::new("alpha-1").expect("valid fleet name")
+    }
+
+    #[test]
+    fn every_spec_pattern_matches_its_builder_and_parses_back() {
+        let f = fleet();
+        for spec in KEY_SPECS {
+            let built = spec.shape.build(&f, 42);
+            let expected = spec
+                .pattern
+                .replace("<fleet>", "alpha-1")
+                .replace("<id>", "42");
+            assert_eq!(built, expected, "{spec:?}");
+            let parsed = parse(&built).expect("built keys parse");
+            assert_eq!(parsed.to_key_expr(), built);
+            assert_eq!(parsed.payloads(), spec.payloads, "{spec:?}");
+            assert_eq!(parsed.fleet(), &f);
+        }
+    }
+
+    #[test]
+    fn every_key_shape_has_exactly_one_spec() {
+        let mut shapes: Vec<KeyShape> = RobotTopic::ALL.into_iter().map(KeyShape::Robot).collect();
+        shapes.extend([
+            KeyShape::Assignment,
+            KeyShape::RobotAlive,
+            KeyShape::CoordinatorAlive,
+            KeyShape::SimTruth,
+        ]);
+        for shape in shapes {
+            let n = KEY_SPECS.iter().filter(|s| s.shape == shape).count();
+            assert_eq!(n, 1, "{shape:?}");
+        }
+        assert_eq!(KEY_SPECS.len(), RobotTopic::ALL.len() + 4);
+    }
+
+    #[test]
+    fn ids_must_be_canonical() {
+        assert_eq!(parse_id("0"), Ok(0));
+        assert_eq!(parse_id("65535"), Ok(65_535));
+        for bad in [
+            "", "007", "-1", "+1", "65536", "99999", "123456", "1a", " 1", "*", "1.0",
+        ] {
+            assert!(matches!(parse_id(bad), Err(KeyError::BadId(_))), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn fleet_names_are_checked() {
+        for good in [
+            "a",
+            "0",
+            "alpha_1",
+            "x-y",
+            "abcdefghijklmnopqrstuvwxyz012345",
+        ] {
+            assert!(Fleet::new(good).is_ok(), "{good:?}");
+        }
+        for bad in [
+            "",
+            "-a",
+            "_a",
+            "A",
+            "a/b",
+            "a*",
+            "a b",
+            "abcdefghijklmnopqrstuvwxyz0123456",
+            "ä",
+        ] {
+            assert!(
+                matches!(Fleet::new(bad), Err(KeyError::BadFleet(_))),
+                "{bad:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn bad_keys_are_rejected_with_the_right_error() {
+        assert!(matches!(
+            parse("zenoh/x/robot/1/odom"),
+            Err(KeyError::NotCairn(_))
+        ));
+        assert!(matches!(parse("cairn"), Err(KeyError::NotCairn(_))));
+        assert!(matches!(
+            parse("cairn/Fleet/robot/1/odom"),
+            Err(KeyError::BadFleet(_))
+        ));
+        assert!(matches!(
+            parse("cairn/f/robot/01/odom"),
+            Err(KeyError::BadId(_))
+        ));
+        assert!(matches!(
+            parse("cairn/f/robot/*/odom"),
+            Err(KeyError::BadId(_))
+        ));
+        assert!(matches!(
+            parse("cairn/f/alive/coord/70000"),
+            Err(KeyError::BadId(_))
+        ));
+        for unknown in [
+            "cairn/f",
+            "cairn/f/robot/1",
+            "cairn/f/robot/1/odometry",
+            "cairn/f/robot/1/odom/extra",
+            "cairn/f/robot/1/map",
+            "cairn/f/coord/assignment/1",
+            "cairn/f/sim",
+            "cairn/f/alive/robot",
+            "cairn/f/",
+        ] {
+            assert!(
+                matches!(parse(unknown), Err(KeyError::Unknown(_))),
+                "{unknown:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn robot_of_extracts_the_id_only_on_the_right_topic() {
+        let f = fleet();
+        let key = robot(&f, 9, RobotTopic::Scan);
+        assert_eq!(robot_of(&key, RobotTopic::Scan), Ok(9));
+        assert!(robot_of(&key, RobotTopic::Odom).is_err());
+        assert!(robot_of(&assignment(&f), RobotTopic::Scan).is_err());
+    }
+
+    #[test]
+    fn wildcards_cover_the_concrete_keys() {
+        let f = fleet();
+        assert_eq!(
+            all_robots(&f, RobotTopic::MapTiles),
+            "cairn/alpha-1/robot/*/map/tiles"
+        );
+        assert_eq!(all_robots_alive(&f), "cairn/alpha-1/alive/robot/*");
+        assert_eq!(all_coordinators_alive(&f), "cairn/alpha-1/alive/coord/*");
+        assert_eq!(robot_scope(&f, 3), "cairn/alpha-1/robot/3/**");
+        assert_eq!(fleet_all(&f), "cairn/alpha-1/**");
+        assert_eq!(fleet_prefix(&f), "cairn/alpha-1");
+    }
+}

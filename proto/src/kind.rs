@@ -1,0 +1,118 @@
+//! The message kinds of the contract: names, content types and payload limits.
+
+use std::fmt;
+
+/// One top-level message type of package `cairn.v1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum MessageKind {
+    /// [`crate::v1::Odometry`]
+    Odometry,
+    /// [`crate::v1::LaserScan`]
+    LaserScan,
+    /// [`crate::v1::VelocityCommand`]
+    VelocityCommand,
+    /// [`crate::v1::PoseEstimate`]
+    PoseEstimate,
+    /// [`crate::v1::RobotStatus`]
+    RobotStatus,
+    /// [`crate::v1::TileDelta`]
+    TileDelta,
+    /// [`crate::v1::MapDigest`]
+    MapDigest,
+    /// [`crate::v1::TileRequest`]
+    TileRequest,
+    /// [`crate::v1::BidReport`]
+    BidReport,
+    /// [`crate::v1::Assignment`]
+    Assignment,
+    /// [`crate::v1::Intent`]
+    Intent,
+    /// [`crate::v1::GroundTruth`]
+    GroundTruth,
+}
+
+const KIB: usize = 1024;
+const MIB: usize = 1024 * 1024;
+
+impl MessageKind {
+    /// Every kind, in a fixed order.
+    pub const ALL: [MessageKind; 12] = [
+        MessageKind::Odometry,
+        MessageKind::LaserScan,
+        MessageKind::VelocityCommand,
+        MessageKind::PoseEstimate,
+        MessageKind::RobotStatus,
+        MessageKind::TileDelta,
+        MessageKind::MapDigest,
+        MessageKind::TileRequest,
+        MessageKind::BidReport,
+        MessageKind::Assignment,
+        MessageKind::Intent,
+        MessageKind::GroundTruth,
+    ];
+
+    /// The message name in the `.proto` files.
+    pub fn name(self) -> &'static str {
+        match self {
+            MessageKind::Odometry => "Odometry",
+            MessageKind::LaserScan => "LaserScan",
+            MessageKind::VelocityCommand => "VelocityCommand",
+            MessageKind::PoseEstimate => "PoseEstimate",
+            MessageKind::RobotStatus => "RobotStatus",
+            MessageKind::TileDelta => "TileDelta",
+            MessageKind::MapDigest => "MapDigest",
+            MessageKind::TileRequest => "TileRequest",
+            MessageKind::BidReport => "BidReport",
+            MessageKind::Assignment => "Assignment",
+            MessageKind::Intent => "Intent",
+            MessageKind::GroundTruth => "GroundTruth",
+        }
+    }
+
+    /// Fully qualified protobuf name, e.g. `cairn.v1.Odometry` (the zenoh encoding's schema).
+    pub fn full_name(self) -> String {
+        format!("cairn.v1.{}", self.name())
+    }
+
+    /// The content type a publisher sets as the zenoh encoding:
+    /// `application/protobuf;cairn.v1.<Name>`.
+    pub fn content_type(self) -> String {
+        format!("application/protobuf;cairn.v1.{}", self.name())
+    }
+
+    /// The kind whose [`content_type`](Self::content_type) or [`full_name`](Self::full_name) is
+    /// `s`.
+    pub fn from_content_type(s: &str) -> Option<MessageKind> {
+        let name = s
+            .strip_prefix("application/protobuf;")
+            .unwrap_or(s)
+            .strip_prefix("cairn.v1.")?;
+        MessageKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// Largest accepted payload, bytes. Each limit admits the largest valid message of its kind
+    /// (every repeated field at its element limit, every varint at its widest; a test checks this)
+    /// and rejects anything bigger before parsing.
+    pub fn max_payload(self) -> usize {
+        match self {
+            MessageKind::Odometry => 512,
+            MessageKind::LaserScan => 48 * KIB,
+            MessageKind::VelocityCommand => 256,
+            MessageKind::PoseEstimate => 512,
+            MessageKind::RobotStatus => 8 * KIB,
+            MessageKind::TileDelta => 160 * KIB,
+            MessageKind::MapDigest => 8 * MIB,
+            MessageKind::TileRequest => 2 * MIB,
+            MessageKind::BidReport => 12 * MIB,
+            MessageKind::Assignment => 8 * MIB,
+            MessageKind::Intent => 512,
+            MessageKind::GroundTruth => 6 * MIB,
+        }
+    }
+}
+
+impl fmt::Display for MessageKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
