@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let odom = Odometry {
         header: Some(Header::new(SenderKind::Robot, 7, 42, 12.5)),
         robot: 7,
-        pose: Some(Pose2d {
+        pose: Some(Pose2D {
             x: 1.25,
             y: -3.5,
             yaw: 0.75,

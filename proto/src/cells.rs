@@ -81,7 +81,7 @@ pub(crate) fn check_cells(
             }
         }
         CellEncoding::I8Rle => {
-            if bytes.len() % 2 != 0 {
+            if !bytes.len().is_multiple_of(2) {
                 return Err(ProtoError::Inconsistent {
                     kind,
                     field: "cells",

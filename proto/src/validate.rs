@@ -106,13 +106,13 @@ impl V {
         self.within(field, x, -MAX_COORD, MAX_COORD)
     }
 
-    fn point(self, field: &'static str, p: &Option<Point2d>) -> R {
+    fn point(self, field: &'static str, p: &Option<Point2D>) -> R {
         let p = self.required(field, p)?;
         self.coord(field, p.x)?;
         self.coord(field, p.y)
     }
 
-    fn pose(self, field: &'static str, p: &Option<Pose2d>) -> R {
+    fn pose(self, field: &'static str, p: &Option<Pose2D>) -> R {
         let p = self.required(field, p)?;
         self.coord(field, p.x)?;
         self.coord(field, p.y)?;

@@ -17,15 +17,15 @@ fn header() -> Option<Header> {
     )
 }
 
-fn point() -> Option<Point2d> {
-    Some(Point2d {
+fn point() -> Option<Point2D> {
+    Some(Point2D {
         x: -MAX_COORD,
         y: MAX_COORD,
     })
 }
 
-fn pose() -> Option<Pose2d> {
-    Some(Pose2d {
+fn pose() -> Option<Pose2D> {
+    Some(Pose2D {
         x: -MAX_COORD,
         y: MAX_COORD,
         yaw: -3.0,

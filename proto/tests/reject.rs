@@ -31,7 +31,7 @@ fn odom() -> Odometry {
     Odometry {
         header: Some(Header::new(SenderKind::Robot, 3, 1, 10.0)),
         robot: 3,
-        pose: Some(Pose2d {
+        pose: Some(Pose2D {
             x: 1.0,
             y: 2.0,
             yaw: 0.5,
@@ -51,7 +51,7 @@ fn scan() -> LaserScan {
         range_min: 0.1,
         range_max: 12.0,
         ranges: vec![1.0, 12.0, f32::INFINITY, f32::NAN, f32::NEG_INFINITY, 0.1],
-        sensor_offset: Some(Pose2d {
+        sensor_offset: Some(Pose2D {
             x: 0.1,
             y: 0.0,
             yaw: 0.0,
@@ -138,6 +138,7 @@ fn oversized_payloads_are_rejected_before_parsing() {
     let mut s = scan();
     s.header.as_mut().unwrap().stamp = 1.0;
     s.ranges = vec![1.0; 10_000];
+    s.angle_increment = 0.0006;
     assert!(encode_checked(&s).unwrap().len() <= MessageKind::LaserScan.max_payload());
 }
 
@@ -369,8 +370,8 @@ fn arrays_over_their_limit_are_too_many() {
     let mut b = sample(support::bid_report());
     let t = BidTarget {
         id: 0,
-        centroid: Some(Point2d { x: 0.0, y: 0.0 }),
-        viewpoint: Some(Point2d { x: 0.0, y: 0.0 }),
+        centroid: Some(Point2D { x: 0.0, y: 0.0 }),
+        viewpoint: Some(Point2D { x: 0.0, y: 0.0 }),
         size: 1,
         information_gain: 0.0,
         path_cost: 0.0,

@@ -35,12 +35,12 @@ pub fn coord() -> impl Strategy<Value = f64> {
     ]
 }
 
-pub fn point() -> impl Strategy<Value = Point2d> {
-    (coord(), coord()).prop_map(|(x, y)| Point2d { x, y })
+pub fn point() -> impl Strategy<Value = Point2D> {
+    (coord(), coord()).prop_map(|(x, y)| Point2D { x, y })
 }
 
-pub fn pose() -> impl Strategy<Value = Pose2d> {
-    (coord(), coord(), prop_oneof![-PI..=PI, Just(PI), Just(-PI)]).prop_map(|(x, y, yaw)| Pose2d {
+pub fn pose() -> impl Strategy<Value = Pose2D> {
+    (coord(), coord(), prop_oneof![-PI..=PI, Just(PI), Just(-PI)]).prop_map(|(x, y, yaw)| Pose2D {
         x,
         y,
         yaw,
