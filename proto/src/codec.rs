@@ -140,3 +140,112 @@ pub(crate) fn check_version(got: u32) -> Result<(), ProtoError> {
         })
     }
 }
+
+/// Any message of the contract, for processes that handle several kinds on one path (recorders,
+/// viewers, fault injectors).
+#[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)]
+pub enum AnyMessage {
+    /// An odometry message.
+    Odometry(crate::v1::Odometry),
+    /// A laser scan.
+    LaserScan(crate::v1::LaserScan),
+    /// A velocity command.
+    VelocityCommand(crate::v1::VelocityCommand),
+    /// A pose estimate.
+    PoseEstimate(crate::v1::PoseEstimate),
+    /// A robot status.
+    RobotStatus(crate::v1::RobotStatus),
+    /// A map tile.
+    TileDelta(crate::v1::TileDelta),
+    /// A map digest.
+    MapDigest(crate::v1::MapDigest),
+    /// A tile request.
+    TileRequest(crate::v1::TileRequest),
+    /// A bid report.
+    BidReport(crate::v1::BidReport),
+    /// An assignment.
+    Assignment(crate::v1::Assignment),
+    /// An intent.
+    Intent(crate::v1::Intent),
+    /// Simulator ground truth.
+    GroundTruth(crate::v1::GroundTruth),
+}
+
+impl AnyMessage {
+    /// The message's kind.
+    pub fn kind(&self) -> MessageKind {
+        match self {
+            AnyMessage::Odometry(_) => MessageKind::Odometry,
+            AnyMessage::LaserScan(_) => MessageKind::LaserScan,
+            AnyMessage::VelocityCommand(_) => MessageKind::VelocityCommand,
+            AnyMessage::PoseEstimate(_) => MessageKind::PoseEstimate,
+            AnyMessage::RobotStatus(_) => MessageKind::RobotStatus,
+            AnyMessage::TileDelta(_) => MessageKind::TileDelta,
+            AnyMessage::MapDigest(_) => MessageKind::MapDigest,
+            AnyMessage::TileRequest(_) => MessageKind::TileRequest,
+            AnyMessage::BidReport(_) => MessageKind::BidReport,
+            AnyMessage::Assignment(_) => MessageKind::Assignment,
+            AnyMessage::Intent(_) => MessageKind::Intent,
+            AnyMessage::GroundTruth(_) => MessageKind::GroundTruth,
+        }
+    }
+
+    /// The protobuf encoding.
+    pub fn encode(&self) -> Vec<u8> {
+        match self {
+            AnyMessage::Odometry(m) => encode(m),
+            AnyMessage::LaserScan(m) => encode(m),
+            AnyMessage::VelocityCommand(m) => encode(m),
+            AnyMessage::PoseEstimate(m) => encode(m),
+            AnyMessage::RobotStatus(m) => encode(m),
+            AnyMessage::TileDelta(m) => encode(m),
+            AnyMessage::MapDigest(m) => encode(m),
+            AnyMessage::TileRequest(m) => encode(m),
+            AnyMessage::BidReport(m) => encode(m),
+            AnyMessage::Assignment(m) => encode(m),
+            AnyMessage::Intent(m) => encode(m),
+            AnyMessage::GroundTruth(m) => encode(m),
+        }
+    }
+}
+
+/// [`decode`] for a kind known only at run time (e.g. from the zenoh encoding's schema via
+/// [`MessageKind::from_content_type`]).
+pub fn decode_any(kind: MessageKind, bytes: &[u8]) -> Result<AnyMessage, ProtoError> {
+    use crate::v1;
+    Ok(match kind {
+        MessageKind::Odometry => AnyMessage::Odometry(decode::<v1::Odometry>(bytes)?.into_inner()),
+        MessageKind::LaserScan => {
+            AnyMessage::LaserScan(decode::<v1::LaserScan>(bytes)?.into_inner())
+        }
+        MessageKind::VelocityCommand => {
+            AnyMessage::VelocityCommand(decode::<v1::VelocityCommand>(bytes)?.into_inner())
+        }
+        MessageKind::PoseEstimate => {
+            AnyMessage::PoseEstimate(decode::<v1::PoseEstimate>(bytes)?.into_inner())
+        }
+        MessageKind::RobotStatus => {
+            AnyMessage::RobotStatus(decode::<v1::RobotStatus>(bytes)?.into_inner())
+        }
+        MessageKind::TileDelta => {
+            AnyMessage::TileDelta(decode::<v1::TileDelta>(bytes)?.into_inner())
+        }
+        MessageKind::MapDigest => {
+            AnyMessage::MapDigest(decode::<v1::MapDigest>(bytes)?.into_inner())
+        }
+        MessageKind::TileRequest => {
+            AnyMessage::TileRequest(decode::<v1::TileRequest>(bytes)?.into_inner())
+        }
+        MessageKind::BidReport => {
+            AnyMessage::BidReport(decode::<v1::BidReport>(bytes)?.into_inner())
+        }
+        MessageKind::Assignment => {
+            AnyMessage::Assignment(decode::<v1::Assignment>(bytes)?.into_inner())
+        }
+        MessageKind::Intent => AnyMessage::Intent(decode::<v1::Intent>(bytes)?.into_inner()),
+        MessageKind::GroundTruth => {
+            AnyMessage::GroundTruth(decode::<v1::GroundTruth>(bytes)?.into_inner())
+        }
+    })
+}

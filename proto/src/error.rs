@@ -214,3 +214,87 @@ impl ProtoError {
         }
     }
 }
+
+/// Counts rejected inputs per reason, for logs and `RobotStatus.rejected`. Iterates in
+/// [`RejectReason`] order, so reports are deterministic.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RejectCounter {
+    counts: std::collections::BTreeMap<RejectReason, u64>,
+}
+
+impl RejectCounter {
+    /// No rejections yet.
+    pub fn new() -> RejectCounter {
+        RejectCounter::default()
+    }
+
+    /// Counts one rejection.
+    pub fn record(&mut self, reason: RejectReason) {
+        let n = self.counts.entry(reason).or_insert(0);
+        *n = n.saturating_add(1);
+    }
+
+    /// Counts one rejected input by its error's reason.
+    pub fn record_error(&mut self, error: &ProtoError) {
+        self.record(error.reason());
+    }
+
+    /// Rejections counted for `reason`.
+    pub fn get(&self, reason: RejectReason) -> u64 {
+        self.counts.get(&reason).copied().unwrap_or(0)
+    }
+
+    /// All rejections.
+    pub fn total(&self) -> u64 {
+        self.counts.values().fold(0u64, |a, &b| a.saturating_add(b))
+    }
+
+    /// Non-zero counts in reason order.
+    pub fn iter(&self) -> impl Iterator<Item = (RejectReason, u64)> + '_ {
+        self.counts.iter().map(|(&r, &n)| (r, n))
+    }
+
+    /// The counts as `RobotStatus.rejected` entries.
+    pub fn to_wire(&self) -> Vec<crate::v1::RejectCount> {
+        self.iter()
+            .map(|(r, count)| crate::v1::RejectCount {
+                reason: r.as_str().to_owned(),
+                count,
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counter_counts_per_reason_in_order() {
+        let mut c = RejectCounter::new();
+        c.record(RejectReason::Spoofed);
+        c.record(RejectReason::Oversized);
+        c.record_error(&ProtoError::BadVersion {
+            got: 2,
+            min: 1,
+            max: 1,
+        });
+        c.record(RejectReason::Spoofed);
+        assert_eq!(c.get(RejectReason::Spoofed), 2);
+        assert_eq!(c.get(RejectReason::Malformed), 0);
+        assert_eq!(c.total(), 4);
+        let wire: Vec<(String, u64)> = c
+            .to_wire()
+            .into_iter()
+            .map(|r| (r.reason, r.count))
+            .collect();
+        assert_eq!(
+            wire,
+            [
+                ("oversized".to_owned(), 1),
+                ("bad_version".to_owned(), 1),
+                ("spoofed".to_owned(), 2)
+            ]
+        );
+    }
+}

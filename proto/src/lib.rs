@@ -43,8 +43,11 @@ pub mod v1 {
     include!(concat!(env!("OUT_DIR"), "/cairn.v1.rs"));
 }
 
-pub use codec::{Validated, WireMessage, decode, decode_at, encode, encode_checked, probe};
-pub use error::{ProtoError, RejectReason};
+pub use codec::{
+    AnyMessage, Validated, WireMessage, decode, decode_any, decode_at, encode, encode_checked,
+    probe,
+};
+pub use error::{ProtoError, RejectCounter, RejectReason};
 pub use kind::MessageKind;
 pub use validate::{Beam, classify_range};
 
