@@ -151,6 +151,8 @@ pub struct Network<T> {
     seq: u64,
     last_time: f64,
     size: SizeFn<T>,
+    /// Whether any link has a bandwidth cap, so message sizes are computed only when needed.
+    sized: bool,
 }
 
 impl<T> fmt::Debug for Network<T> {
@@ -186,6 +188,7 @@ impl<T: Clone> Network<T> {
                 });
             }
         }
+        let sized = links.iter().any(|l| l.config.bandwidth.is_some());
         Ok(Self {
             robots,
             config,
@@ -194,6 +197,7 @@ impl<T: Clone> Network<T> {
             seq: 0,
             last_time: f64::NEG_INFINITY,
             size: Box::new(size),
+            sized,
         })
     }
 
@@ -209,6 +213,7 @@ impl<T: Clone> Network<T> {
                 endpoint_at(self.robots, i % n),
             );
         }
+        self.sized = self.links.iter().any(|l| l.config.bandwidth.is_some());
         self.config = config;
         Ok(())
     }
@@ -263,11 +268,7 @@ impl<T: Clone> Network<T> {
             Destination::Broadcast => (0..self.endpoint_count()).filter(|&t| t != f).collect(),
         };
         self.advance_clock(now)?;
-        let size = if self.links.iter().any(|l| l.config.bandwidth.is_some()) {
-            (self.size)(&msg)
-        } else {
-            0
-        };
+        let size = if self.sized { (self.size)(&msg) } else { 0 };
         let n = self.endpoint_count();
         for t in targets {
             self.send_on(

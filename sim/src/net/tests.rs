@@ -390,3 +390,22 @@ fn config_parses_from_toml() {
     assert!(toml::from_str::<NetConfig>("[default]\nlos = 0.1").is_err());
     assert!(toml::from_str::<NetConfig>("[[links]]\nfrom = \"robotx\"").is_err());
 }
+
+#[test]
+fn set_config_changes_links_and_keeps_counters() {
+    let mut n = net(NetConfig::default(), 12);
+    ok(n.send(0.0, R0, C, 1));
+    ok(n.set_config(with_default(LinkConfig {
+        loss: 1.0,
+        ..LinkConfig::default()
+    })));
+    ok(n.send(0.0, R0, C, 2));
+    assert_eq!(
+        ok(n.deliver(0.0)).iter().map(|m| m.msg).collect::<Vec<_>>(),
+        vec![1]
+    );
+    let c = ok(n.counters(R0, C));
+    assert_eq!((c.sent, c.delivered, c.dropped_loss), (2, 1, 1));
+    assert_eq!(n.totals().sent, 2);
+    assert_eq!(n.in_flight(), 0);
+}

@@ -185,11 +185,14 @@ pub(crate) fn cast(
     let end = geometry.world_to_grid(sx + dx * limit, sy + dy * limit);
     let mut wall: Option<f64> = None;
     traverse_cells(start, end, |x, y| {
-        let index = geometry.index(x, y);
-        if let Some(i) = index {
-            observe(i);
-        }
-        if blocked.at(x, y) {
+        let stops = match geometry.index(x, y) {
+            Some(i) => {
+                observe(i);
+                blocked.cell(i)
+            }
+            None => true,
+        };
+        if stops {
             // Slab entry: the later of the parameters at which the beam enters the cell's x and
             // y bands (grid units, scaled to metres by the resolution).
             let tx = if dx > 0.0 {

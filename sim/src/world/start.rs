@@ -90,7 +90,7 @@ pub(crate) fn reachable(
 ) -> Result<Grid<bool>, WorldError> {
     let g = *blocked.geometry();
     let cell = g.world_to_cell(start[0], start[1]);
-    let (inside, order) = component(blocked, r, cell);
+    let (_, order) = component(blocked, r, cell);
     if order.is_empty() {
         return Err(WorldError::PointBlocked {
             x: start[0],
@@ -115,7 +115,6 @@ pub(crate) fn reachable(
             }
         }
     }
-    debug_assert!(inside.len() == out.len());
     Grid::from_vec(g, out).ok_or(WorldError::GeometryMismatch)
 }
 

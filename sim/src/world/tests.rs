@@ -2,7 +2,7 @@
 
 use super::*;
 use rand::SeedableRng;
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// A `w × h`-cell room of `res`-metre cells with a one-cell wall ring, origin at (0, 0).
 fn room(w: u32, h: u32, res: f64) -> Grid<Cell> {
@@ -621,7 +621,6 @@ fn bad_input_is_an_error_not_a_panic() {
         World::new(room(40, 40, 0.05), bad),
         Err(WorldError::InvalidConfig(_))
     ));
-    let _ = TAU;
 }
 
 #[test]
@@ -654,4 +653,51 @@ fn config_parses_from_toml_and_rejects_unknown_keys() {
     );
     assert!(toml::from_str::<WorldConfig>("robts = 3").is_err());
     assert!(toml::from_str::<WorldConfig>("[laser]\nbeam = 3").is_err());
+}
+
+#[test]
+fn trajectory_is_sampled_at_the_interval() {
+    let mut w = world(room(200, 200, 0.05), 1, fixed(&[[2.0, 2.0, 0.0]]), snappy());
+    for _ in 0..20 {
+        ok(w.step(0.1, &[VelocityCommand::new(0.5, 0.0)]));
+    }
+    let t = ok(w.trajectory(0));
+    let times: Vec<f64> = t.iter().map(|s| s.time).collect();
+    assert_eq!(times.len(), 5, "{times:?}");
+    for (k, s) in t.iter().enumerate() {
+        assert!((s.time - 0.5 * k as f64).abs() < 1e-9);
+        assert!((s.pose.x - (2.0 + 0.25 * k as f64)).abs() < 1e-9);
+    }
+}
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+        /// Whatever the commands, bodies never overlap walls or each other.
+        #[test]
+        fn bodies_stay_legal(cmds in proptest::collection::vec((-60.0f64..60.0, -60.0f64..60.0), 3 * 30)) {
+            let mut map = room(60, 60, 0.05);
+            for y in 10..50 {
+                set(&mut map, 30, y, Cell::Occupied);
+            }
+            let starts = [[0.6, 0.6, 0.0], [2.4, 0.6, 1.0], [0.6, 2.4, -2.0]];
+            let mut w = world(map, 3, fixed(&starts), snappy());
+            let blocked = w.blocked.clone();
+            for chunk in cmds.chunks(3) {
+                let c: Vec<VelocityCommand> = chunk.iter().map(|(v, om)| VelocityCommand::new(*v, *om)).collect();
+                ok(w.step(0.1, &c));
+                for i in 0..3 {
+                    let p = ok(w.true_pose(i));
+                    prop_assert!(!blocked.disc_hits(p.x, p.y, 0.2), "robot {} in a wall at {:?}", i, p);
+                    for j in i + 1..3 {
+                        prop_assert!(p.distance(&ok(w.true_pose(j))) >= 0.4 - 1e-9);
+                    }
+                }
+            }
+        }
+    }
 }

@@ -117,6 +117,12 @@ impl Blocked {
         }
     }
 
+    /// Whether the in-grid cell with row-major index `i` blocks.
+    #[inline]
+    pub(crate) fn cell(&self, i: usize) -> bool {
+        self.cells[i]
+    }
+
     /// Whether a disc of radius `r` (metres) centred at world `(cx, cy)` overlaps the interior of
     /// any blocking cell. Touching a cell's edge is not an overlap, so a body stopped at contact
     /// is in a legal position.
