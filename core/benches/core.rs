@@ -6,10 +6,51 @@ use std::hint::black_box;
 use cairn_core::RobotId;
 use cairn_core::occupancy::{OccupancyMap, Scan, TileDelta};
 use cairn_core::raycast::traverse;
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 
+/// CPU time of the benchmark thread (Linux `/proc/thread-self/schedstat`, nanoseconds).
+///
+/// The machines these benches run on are often shared with parallel builds; wall time then
+/// counts the time other processes hold the core, CPU time does not. Where the file is
+/// missing (not Linux) this reads 0 and the figures are meaningless: use wall time there.
+struct CpuTime;
+
+/// Wall time's formatter, reused: both measure nanoseconds.
+static WALL: WallTime = WallTime;
+
+fn thread_cpu_ns() -> u64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(0)
+}
+
+impl Measurement for CpuTime {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, i: u64) -> u64 {
+        thread_cpu_ns().saturating_sub(i)
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        WALL.formatter()
+    }
+}
+
 /// Ray traversal throughput in cells: 720 rays of 240 cells (12 m at 5 cm) around a point.
-fn bench_raycast(c: &mut Criterion) {
+fn bench_raycast<M: Measurement>(c: &mut Criterion<M>) {
     let rays: Vec<([f64; 2], [f64; 2])> = (0..720)
         .map(|i| {
             let a = i as f64 * std::f64::consts::TAU / 720.0 + 0.001;
@@ -64,7 +105,7 @@ fn room_scan() -> Scan {
 
 /// 720 beams, 12 m, 0.05 m cells, into a map that already holds the area (the steady state of
 /// an exploring robot), and into an empty map.
-fn bench_insert_scan(c: &mut Criterion) {
+fn bench_insert_scan<M: Measurement>(c: &mut Criterion<M>) {
     let full = Scan {
         ranges: vec![f32::INFINITY; 720],
         ..room_scan()
@@ -100,7 +141,7 @@ fn bench_insert_scan(c: &mut Criterion) {
 }
 
 /// Applying 64 tile deltas (a robot's 12 m neighbourhood) from one peer into a fresh map.
-fn bench_merge(c: &mut Criterion) {
+fn bench_merge<M: Measurement>(c: &mut Criterion<M>) {
     let mut src = OccupancyMap::new(0.05, [0.0, 0.0]).unwrap();
     for i in 0..16 {
         let pose = [(i % 4) as f64 * 4.0, (i / 4) as f64 * 4.0, 0.0];

@@ -145,20 +145,24 @@ fn walk<T: Wide>(p: &Walk, mut visit: impl FnMut(i64, i64) -> bool) -> bool {
     let dec_x = T::from(ONE) * T::from(p.dy);
     let inc_y = T::from(ONE) * T::from(p.dx);
     let threshold = T::from(p.threshold);
-    if !visit(x, y) {
-        return false;
-    }
-    for _ in 0..p.n {
-        if err > threshold {
-            x += p.step[0];
-            err -= dec_x;
-        } else {
-            y += p.step[1];
-            err += inc_y;
-        }
+    let zero = T::from(0);
+    // One call site for `visit`, so that it is inlined into the loop.
+    let mut k = 0;
+    loop {
         if !visit(x, y) {
             return false;
         }
+        if k == p.n {
+            break;
+        }
+        k += 1;
+        // Selects, not branches: the x/y choice follows the slope and mispredicts often,
+        // while conditional moves cost the same every step.
+        let go_x = err > threshold;
+        x += if go_x { p.step[0] } else { 0 };
+        y += if go_x { 0 } else { p.step[1] };
+        err -= if go_x { dec_x } else { zero };
+        err += if go_x { zero } else { inc_y };
     }
     true
 }

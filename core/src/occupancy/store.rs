@@ -6,7 +6,7 @@ use std::fmt;
 use super::model::{MAX_RANGE_CELLS, Quantized};
 use super::{
     CellRect, LOGODDS_SCALE, OccupancyError, RobotId, Scan, SensorModel, TILE_CELLS, TILE_SHIFT,
-    TileKey,
+    TILE_SIZE, TileKey,
 };
 use crate::GridGeometry;
 use crate::raycast::traverse;
@@ -335,21 +335,34 @@ impl OccupancyMap {
         let fused = &mut self.fused;
         let q = self.q;
         sc.begin(lo, hi);
-        // Pass 1: hits, so that pass 2 cannot clear a cell some beam of this scan hit.
-        for i in 0..sc.beams.len() {
-            let b = sc.beams[i];
-            if b.hit {
-                sc.update(layer, fused, b.cell, HIT, q.occ, &q);
+        // The hot path stays in locals: the done-bit check is all most visits need (cells near
+        // the robot are crossed by many beams), and only a first visit goes to `apply`.
+        let mut done = std::mem::take(&mut sc.done);
+        let beams = std::mem::take(&mut sc.beams);
+        let (x0, y0, ntx, start) = (sc.x0, sc.y0, sc.ntx, sc.start);
+        let mut visit = |cx: i64, cy: i64, inc: i16| {
+            let lx = (cx - x0) as usize;
+            let ly = (cy - y0) as usize;
+            let word = &mut done[ly * ntx + (lx >> TILE_SHIFT)];
+            let bit = 1u64 << (lx & 63);
+            if *word & bit == 0 {
+                *word |= bit;
+                sc.apply(layer, fused, lx, ly, inc, &q);
             }
+        };
+        // Pass 1: hits, so that pass 2 cannot clear a cell some beam of this scan hit.
+        for b in beams.iter().filter(|b| b.hit) {
+            visit(b.cell.0, b.cell.1, q.occ);
         }
-        // Pass 2: free space along every beam; the hit cell is already marked, so skipped.
-        for i in 0..sc.beams.len() {
-            let end = sc.beams[i].end;
-            traverse(sc.start, end, |cx, cy| {
-                sc.update(layer, fused, (cx, cy), FREE, q.free, &q);
+        // Pass 2: free space along every beam; the hit cells are already done, so skipped.
+        for b in &beams {
+            traverse(start, b.end, |cx, cy| {
+                visit(cx, cy, q.free);
                 true
             });
         }
+        sc.done = done;
+        sc.beams = beams;
         let (tiles, created) = sc.finish(layer, fused);
         self.layer_tiles += created;
         Ok(ScanUpdate {
@@ -375,9 +388,6 @@ impl OccupancyMap {
     }
 }
 
-/// Marks in the per-scan scratch.
-const FREE: u8 = 1;
-const HIT: u8 = 2;
 /// "No active tile" in [`Scratch::slot`].
 const NONE: u32 = u32::MAX;
 
@@ -395,7 +405,6 @@ struct Active {
     key: TileKey,
     layer: LayerTile,
     fused: FusedTile,
-    marks: Box<[u8; TILE_CELLS]>,
     changed: bool,
     new_layer_tile: bool,
     new_fused_tile: bool,
@@ -417,8 +426,10 @@ struct Scratch {
     /// Window tile → index into `active`, or `NONE`.
     slot: Vec<u32>,
     active: Vec<Active>,
-    /// Zeroed mark arrays for reuse.
-    pool: Vec<Box<[u8; TILE_CELLS]>>,
+    /// One bit per window cell: already updated by this scan. A tile row of 64 cells is one
+    /// word, so the window row `ly` starts at word `ly * ntx`. Checking it first keeps the
+    /// common case (a cell near the robot that an earlier beam already updated) to one load.
+    done: Vec<u64>,
 }
 
 impl Clone for Scratch {
@@ -489,22 +500,22 @@ impl Scratch {
         let nty = (hi.y - lo.y + 1) as usize;
         self.slot.clear();
         self.slot.resize(self.ntx * nty, NONE);
+        self.done.clear();
+        self.done.resize(self.ntx * nty * TILE_SIZE as usize, 0);
         self.active.clear();
     }
 
-    /// Applies `inc` to cell `cell` unless this scan already marked it.
-    #[inline(always)]
-    fn update(
+    /// Applies `inc` to window cell `(lx, ly)` (the caller checked it is not done yet).
+    #[inline(never)]
+    fn apply(
         &mut self,
         layer: &mut Layer,
         fused: &mut BTreeMap<TileKey, FusedTile>,
-        cell: (i64, i64),
-        mark: u8,
+        lx: usize,
+        ly: usize,
         inc: i16,
         q: &Quantized,
     ) {
-        let lx = (cell.0 - self.x0) as usize;
-        let ly = (cell.1 - self.y0) as usize;
         let s = (ly >> TILE_SHIFT) * self.ntx + (lx >> TILE_SHIFT);
         let c = ((ly & 63) << TILE_SHIFT) | (lx & 63);
         let mut a = self.slot[s];
@@ -512,10 +523,6 @@ impl Scratch {
             a = self.activate(s, layer, fused);
         }
         let t = &mut self.active[a as usize];
-        if t.marks[c] != 0 {
-            return;
-        }
-        t.marks[c] = mark;
         let old = t.layer.cells[c];
         let new = (i32::from(old) + i32::from(inc)).clamp(i32::from(q.min), i32::from(q.max));
         if new != i32::from(old) {
@@ -551,13 +558,11 @@ impl Scratch {
             Some(t) => (t, false),
             None => (FusedTile::new(), true),
         };
-        let marks = self.pool.pop().unwrap_or_else(zeroed);
         let a = self.active.len() as u32;
         self.active.push(Active {
             key,
             layer: layer_tile,
             fused: fused_tile,
-            marks,
             changed: false,
             new_layer_tile,
             new_fused_tile,
@@ -580,8 +585,6 @@ impl Scratch {
         let mut changed = Vec::new();
         let mut created = 0;
         for mut a in self.active.drain(..) {
-            a.marks.fill(0);
-            self.pool.push(a.marks);
             if a.changed {
                 a.layer.version = layer.clock;
                 changed.push(a.key);
