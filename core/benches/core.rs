@@ -155,6 +155,34 @@ fn bench_merge<M: Measurement>(c: &mut Criterion<M>) {
     assert_eq!(deltas.len(), 64);
     let mut g = c.benchmark_group("merge");
     g.throughput(Throughput::Elements(64));
+    // Steady state: newer versions of tiles the map already holds, alternating between two
+    // contents so that cells really change.
+    let mut later = OccupancyMap::new(0.05, [0.0, 0.0]).unwrap();
+    for i in 0..16 {
+        let pose = [(i % 4) as f64 * 4.0 + 0.3, (i / 4) as f64 * 4.0 - 0.2, 0.4];
+        later.insert_scan(RobotId(7), pose, &room_scan()).unwrap();
+    }
+    let mut alt: Vec<TileDelta> = deltas
+        .iter()
+        .map(|d| {
+            later
+                .tile_delta(d.robot, d.tile)
+                .unwrap_or_else(|| d.clone())
+        })
+        .collect();
+    let mut cur = deltas.clone();
+    let mut warm = OccupancyMap::new(0.05, [0.0, 0.0]).unwrap();
+    let mut version = 1_000u64;
+    g.bench_function("apply_64_tile_deltas_warm", |b| {
+        b.iter(|| {
+            std::mem::swap(&mut cur, &mut alt);
+            version += 1;
+            for d in cur.iter_mut() {
+                d.version = version;
+                warm.apply_delta(d).unwrap();
+            }
+        })
+    });
     g.bench_function("apply_64_tile_deltas", |b| {
         b.iter_batched(
             || OccupancyMap::new(0.05, [0.0, 0.0]).unwrap(),
@@ -170,10 +198,9 @@ fn bench_merge<M: Measurement>(c: &mut Criterion<M>) {
     g.finish();
 }
 
-criterion_group!(
-    occupancy_benches,
-    bench_raycast,
-    bench_insert_scan,
-    bench_merge
-);
+criterion_group! {
+    name = occupancy_benches;
+    config = Criterion::default().with_measurement(CpuTime);
+    targets = bench_raycast, bench_insert_scan, bench_merge
+}
 criterion_main!(occupancy_benches);

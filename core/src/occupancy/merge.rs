@@ -116,12 +116,21 @@ impl OccupancyMap {
             self.layer_tiles += 1;
         }
         let fused = self.fused.entry(delta.tile).or_insert_with(FusedTile::new);
-        for (c, (old, &new)) in tile.cells.iter_mut().zip(delta.cells.iter()).enumerate() {
-            if *old != new {
-                fused.add(c, i32::from(new) - i32::from(*old));
-                *old = new;
-            }
+        // Branch-free over all cells so that it vectorises; unchanged cells add 0.
+        let mut known = i64::from(fused.known);
+        for ((old, &new), sum) in tile
+            .cells
+            .iter_mut()
+            .zip(delta.cells.iter())
+            .zip(fused.sum.iter_mut())
+        {
+            let before = *sum;
+            let after = before + i32::from(new) - i32::from(*old);
+            *sum = after;
+            known += i64::from(after != 0) - i64::from(before != 0);
+            *old = new;
         }
+        fused.known = u32::try_from(known).expect("known counts cells of one tile");
         tile.version = delta.version;
         Ok(ApplyOutcome::Applied {
             dirty: delta.tile.rect(),
