@@ -5,11 +5,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
-#[command(
-    name = "cairn-sim",
-    version,
-    about = "Cairn simulator, benchmarks and demo"
-)]
+#[command(name = "cairn-sim", version, about = "Cairn simulator, benchmarks and demo")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
