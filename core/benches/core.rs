@@ -130,7 +130,7 @@ mod exploration {
         group.finish();
 
         let trav = inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap();
-        let start = (500, 500);
+        let start = (550, 530);
         let mut group = c.benchmark_group("planning");
         group.sample_size(10);
         group.bench_function("inflate_2000_r0.2", |b| {
@@ -140,7 +140,7 @@ mod exploration {
             b.iter(|| black_box(CostField::compute(&trav, start).unwrap().cost(1000, 1000)))
         });
         let field = CostField::compute(&trav, start).unwrap();
-        let goal = (1050, 1450);
+        let goal = (1030, 1430);
         group.bench_function("astar_2000_far", |b| {
             b.iter(|| black_box(astar(&trav, start, goal).unwrap().map(|p| p.cost)))
         });
@@ -206,7 +206,7 @@ mod exploration {
         let map = FrontierMap::new(&before).unwrap();
         let targets = map.targets(&before, &FrontierConfig::default()).unwrap();
         let trav = inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap();
-        let field = CostField::compute(&trav, (500, 500)).unwrap();
+        let field = CostField::compute(&trav, (550, 530)).unwrap();
         let g = before.geometry();
         let reachable = (0..g.len())
             .filter(|&i| {
@@ -235,7 +235,7 @@ mod exploration {
             worst = worst.max((e - s) / e.max(1e-9));
         }
         eprintln!(
-            "bench map {SIDE}x{SIDE}: {} frontier cells, {} targets ({} with viewpoints), {} cells reachable from (500, 500); \
+            "bench map {SIDE}x{SIDE}: {} frontier cells, {} targets ({} with viewpoints), {} cells reachable from (550, 530); \
              IG over 100 viewpoints exact {exact:.0} bits, skip_shadowed {skip:.0} bits ({:.2}% less, worst viewpoint {:.2}% less)",
             cells.len(),
             targets.len(),

@@ -289,6 +289,97 @@ pub fn score_targets(
     Ok(out)
 }
 
+/// What a viewpoint would see, by seed 002's voxel classes adapted to a 2-D log-odds map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ViewClasses {
+    /// Cells never observed (log-odds exactly 0): seed 002's *new* voxels.
+    pub new: u32,
+    /// Probably-occupied cells with an unknown 4-neighbour: surface at the edge of the known.
+    pub frontier: u32,
+    /// Probably-occupied cells with no unknown 4-neighbour.
+    pub surface: u32,
+    /// Every distinct cell the beams reach.
+    pub visible: u32,
+}
+
+/// Counts the classes of the cells visible from `pose` with the same beam model, stopping rule
+/// and once-per-cell counting as [`information_gain`].
+pub fn view_classes(
+    logodds: &Grid<f32>,
+    pose: [f64; 3],
+    sensor: &SensorSpec,
+    scratch: &mut IgScratch,
+) -> Result<ViewClasses, IgError> {
+    sensor.validate()?;
+    let g = logodds.geometry();
+    let (cx, cy) = g.world_to_cell(pose[0], pose[1]);
+    let finite = pose[0].is_finite() && pose[1].is_finite() && pose[2].is_finite();
+    if !(finite && g.contains(cx, cy)) {
+        return Err(IgError::ViewpointOutside(pose[0], pose[1]));
+    }
+    scratch.begin(g.len(), sensor.beams as usize);
+    let epoch = scratch.epoch;
+    let p = sensor.occupied_prob;
+    let stop_above = (p / (1.0 - p)).ln() as f32;
+    let origin = g.world_to_grid(pose[0], pose[1]);
+    let reach = sensor.max_range / g.resolution;
+    let unknown = |x: i64, y: i64| logodds.get(x, y) == Some(&0.0);
+    let mut out = ViewClasses::default();
+    for k in 0..sensor.beams {
+        let a = pose[2] + sensor.bearing(k);
+        let end = [origin[0] + reach * a.cos(), origin[1] + reach * a.sin()];
+        traverse(origin, end, |x, y| {
+            let Some(i) = g.index(x, y) else {
+                return false;
+            };
+            let l = logodds.data()[i];
+            if scratch.stamps[i] != epoch {
+                scratch.stamps[i] = epoch;
+                out.visible += 1;
+                if l == 0.0 {
+                    out.new += 1;
+                } else if l > stop_above {
+                    if unknown(x + 1, y)
+                        || unknown(x - 1, y)
+                        || unknown(x, y + 1)
+                        || unknown(x, y - 1)
+                    {
+                        out.frontier += 1;
+                    } else {
+                        out.surface += 1;
+                    }
+                }
+            }
+            l <= stop_above
+        });
+    }
+    Ok(out)
+}
+
+/// Seed 002's viewpoint utility (its eq. 11) on [`ViewClasses`]:
+/// `(surface + c_frontier·frontier + c_new·new) / (max(|d_yaw|, min_turn) · visible)`.
+///
+/// Adaptations, because a 2-D log-odds map has no TSDF weights and a ground robot no pitch:
+/// each surface cell counts 1 (the seed weighs it by how new its observations are), and the
+/// turning cost is floored at `min_turn` radians so that a viewpoint straight ahead does not
+/// divide by zero (a floor below `f64::EPSILON` is raised to it). Returns 0 when nothing is visible. The seed uses `c = 0.1` for both.
+pub fn class_utility(
+    classes: &ViewClasses,
+    d_yaw: f64,
+    c_frontier: f64,
+    c_new: f64,
+    min_turn: f64,
+) -> f64 {
+    if classes.visible == 0 {
+        return 0.0;
+    }
+    let gain =
+        classes.surface as f64 + c_frontier * classes.frontier as f64 + c_new * classes.new as f64;
+    // A non-positive floor would divide by zero for a viewpoint straight ahead.
+    let turn = d_yaw.abs().max(min_turn).max(f64::EPSILON);
+    gain / (turn * classes.visible as f64)
+}
+
 #[cfg(test)]
 mod tests {
     use std::collections::BTreeSet;
@@ -425,6 +516,40 @@ mod tests {
         )
         .unwrap();
         assert!(door > wall + 10.0, "door {door} wall {wall}");
+    }
+
+    #[test]
+    fn view_classes_count_new_frontier_and_surface() {
+        // Known free strip along row 1 from x = 0, a wall cell at x = 6 with unknown above it.
+        let mut map = Grid::filled(geom(20, 3), -5.0f32);
+        *map.get_mut(6, 1).unwrap() = 5.0;
+        for x in 0..20 {
+            *map.get_mut(x, 2).unwrap() = if x == 6 { 0.0 } else { -5.0 };
+        }
+        let mut scratch = IgScratch::new();
+        let c = view_classes(&map, [0.05, 0.15, 0.0], &beam(10.0), &mut scratch).unwrap();
+        assert_eq!(
+            c,
+            ViewClasses {
+                new: 0,
+                frontier: 1,
+                surface: 0,
+                visible: 7
+            }
+        );
+        *map.get_mut(6, 2).unwrap() = 5.0;
+        let c = view_classes(&map, [0.05, 0.15, 0.0], &beam(10.0), &mut scratch).unwrap();
+        assert_eq!((c.frontier, c.surface), (0, 1));
+        let u = class_utility(&c, 0.0, 0.1, 0.1, 0.5);
+        assert!((u - 1.0 / (0.5 * 7.0)).abs() < 1e-12);
+        assert_eq!(
+            class_utility(&ViewClasses::default(), 1.0, 0.1, 0.1, 0.5),
+            0.0
+        );
+        // Unknown cells beyond a gap count as new.
+        let open = Grid::filled(geom(20, 3), 0.0f32);
+        let c = view_classes(&open, [0.05, 0.15, 0.0], &beam(10.0), &mut scratch).unwrap();
+        assert_eq!((c.new, c.visible), (11, 11));
     }
 
     #[test]

@@ -2,7 +2,9 @@
 
 use std::collections::VecDeque;
 
-use super::{BitGrid, FrontierConfig, FrontierError, Target, Viewpoint, check_size};
+use super::{
+    BitGrid, FrontierConfig, FrontierError, Target, Viewpoint, check_size, is_frontier_at,
+};
 use crate::grid::{Cell, Grid};
 use crate::planning::disc_offsets;
 use crate::raycast::traverse;
@@ -40,8 +42,10 @@ pub fn cluster(
     check_size(grid.geometry())?;
     let n = grid.geometry().len();
     let mut bits = BitGrid::new(n);
+    let (w, h) = (grid.width() as usize, grid.height() as usize);
     for &c in cells {
-        if c as usize >= n || grid.data()[c as usize] != Cell::Free {
+        let i = c as usize;
+        if i >= n || !is_frontier_at(grid.data(), w, h, i % w, i / w) {
             return Err(FrontierError::NotAFrontierCell(c));
         }
         bits.set(c as usize, true);
