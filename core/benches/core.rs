@@ -198,6 +198,29 @@ mod exploration {
         group.finish();
     }
 
+    /// CPU time this thread has run, from Linux's scheduler statistics; `None` elsewhere.
+    fn thread_cpu_ns() -> Option<u64> {
+        let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+        s.split_whitespace().next()?.parse().ok()
+    }
+
+    /// Mean on-CPU time of `f` over `iters` runs, milliseconds. Wall-clock figures from
+    /// criterion are inflated when other builds share the cores; time spent on the CPU is not
+    /// (beyond cache effects), so both are printed.
+    fn cpu_ms(iters: u32, mut f: impl FnMut()) -> String {
+        f();
+        let Some(t0) = thread_cpu_ns() else {
+            return "n/a".into();
+        };
+        for _ in 0..iters {
+            f();
+        }
+        match thread_cpu_ns() {
+            Some(t1) => format!("{:.3} ms", (t1 - t0) as f64 / iters as f64 / 1e6),
+            None => "n/a".into(),
+        }
+    }
+
     /// Prints the sizes the benches work on and the accuracy of the beam-skipping speed-up, so
     /// the figures can be read in context.
     pub fn report() {
@@ -243,6 +266,41 @@ mod exploration {
             reachable,
             100.0 * (exact - skip) / exact,
             100.0 * worst,
+        );
+        let after = snapshot(120, Some(scan_rect()));
+        let mut fm = FrontierMap::new(&before).unwrap();
+        let mut flip = false;
+        let update = cpu_ms(200, || {
+            flip = !flip;
+            fm.update(if flip { &after } else { &before }, scan_rect())
+                .unwrap();
+        });
+        let recluster = cpu_ms(20, || {
+            black_box(map.targets(&before, &FrontierConfig::default()).unwrap());
+        });
+        let detect = cpu_ms(5, || {
+            black_box(find_frontier_cells(&before).unwrap());
+        });
+        let field_ms = cpu_ms(3, || {
+            black_box(CostField::compute(&trav, (550, 530)).unwrap());
+        });
+        let inflate_ms = cpu_ms(3, || {
+            black_box(inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap());
+        });
+        let vps: Vec<[f64; 3]> = targets
+            .iter()
+            .filter_map(|t| t.viewpoint)
+            .take(100)
+            .map(|v| [v.world[0], v.world[1], 0.0])
+            .collect();
+        let ig_ms = cpu_ms(3, || {
+            for p in &vps {
+                black_box(information_gain(&lo, *p, &SensorSpec::default(), &mut scratch).unwrap());
+            }
+        });
+        eprintln!(
+            "on-CPU time per operation: incremental update (480x480 dirty) {update}; full re-cluster {recluster}; \
+             full detection {detect}; cost field {field_ms}; inflation {inflate_ms}; IG 100 viewpoints {ig_ms}"
         );
     }
 }

@@ -303,17 +303,46 @@ impl FrontierMap {
     fn rescan(&mut self, grid: &Grid<Cell>, x0: usize, y0: usize, x1: usize, y1: usize) {
         let (w, h) = (grid.width() as usize, grid.height() as usize);
         let data = grid.data();
+        let unknown = Cell::Unknown as u8;
+        let free = Cell::Free as u8;
         for y in y0..y1 {
             let row = &data[y * w..(y + 1) * w];
-            let below = (y > 0).then(|| &data[(y - 1) * w..y * w]);
-            let above = (y + 1 < h).then(|| &data[(y + 1) * w..(y + 2) * w]);
-            for x in x0..x1 {
-                let f = row[x] == Cell::Free
-                    && ((x > 0 && row[x - 1] == Cell::Unknown)
-                        || (x + 1 < w && row[x + 1] == Cell::Unknown)
-                        || below.is_some_and(|r| r[x] == Cell::Unknown)
-                        || above.is_some_and(|r| r[x] == Cell::Unknown));
-                self.bits.set(y * w + x, f);
+            // Missing rows and columns beyond the grid count as "not unknown" (see module docs).
+            let below = if y > 0 {
+                &data[(y - 1) * w..y * w]
+            } else {
+                row
+            };
+            let above = if y + 1 < h {
+                &data[(y + 1) * w..(y + 2) * w]
+            } else {
+                row
+            };
+            let (below_ok, above_ok) = (y > 0, y + 1 < h);
+            // Bits are gathered into whole words so each bitset word is written once.
+            let mut x = x0;
+            while x < x1 {
+                let bit0 = (y * w + x) & 63;
+                let n = (64 - bit0).min(x1 - x);
+                let mut word = 0u64;
+                for k in 0..n {
+                    let xx = x + k;
+                    let c = row[xx] as u8;
+                    let left = xx > 0 && row[xx - 1] as u8 == unknown;
+                    let right = xx + 1 < w && row[xx + 1] as u8 == unknown;
+                    let down = below_ok & (below[xx] as u8 == unknown);
+                    let up = above_ok & (above[xx] as u8 == unknown);
+                    let f = (c == free) & (left | right | down | up);
+                    word |= (f as u64) << (bit0 + k);
+                }
+                let mask = if n == 64 {
+                    u64::MAX
+                } else {
+                    ((1u64 << n) - 1) << bit0
+                };
+                let wi = (y * w + x) >> 6;
+                self.bits.words[wi] = (self.bits.words[wi] & !mask) | word;
+                x += n;
             }
         }
     }

@@ -1,6 +1,6 @@
 //! One-to-all cost fields by Dijkstra, advancing in bounded steps.
 
-use super::radix::RadixHeap;
+use super::bucket::BucketQueue;
 use super::{MOVES, Path, PlanningError, Traversability};
 use crate::grid::GridGeometry;
 
@@ -93,7 +93,11 @@ impl CostField {
 #[derive(Debug)]
 pub struct FieldSearch {
     field: CostField,
-    heap: RadixHeap,
+    queue: BucketQueue,
+    /// Cells already expanded (a cell can be queued more than once).
+    closed: Vec<bool>,
+    /// Bucket width, metres: the cheapest move.
+    width: f64,
     expanded: usize,
 }
 
@@ -119,8 +123,12 @@ impl FieldSearch {
         let mut costs = vec![f64::INFINITY; n];
         let s = trav.padded(start.0, start.1);
         costs[s] = 0.0;
-        let mut heap = RadixHeap::new();
-        heap.push(0.0, s as u32);
+        // Buckets one cheapest move wide; the dearest move spans √2·factor of them, plus one for
+        // the flooring of both ends.
+        let width = g.resolution;
+        let span = (std::f64::consts::SQRT_2 * trav.unknown_factor()).ceil() as usize + 1;
+        let mut queue = BucketQueue::new(span);
+        queue.push(0, s as u32);
         Ok(Self {
             field: CostField {
                 geometry: g,
@@ -129,7 +137,9 @@ impl FieldSearch {
                 costs,
                 parents: vec![NO_PARENT; n],
             },
-            heap,
+            queue,
+            closed: vec![false; n],
+            width,
             expanded: 0,
         })
     }
@@ -159,15 +169,19 @@ impl FieldSearch {
         });
         let costs = &mut self.field.costs;
         let parents = &mut self.field.parents;
+        let closed = &mut self.closed;
+        let inv_width = 1.0 / self.width;
         let mut done = 0usize;
         while done < budget {
-            let Some((d, i)) = self.heap.pop() else {
+            let Some(i) = self.queue.pop() else {
                 break;
             };
             let i = i as usize;
-            if d > costs[i] {
-                continue; // stale entry: the cell was improved after this push
+            if closed[i] {
+                continue; // queued again after an improvement; already expanded
             }
+            closed[i] = true;
+            let d = costs[i];
             done += 1;
             for k in 0..8 {
                 let n = (i as isize + offsets[k]) as usize;
@@ -184,15 +198,15 @@ impl FieldSearch {
                     }
                 }
                 let nd = d + lengths[k] * factors[c as usize];
-                if nd < costs[n] {
+                if nd < costs[n] && !closed[n] {
                     costs[n] = nd;
                     parents[n] = k as u8;
-                    self.heap.push(nd, n as u32);
+                    self.queue.push((nd * inv_width) as u64, n as u32);
                 }
             }
         }
         self.expanded += done;
-        Ok(self.heap.is_empty())
+        Ok(self.queue.is_empty())
     }
 
     /// The field as computed so far: final for every cell whose cost is at most the last

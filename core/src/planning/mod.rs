@@ -9,9 +9,9 @@
 //! sentinel values.
 
 mod astar;
+mod bucket;
 mod field;
 mod inflate;
-mod radix;
 mod smooth;
 
 pub use astar::{AStar, AStarStatus, astar};
