@@ -306,7 +306,11 @@ mod exploration {
 }
 
 fn bench_exploration(c: &mut Criterion) {
-    exploration::report();
+    // `--test` (CI's smoke run) only checks that each bench runs once; the report's timing
+    // loops would just slow it down.
+    if !std::env::args().any(|a| a == "--test") {
+        exploration::report();
+    }
     exploration::bench(c);
 }
 

@@ -6,7 +6,8 @@ use crate::grid::GridGeometry;
 
 const NO_PARENT: u8 = u8::MAX;
 
-/// Costs from one start cell to every cell of a traversability map.
+/// Costs from one start cell to every cell of a traversability map, by Dijkstra over a
+/// bucket queue one cheapest move wide (exact, see the queue's notes).
 ///
 /// `cost(x, y)` is the least path cost in metres (times penalty factors where the path crosses
 /// penalised cells), `f64::INFINITY` when the cell is unreachable or outside the grid.
@@ -209,8 +210,8 @@ impl FieldSearch {
         Ok(self.queue.is_empty())
     }
 
-    /// The field as computed so far: final for every cell whose cost is at most the last
-    /// expanded cost, an upper bound elsewhere.
+    /// The field as computed so far: exact for every expanded cell, an upper bound (possibly
+    /// infinite) elsewhere; complete once [`FieldSearch::step`] has returned `true`.
     pub fn into_field(self) -> CostField {
         self.field
     }
