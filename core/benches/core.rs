@@ -323,7 +323,7 @@ mod exploration {
         group.finish();
 
         let trav = inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap();
-        let start = (500, 500);
+        let start = (550, 530);
         let mut group = c.benchmark_group("planning");
         group.sample_size(10);
         group.bench_function("inflate_2000_r0.2", |b| {
@@ -333,7 +333,7 @@ mod exploration {
             b.iter(|| black_box(CostField::compute(&trav, start).unwrap().cost(1000, 1000)))
         });
         let field = CostField::compute(&trav, start).unwrap();
-        let goal = (1050, 1450);
+        let goal = (1030, 1430);
         group.bench_function("astar_2000_far", |b| {
             b.iter(|| black_box(astar(&trav, start, goal).unwrap().map(|p| p.cost)))
         });
@@ -391,6 +391,29 @@ mod exploration {
         group.finish();
     }
 
+    /// CPU time this thread has run, from Linux's scheduler statistics; `None` elsewhere.
+    fn thread_cpu_ns() -> Option<u64> {
+        let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+        s.split_whitespace().next()?.parse().ok()
+    }
+
+    /// Mean on-CPU time of `f` over `iters` runs, milliseconds. Wall-clock figures from
+    /// criterion are inflated when other builds share the cores; time spent on the CPU is not
+    /// (beyond cache effects), so both are printed.
+    fn cpu_ms(iters: u32, mut f: impl FnMut()) -> String {
+        f();
+        let Some(t0) = thread_cpu_ns() else {
+            return "n/a".into();
+        };
+        for _ in 0..iters {
+            f();
+        }
+        match thread_cpu_ns() {
+            Some(t1) => format!("{:.3} ms", (t1 - t0) as f64 / iters as f64 / 1e6),
+            None => "n/a".into(),
+        }
+    }
+
     /// Prints the sizes the benches work on and the accuracy of the beam-skipping speed-up, so
     /// the figures can be read in context.
     pub fn report() {
@@ -399,7 +422,7 @@ mod exploration {
         let map = FrontierMap::new(&before).unwrap();
         let targets = map.targets(&before, &FrontierConfig::default()).unwrap();
         let trav = inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap();
-        let field = CostField::compute(&trav, (500, 500)).unwrap();
+        let field = CostField::compute(&trav, (550, 530)).unwrap();
         let g = before.geometry();
         let reachable = (0..g.len())
             .filter(|&i| {
@@ -428,7 +451,7 @@ mod exploration {
             worst = worst.max((e - s) / e.max(1e-9));
         }
         eprintln!(
-            "bench map {SIDE}x{SIDE}: {} frontier cells, {} targets ({} with viewpoints), {} cells reachable from (500, 500); \
+            "bench map {SIDE}x{SIDE}: {} frontier cells, {} targets ({} with viewpoints), {} cells reachable from (550, 530); \
              IG over 100 viewpoints exact {exact:.0} bits, skip_shadowed {skip:.0} bits ({:.2}% less, worst viewpoint {:.2}% less)",
             cells.len(),
             targets.len(),
@@ -437,11 +460,50 @@ mod exploration {
             100.0 * (exact - skip) / exact,
             100.0 * worst,
         );
+        let after = snapshot(120, Some(scan_rect()));
+        let mut fm = FrontierMap::new(&before).unwrap();
+        let mut flip = false;
+        let update = cpu_ms(200, || {
+            flip = !flip;
+            fm.update(if flip { &after } else { &before }, scan_rect())
+                .unwrap();
+        });
+        let recluster = cpu_ms(20, || {
+            black_box(map.targets(&before, &FrontierConfig::default()).unwrap());
+        });
+        let detect = cpu_ms(5, || {
+            black_box(find_frontier_cells(&before).unwrap());
+        });
+        let field_ms = cpu_ms(3, || {
+            black_box(CostField::compute(&trav, (550, 530)).unwrap());
+        });
+        let inflate_ms = cpu_ms(3, || {
+            black_box(inflate(&before, 0.2, UnknownPolicy::Blocked).unwrap());
+        });
+        let vps: Vec<[f64; 3]> = targets
+            .iter()
+            .filter_map(|t| t.viewpoint)
+            .take(100)
+            .map(|v| [v.world[0], v.world[1], 0.0])
+            .collect();
+        let ig_ms = cpu_ms(3, || {
+            for p in &vps {
+                black_box(information_gain(&lo, *p, &SensorSpec::default(), &mut scratch).unwrap());
+            }
+        });
+        eprintln!(
+            "on-CPU time per operation: incremental update (480x480 dirty) {update}; full re-cluster {recluster}; \
+             full detection {detect}; cost field {field_ms}; inflation {inflate_ms}; IG 100 viewpoints {ig_ms}"
+        );
     }
 }
 
 fn bench_exploration(c: &mut Criterion) {
-    exploration::report();
+    // `--test` (CI's smoke run) only checks that each bench runs once; the report's timing
+    // loops would just slow it down.
+    if !std::env::args().any(|a| a == "--test") {
+        exploration::report();
+    }
     exploration::bench(c);
 }
 
