@@ -77,6 +77,111 @@ impl GridGeometry {
     }
 }
 
+/// A rectangle of cells, half-open: `x0 <= x < x1`, `y0 <= y < y1`. Empty when `x1 <= x0` or
+/// `y1 <= y0`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub struct CellRect {
+    /// First column.
+    pub x0: i64,
+    /// First row.
+    pub y0: i64,
+    /// One past the last column.
+    pub x1: i64,
+    /// One past the last row.
+    pub y1: i64,
+}
+
+impl CellRect {
+    /// The rectangle of the single cell `(x, y)`.
+    pub fn cell(x: i64, y: i64) -> CellRect {
+        CellRect {
+            x0: x,
+            y0: y,
+            x1: x + 1,
+            y1: y + 1,
+        }
+    }
+
+    /// True when the rectangle holds no cell.
+    pub fn is_empty(&self) -> bool {
+        self.x1 <= self.x0 || self.y1 <= self.y0
+    }
+
+    /// Columns (0 when empty).
+    pub fn width(&self) -> i64 {
+        (self.x1 - self.x0).max(0)
+    }
+
+    /// Rows (0 when empty).
+    pub fn height(&self) -> i64 {
+        (self.y1 - self.y0).max(0)
+    }
+
+    /// Number of cells.
+    pub fn area(&self) -> i64 {
+        self.width().saturating_mul(self.height())
+    }
+
+    /// Whether cell `(x, y)` is inside.
+    pub fn contains(&self, x: i64, y: i64) -> bool {
+        x >= self.x0 && x < self.x1 && y >= self.y0 && y < self.y1
+    }
+
+    /// Whether `other` lies entirely inside (an empty `other` always does).
+    pub fn contains_rect(&self, other: &CellRect) -> bool {
+        other.is_empty()
+            || (other.x0 >= self.x0
+                && other.x1 <= self.x1
+                && other.y0 >= self.y0
+                && other.y1 <= self.y1)
+    }
+
+    /// The smallest rectangle holding both (an empty side is ignored).
+    pub fn union(&self, other: &CellRect) -> CellRect {
+        if self.is_empty() {
+            return *other;
+        }
+        if other.is_empty() {
+            return *self;
+        }
+        CellRect {
+            x0: self.x0.min(other.x0),
+            y0: self.y0.min(other.y0),
+            x1: self.x1.max(other.x1),
+            y1: self.y1.max(other.y1),
+        }
+    }
+
+    /// The cells in both (possibly empty).
+    pub fn intersection(&self, other: &CellRect) -> CellRect {
+        CellRect {
+            x0: self.x0.max(other.x0),
+            y0: self.y0.max(other.y0),
+            x1: self.x1.min(other.x1),
+            y1: self.y1.min(other.y1),
+        }
+    }
+
+    /// Grows the rectangle by `cells` on every side.
+    pub fn expanded(&self, cells: i64) -> CellRect {
+        CellRect {
+            x0: self.x0 - cells,
+            y0: self.y0 - cells,
+            x1: self.x1 + cells,
+            y1: self.y1 + cells,
+        }
+    }
+
+    /// Clipped to a grid, as `usize` bounds `(x0, y0, x1, y1)`; `None` when empty after clipping.
+    pub fn clip_to(&self, g: &GridGeometry) -> Option<(usize, usize, usize, usize)> {
+        let x0 = self.x0.max(0);
+        let y0 = self.y0.max(0);
+        let x1 = self.x1.min(g.width as i64);
+        let y1 = self.y1.min(g.height as i64);
+        (x0 < x1 && y0 < y1).then_some((x0 as usize, y0 as usize, x1 as usize, y1 as usize))
+    }
+}
+
 /// What is known about a cell, in the three-valued form planners and frontiers use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 #[repr(u8)]

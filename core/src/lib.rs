@@ -20,4 +20,4 @@ pub mod planning;
 pub mod raycast;
 
 pub use fleet::RobotId;
-pub use grid::{Cell, Grid, GridGeometry};
+pub use grid::{Cell, CellRect, Grid, GridGeometry};

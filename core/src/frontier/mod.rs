@@ -119,39 +119,8 @@ pub struct Target {
     pub viewpoint: Option<Viewpoint>,
 }
 
-/// A rectangle of cells `[x0, x1) × [y0, y1)`; it may extend past the grid (it is clipped).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct CellRect {
-    /// First column.
-    pub x0: i64,
-    /// First row.
-    pub y0: i64,
-    /// One past the last column.
-    pub x1: i64,
-    /// One past the last row.
-    pub y1: i64,
-}
+pub use crate::grid::CellRect;
 
-impl CellRect {
-    /// The rectangle grown by `n` cells on every side.
-    pub fn grown(&self, n: i64) -> Self {
-        Self {
-            x0: self.x0 - n,
-            y0: self.y0 - n,
-            x1: self.x1 + n,
-            y1: self.y1 + n,
-        }
-    }
-
-    /// Clipped to a grid, as `usize` bounds; `None` when empty after clipping.
-    fn clip(&self, g: &GridGeometry) -> Option<(usize, usize, usize, usize)> {
-        let x0 = self.x0.max(0);
-        let y0 = self.y0.max(0);
-        let x1 = self.x1.min(g.width as i64);
-        let y1 = self.y1.min(g.height as i64);
-        (x0 < x1 && y0 < y1).then_some((x0 as usize, y0 as usize, x1 as usize, y1 as usize))
-    }
-}
 
 fn check_size(g: &GridGeometry) -> Result<(), FrontierError> {
     if g.len() > u32::MAX as usize {
@@ -294,7 +263,7 @@ impl FrontierMap {
             *self = Self::new(grid)?;
             return Ok(UpdateKind::Rebuilt);
         }
-        if let Some((x0, y0, x1, y1)) = dirty.grown(1).clip(&self.geometry) {
+        if let Some((x0, y0, x1, y1)) = dirty.expanded(1).clip_to(&self.geometry) {
             self.rescan(grid, x0, y0, x1, y1);
         }
         Ok(UpdateKind::Incremental)

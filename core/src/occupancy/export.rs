@@ -164,7 +164,7 @@ impl OccupancyMap {
     ) {
         let width = frame.width() as usize;
         let unknown = f(0);
-        for key in region.tiles() {
+        for key in TileKey::covering(&region) {
             let part = key.rect().intersection(&region);
             let tile = self.fused.get(&key);
             for y in part.y0..part.y1 {
@@ -358,7 +358,7 @@ impl OccupancyMap {
             .map(|q| binary_entropy(f64::from(q) / f64::from(LOGODDS_SCALE)))
             .collect();
         let mut report = EntropyReport::default();
-        for key in rect.tiles() {
+        for key in TileKey::covering(&rect) {
             let part = key.rect().intersection(&rect);
             let Some(t) = self.fused.get(&key) else {
                 report.unknown_cells += part.area() as u64;
