@@ -13,8 +13,7 @@
 /// `visit` returns `false` to stop early. Returns `true` when the traversal reached the end cell.
 /// Non-finite input visits nothing and returns `false`.
 pub fn traverse(start: [f64; 2], end: [f64; 2], mut visit: impl FnMut(i64, i64) -> bool) -> bool {
-    if !(start[0].is_finite() && start[1].is_finite() && end[0].is_finite() && end[1].is_finite())
-    {
+    if !(start[0].is_finite() && start[1].is_finite() && end[0].is_finite() && end[1].is_finite()) {
         return false;
     }
     let mut x = start[0].floor() as i64;
@@ -26,8 +25,16 @@ pub fn traverse(start: [f64; 2], end: [f64; 2], mut visit: impl FnMut(i64, i64) 
     let step_x: i64 = if dx > 0.0 { 1 } else { -1 };
     let step_y: i64 = if dy > 0.0 { 1 } else { -1 };
     // Parameter t in [0, 1] along the segment at which the next x (y) boundary is crossed.
-    let t_delta_x = if dx != 0.0 { (1.0 / dx).abs() } else { f64::INFINITY };
-    let t_delta_y = if dy != 0.0 { (1.0 / dy).abs() } else { f64::INFINITY };
+    let t_delta_x = if dx != 0.0 {
+        (1.0 / dx).abs()
+    } else {
+        f64::INFINITY
+    };
+    let t_delta_y = if dy != 0.0 {
+        (1.0 / dy).abs()
+    } else {
+        f64::INFINITY
+    };
     let mut t_max_x = if dx > 0.0 {
         ((x + 1) as f64 - start[0]) / dx
     } else if dx < 0.0 {
@@ -81,7 +88,10 @@ mod tests {
 
     #[test]
     fn horizontal_and_single_cell() {
-        assert_eq!(cells([0.5, 0.5], [3.5, 0.5]), vec![(0, 0), (1, 0), (2, 0), (3, 0)]);
+        assert_eq!(
+            cells([0.5, 0.5], [3.5, 0.5]),
+            vec![(0, 0), (1, 0), (2, 0), (3, 0)]
+        );
         assert_eq!(cells([0.2, 0.3], [0.7, 0.9]), vec![(0, 0)]);
         assert_eq!(cells([2.5, 0.5], [0.5, 0.5]), vec![(2, 0), (1, 0), (0, 0)]);
     }

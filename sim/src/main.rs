@@ -5,7 +5,11 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
-#[command(name = "cairn-sim", version, about = "Cairn simulator, benchmarks and demo")]
+#[command(
+    name = "cairn-sim",
+    version,
+    about = "Cairn simulator, benchmarks and demo"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -1,0 +1,216 @@
+//! The dense inner loops of the solver.
+//!
+//! Every shortest-path step and every initialisation pass is one contiguous sweep over a cost row
+//! and the column arrays, so these few functions are where the time goes. They are written over
+//! fixed-width chunks with one accumulator per lane: that lets the compiler keep the lanes in SIMD
+//! registers (a plain `min` fold is a serial dependency chain it may not reorder), and the
+//! select-style updates compile to blends instead of branches. Lane minima are combined at the end,
+//! which gives the same value as a serial scan because `min` is exact.
+
+/// Lanes per chunk: two AVX registers or four SSE2 registers of `f64`.
+const LANES: usize = 8;
+
+/// `a < b ? a : b`, the form that maps to a single `minpd`.
+#[inline(always)]
+fn lt_min(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+#[inline(always)]
+fn fold_lanes(acc: [f64; LANES]) -> f64 {
+    acc.iter().copied().fold(f64::INFINITY, lt_min)
+}
+
+/// Minimum of `c[j] - v[j]` and the first column reaching it (`usize::MAX` when the slice is
+/// empty or every value is `+inf`).
+#[inline]
+pub(crate) fn min_reduced(c: &[f64], v: &[f64]) -> (f64, usize) {
+    let n = c.len().min(v.len());
+    let (c, v) = (&c[..n], &v[..n]);
+    let mut acc = [f64::INFINITY; LANES];
+    let mut cc = c.chunks_exact(LANES);
+    let mut vc = v.chunks_exact(LANES);
+    for (cs, vs) in (&mut cc).zip(&mut vc) {
+        for l in 0..LANES {
+            acc[l] = lt_min(cs[l] - vs[l], acc[l]);
+        }
+    }
+    let mut best = fold_lanes(acc);
+    for (&cj, &vj) in cc.remainder().iter().zip(vc.remainder()) {
+        best = lt_min(cj - vj, best);
+    }
+    if best == f64::INFINITY {
+        return (best, usize::MAX);
+    }
+    // A second, short-circuiting pass finds the first index; the row is still in cache.
+    let arg = c
+        .iter()
+        .zip(v)
+        .position(|(&cj, &vj)| cj - vj == best)
+        .unwrap_or(usize::MAX);
+    (best, arg)
+}
+
+/// Two smallest values of `c[j] - v[j]` with their first columns: `(u1, j1, u2, j2)`, where
+/// `u1 <= u2` and `j1 != j2` (`j2 == usize::MAX` when the row has one column).
+pub(crate) fn two_smallest(c: &[f64], v: &[f64]) -> (f64, usize, f64, usize) {
+    let (mut u1, mut j1, mut u2, mut j2) = (f64::INFINITY, usize::MAX, f64::INFINITY, usize::MAX);
+    for (j, (&cj, &vj)) in c.iter().zip(v).enumerate() {
+        let h = cj - vj;
+        if j1 == usize::MAX {
+            (u1, j1) = (h, j);
+        } else if h < u1 {
+            (u2, j2, u1, j1) = (u1, j1, h, j);
+        } else if j2 == usize::MAX || h < u2 {
+            (u2, j2) = (h, j);
+        }
+    }
+    (u1, j1, u2, j2)
+}
+
+/// Starts a shortest-path search from `row`: `d[j] = c[j] - v[j]`, `pred[j] = row`. Returns the
+/// minimum label.
+#[inline]
+pub(crate) fn init_labels(
+    c: &[f64],
+    v: &[f64],
+    d: &mut [f64],
+    pred: &mut [usize],
+    row: usize,
+) -> f64 {
+    let n = d.len();
+    let (c, v, pred) = (&c[..n], &v[..n], &mut pred[..n]);
+    let mut acc = [f64::INFINITY; LANES];
+    let mut cc = c.chunks_exact(LANES);
+    let mut vc = v.chunks_exact(LANES);
+    let mut dc = d.chunks_exact_mut(LANES);
+    let mut pc = pred.chunks_exact_mut(LANES);
+    for (((cs, vs), ds), ps) in (&mut cc).zip(&mut vc).zip(&mut dc).zip(&mut pc) {
+        for l in 0..LANES {
+            let x = cs[l] - vs[l];
+            ds[l] = x;
+            ps[l] = row;
+            acc[l] = lt_min(x, acc[l]);
+        }
+    }
+    let mut best = fold_lanes(acc);
+    let rem = cc
+        .remainder()
+        .iter()
+        .zip(vc.remainder())
+        .zip(dc.into_remainder())
+        .zip(pc.into_remainder());
+    for (((&cj, &vj), dj), pj) in rem {
+        let x = cj - vj;
+        *dj = x;
+        *pj = row;
+        best = lt_min(x, best);
+    }
+    best
+}
+
+/// Relaxes every column through `row`: `d[j] = min(d[j], h + (c[j] - v[j]))`, recording `row` as
+/// the predecessor where it improves. Returns the minimum label over all columns afterwards.
+///
+/// Columns already settled carry `d = +inf` and `v = -inf`, so `c - v = +inf` never improves them
+/// and they never win the minimum: no mask is needed.
+#[inline]
+pub(crate) fn relax(
+    c: &[f64],
+    v: &[f64],
+    d: &mut [f64],
+    pred: &mut [usize],
+    h: f64,
+    row: usize,
+) -> f64 {
+    let n = d.len();
+    let (c, v, pred) = (&c[..n], &v[..n], &mut pred[..n]);
+    let mut acc = [f64::INFINITY; LANES];
+    let mut cc = c.chunks_exact(LANES);
+    let mut vc = v.chunks_exact(LANES);
+    let mut dc = d.chunks_exact_mut(LANES);
+    let mut pc = pred.chunks_exact_mut(LANES);
+    for (((cs, vs), ds), ps) in (&mut cc).zip(&mut vc).zip(&mut dc).zip(&mut pc) {
+        for l in 0..LANES {
+            let x = h + (cs[l] - vs[l]);
+            let old = ds[l];
+            let better = x < old;
+            let new = if better { x } else { old };
+            ds[l] = new;
+            ps[l] = if better { row } else { ps[l] };
+            acc[l] = lt_min(new, acc[l]);
+        }
+    }
+    let mut best = fold_lanes(acc);
+    let rem = cc
+        .remainder()
+        .iter()
+        .zip(vc.remainder())
+        .zip(dc.into_remainder())
+        .zip(pc.into_remainder());
+    for (((&cj, &vj), dj), pj) in rem {
+        let x = h + (cj - vj);
+        if x < *dj {
+            *dj = x;
+            *pj = row;
+        }
+        best = lt_min(*dj, best);
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_reduced_finds_first_minimum() {
+        let c: Vec<f64> = (0..19).map(|j| ((j * 7) % 5) as f64).collect();
+        let v = vec![0.0; 19];
+        let (m, j) = min_reduced(&c, &v);
+        assert_eq!(m, 0.0);
+        assert_eq!(j, 0);
+        let c2: Vec<f64> = (0..19).map(|j| if j == 17 { -1.0 } else { 3.0 }).collect();
+        assert_eq!(min_reduced(&c2, &v), (-1.0, 17));
+        assert_eq!(
+            min_reduced(&[f64::INFINITY; 3], &[0.0; 3]),
+            (f64::INFINITY, usize::MAX)
+        );
+    }
+
+    #[test]
+    fn relax_matches_serial_scan() {
+        let n = 21;
+        let c: Vec<f64> = (0..n).map(|j| ((j * 13) % 7) as f64).collect();
+        let v: Vec<f64> = (0..n).map(|j| (j % 3) as f64).collect();
+        let mut d: Vec<f64> = (0..n).map(|j| ((j * 5) % 11) as f64).collect();
+        let mut pred = vec![9; n];
+        let (d0, h) = (d.clone(), 0.5);
+        let best = relax(&c, &v, &mut d, &mut pred, h, 4);
+        for j in 0..n {
+            let x = h + (c[j] - v[j]);
+            assert_eq!(d[j], d0[j].min(x));
+            assert_eq!(pred[j], if x < d0[j] { 4 } else { 9 });
+        }
+        assert_eq!(best, d.iter().copied().fold(f64::INFINITY, f64::min));
+    }
+
+    #[test]
+    fn two_smallest_distinct_columns() {
+        let v = [0.0; 5];
+        assert_eq!(
+            two_smallest(&[3.0, 1.0, 2.0, 1.0, 5.0], &v),
+            (1.0, 1, 1.0, 3)
+        );
+        assert_eq!(
+            two_smallest(&[3.0, 4.0, 2.0, 9.0, 5.0], &v),
+            (2.0, 2, 3.0, 0)
+        );
+        assert_eq!(
+            two_smallest(&[7.0], &[0.0]),
+            (7.0, 0, f64::INFINITY, usize::MAX)
+        );
+        let inf = f64::INFINITY;
+        assert_eq!(two_smallest(&[inf, inf], &[0.0; 2]), (inf, 0, inf, 1));
+    }
+}

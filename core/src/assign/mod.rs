@@ -1,0 +1,231 @@
+//! Exact minimum-cost assignment of robots (rows) to targets (columns).
+//!
+//! Every coordination round solves a dense robot × target cost matrix. [`solve`] returns a
+//! minimum-cost assignment of maximum size:
+//! - rectangular either way, solved natively (never padded to a square): the smaller side is
+//!   matched completely when forbidden pairs allow it;
+//! - `+inf` marks a forbidden pair; when not every robot can get a target the assignment is still
+//!   as large as possible, of minimum cost among those, and [`Assignment::unassigned_rows`] says
+//!   who is left out; NaN and `-inf` are input errors;
+//! - [`solve_with_capacities`] lets target `j` take up to `caps[j]` robots without copying its
+//!   column;
+//! - deterministic: the same matrix gives the same assignment (rows are inserted in index order,
+//!   ties go to the lowest column index reached first).
+//!
+//! Method: shortest augmenting paths (Dijkstra over columns on dense arrays, in the manner of
+//! Jonker–Volgenant and Crouse's rectangular variant), with the Jonker–Volgenant initialisation on
+//! square matrices. [`Solver`] keeps its buffers and column duals between calls;
+//! [`Solver::solve_warm`] starts from the previous round's duals and matching.
+//!
+//! Exactness: the result is optimal up to floating-point rounding of the reduced costs; on
+//! integer-valued costs (|c| small enough that every sum stays below 2^53) every operation is
+//! exact, so the optimum is exact too.
+
+mod engine;
+mod init;
+mod kernels;
+mod solver;
+
+use thiserror::Error;
+
+pub use solver::Solver;
+
+/// Largest finite cost magnitude accepted. Reduced costs add and subtract a handful of costs and
+/// duals; this bound keeps all of them finite.
+pub const MAX_ABS_COST: f64 = 1e300;
+
+/// Why a cost matrix or a solve request was rejected.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum AssignError {
+    /// `data.len()` is not `rows * cols`.
+    #[error("cost matrix is {rows}x{cols} but has {len} values")]
+    DataLength {
+        /// Rows declared.
+        rows: usize,
+        /// Columns declared.
+        cols: usize,
+        /// Values given.
+        len: usize,
+    },
+    /// `rows * cols` does not fit in memory addressing.
+    #[error("cost matrix of {rows}x{cols} is too large")]
+    TooLarge {
+        /// Rows declared.
+        rows: usize,
+        /// Columns declared.
+        cols: usize,
+    },
+    /// A cost is NaN.
+    #[error("cost at row {row}, column {col} is NaN")]
+    NotANumber {
+        /// Row of the offending cost.
+        row: usize,
+        /// Column of the offending cost.
+        col: usize,
+    },
+    /// A cost is `-inf` (only `+inf`, a forbidden pair, is allowed).
+    #[error("cost at row {row}, column {col} is -inf; use +inf to forbid a pair")]
+    NegativeInfinity {
+        /// Row of the offending cost.
+        row: usize,
+        /// Column of the offending cost.
+        col: usize,
+    },
+    /// A finite cost exceeds [`MAX_ABS_COST`] in magnitude.
+    #[error("cost {value:e} at row {row}, column {col} exceeds the supported magnitude 1e300")]
+    OutOfRange {
+        /// Row of the offending cost.
+        row: usize,
+        /// Column of the offending cost.
+        col: usize,
+        /// The cost.
+        value: f64,
+    },
+    /// The capacity list does not have one entry per column.
+    #[error("{got} capacities given for {cols} columns")]
+    CapacityLength {
+        /// Columns of the matrix.
+        cols: usize,
+        /// Capacities given.
+        got: usize,
+    },
+}
+
+/// A dense, validated, row-major cost matrix: `rows` robots × `cols` targets.
+///
+/// Entries are finite (|c| <= [`MAX_ABS_COST`]) or `+inf` (forbidden pair).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostMatrix {
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+    has_forbidden: bool,
+}
+
+impl CostMatrix {
+    /// Validates `data` (row-major, `rows * cols` values) as a cost matrix.
+    pub fn new(rows: usize, cols: usize, data: Vec<f64>) -> Result<Self, AssignError> {
+        let len = rows
+            .checked_mul(cols)
+            .ok_or(AssignError::TooLarge { rows, cols })?;
+        if data.len() != len {
+            return Err(AssignError::DataLength {
+                rows,
+                cols,
+                len: data.len(),
+            });
+        }
+        let mut has_forbidden = false;
+        for (k, &x) in data.iter().enumerate() {
+            // One cheap test for the common case; the slow path names the problem.
+            if x.abs() <= MAX_ABS_COST {
+                continue;
+            }
+            let (row, col) = (k / cols, k % cols);
+            if x.is_nan() {
+                return Err(AssignError::NotANumber { row, col });
+            }
+            if x == f64::INFINITY {
+                has_forbidden = true;
+            } else if x == f64::NEG_INFINITY {
+                return Err(AssignError::NegativeInfinity { row, col });
+            } else {
+                return Err(AssignError::OutOfRange { row, col, value: x });
+            }
+        }
+        Ok(Self {
+            rows,
+            cols,
+            data,
+            has_forbidden,
+        })
+    }
+
+    /// Builds a matrix from `f(row, col)`, validated as in [`CostMatrix::new`].
+    pub fn from_fn(
+        rows: usize,
+        cols: usize,
+        mut f: impl FnMut(usize, usize) -> f64,
+    ) -> Result<Self, AssignError> {
+        rows.checked_mul(cols)
+            .ok_or(AssignError::TooLarge { rows, cols })?;
+        let mut data = Vec::with_capacity(rows * cols);
+        for r in 0..rows {
+            for c in 0..cols {
+                data.push(f(r, c));
+            }
+        }
+        Self::new(rows, cols, data)
+    }
+
+    /// Number of rows (robots).
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Number of columns (targets).
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// The costs, row-major.
+    pub fn data(&self) -> &[f64] {
+        &self.data
+    }
+
+    /// Cost of assigning `row` to `col` (`None` outside the matrix).
+    pub fn get(&self, row: usize, col: usize) -> Option<f64> {
+        (row < self.rows && col < self.cols).then(|| self.data[row * self.cols + col])
+    }
+
+    /// One row of costs (`None` outside the matrix).
+    pub fn row(&self, row: usize) -> Option<&[f64]> {
+        (row < self.rows).then(|| &self.data[row * self.cols..(row + 1) * self.cols])
+    }
+
+    /// Whether any pair is forbidden (`+inf`).
+    pub fn has_forbidden(&self) -> bool {
+        self.has_forbidden
+    }
+
+    /// Gives the costs back.
+    pub fn into_data(self) -> Vec<f64> {
+        self.data
+    }
+}
+
+/// The result of a solve.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Assignment {
+    /// Target of each robot, `None` for robots left out.
+    pub row_to_col: Vec<Option<usize>>,
+    /// Robots left out, in increasing order.
+    pub unassigned_rows: Vec<usize>,
+    /// Sum of the original costs of the assigned pairs (summed in row order).
+    pub total_cost: f64,
+}
+
+impl Assignment {
+    /// Number of assigned robots.
+    pub fn assigned(&self) -> usize {
+        self.row_to_col.len() - self.unassigned_rows.len()
+    }
+
+    /// The assigned `(row, col)` pairs in row order.
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.row_to_col
+            .iter()
+            .enumerate()
+            .filter_map(|(r, c)| c.map(|c| (r, c)))
+    }
+}
+
+/// Minimum-cost maximum assignment, each target taking at most one robot.
+pub fn solve(m: &CostMatrix) -> Result<Assignment, AssignError> {
+    Solver::new().solve(m)
+}
+
+/// Minimum-cost maximum assignment where target `j` takes up to `caps[j]` robots (0 closes it).
+pub fn solve_with_capacities(m: &CostMatrix, caps: &[u32]) -> Result<Assignment, AssignError> {
+    Solver::new().solve_with_capacities(m, caps)
+}
