@@ -89,14 +89,36 @@ fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<LapMat> {
     Ok(LapMat { rows, cols, values })
 }
 
-/// CPU time this thread has run, in milliseconds (the solver is single-threaded, so this is the
-/// solve's process CPU time). Read from `/proc/thread-self/schedstat` (nanoseconds, Linux);
-/// `NaN` where that is unavailable.
-fn thread_cpu_ms() -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        .map_or(f64::NAN, |ns| ns as f64 / 1e6)
+/// Process CPU time in milliseconds (all threads), from `CLOCK_PROCESS_CPUTIME_ID`; `NaN` where
+/// unavailable.
+#[cfg(target_os = "linux")]
+fn process_cpu_ms() -> f64 {
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    // std links the C library already; this one declaration avoids a dependency for one call.
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+    }
+    const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
+    let mut ts = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid clock id and a valid, writable timespec with the C layout of 64-bit Linux.
+    let rc = unsafe { clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 / 1e6
+}
+
+/// Process CPU time is only read on Linux; elsewhere the field is `NaN`.
+#[cfg(not(target_os = "linux"))]
+fn process_cpu_ms() -> f64 {
+    f64::NAN
 }
 
 /// Runs the subcommand: reads `file`, solves it `reps` times, prints one line per solve.
@@ -129,9 +151,9 @@ pub fn run(file: &Path, reps: u32) -> anyhow::Result<()> {
     };
 
     for _ in 0..reps {
-        let (t0, c0) = (Instant::now(), thread_cpu_ms());
+        let (t0, c0) = (Instant::now(), process_cpu_ms());
         let a = assign::solve(&matrix).with_context(|| format!("solving {}", file.display()))?;
-        let (cpu, ms) = (thread_cpu_ms() - c0, t0.elapsed().as_secs_f64() * 1e3);
+        let (cpu, ms) = (process_cpu_ms() - c0, t0.elapsed().as_secs_f64() * 1e3);
         let cost = match &ints {
             Some(v) => {
                 let mut s: i64 = 0;

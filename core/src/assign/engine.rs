@@ -182,23 +182,15 @@ impl Engine {
             if mu == f64::INFINITY {
                 break NONE;
             }
-            // Among the columns at the minimum label, a column with room ends the search;
-            // otherwise settle the first of them.
-            let mut first = NONE;
-            let mut free = NONE;
-            for (j, &dj) in self.d.iter().enumerate() {
-                if dj == mu {
-                    if cols.has_room(j) {
-                        free = j;
-                        break;
-                    }
-                    if first == NONE {
-                        first = j;
-                    }
-                }
-            }
-            if free != NONE {
-                break free;
+            // The first column at the minimum label: if it has room the search ends, else it is
+            // settled. (A tied column with room is then found on the next round, still at `mu`,
+            // so no full scan for ties is needed.)
+            let Some(first) = self.d.iter().position(|&dj| dj == mu) else {
+                // `mu` is the minimum of `d`, so this cannot happen; stop as if exhausted.
+                break NONE;
+            };
+            if cols.has_room(first) {
+                break first;
             }
             let j = first;
             self.settled.push((j, mu));

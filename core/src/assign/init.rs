@@ -36,12 +36,10 @@ pub(crate) fn jv_init(
         if wins[i] == 1 {
             let j1 = eng.col4row[i];
             let row = &c[i * n..(i + 1) * n];
-            let mut min = f64::INFINITY;
-            for (j, (&cj, &vj)) in row.iter().zip(&eng.v).enumerate() {
-                if j != j1 && cj - vj < min {
-                    min = cj - vj;
-                }
-            }
+            // Minimum over the other columns: hide j1 behind a -inf dual for one vector sweep.
+            let keep = std::mem::replace(&mut eng.v[j1], f64::NEG_INFINITY);
+            let (min, _) = kernels::min_reduced(row, &eng.v);
+            eng.v[j1] = keep;
             if min.is_finite() {
                 eng.v[j1] -= min;
             }
@@ -133,7 +131,7 @@ fn arr_pass(
         }
         *budget -= 1;
         let row = &c[i * n..(i + 1) * n];
-        let (u1, mut j1, u2, j2) = kernels::two_smallest(row, &eng.v);
+        let (u1, mut j1, u2, j2) = two_smallest(row, &mut eng.v);
         let mut i0 = cols.row4col[j1];
         let lowered = u1 < u2;
         if lowered {
@@ -157,4 +155,17 @@ fn arr_pass(
         }
     }
     *free_rows = next_free;
+}
+
+/// Two smallest values of `c[j] - v[j]` at distinct columns, `(u1, j1, u2, j2)` with the first
+/// column on ties, as two vector sweeps (the second with `j1` hidden behind a `-inf` dual).
+fn two_smallest(c: &[f64], v: &mut [f64]) -> (f64, usize, f64, usize) {
+    let (u1, j1) = kernels::min_reduced(c, v);
+    if j1 == NONE {
+        return kernels::two_smallest(c, v);
+    }
+    let keep = std::mem::replace(&mut v[j1], f64::NEG_INFINITY);
+    let (u2, j2) = kernels::min_reduced(c, v);
+    v[j1] = keep;
+    (u1, j1, u2, j2)
 }

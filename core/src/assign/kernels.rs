@@ -7,6 +7,48 @@
 //! select-style updates compile to blends instead of branches. Lane minima are combined at the end,
 //! which gives the same value as a serial scan because `min` is exact.
 
+/// Defines `pub(crate) fn $name` that runs `$body` compiled for AVX2 when the CPU has it (checked
+/// once per call; the check is a cached atomic load) and for the baseline target otherwise. The
+/// loops are the same source; only the instruction set the compiler may use differs.
+macro_rules! dispatch {
+    ($(#[$doc:meta])* $name:ident, $avx:ident, $body:ident, ($($arg:ident: $ty:ty),*) -> $ret:ty) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx($($arg: $ty),*) -> $ret {
+            $body($($arg),*)
+        }
+
+        $(#[$doc])*
+        #[inline]
+        pub(crate) fn $name($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked on the line above.
+                return unsafe { $avx($($arg),*) };
+            }
+            $body($($arg),*)
+        }
+    };
+}
+
+dispatch!(
+    /// Minimum of `c[j] - v[j]` and the first column reaching it (`usize::MAX` when the slice is
+    /// empty or every value is `+inf`).
+    min_reduced, min_reduced_avx2, min_reduced_body, (c: &[f64], v: &[f64]) -> (f64, usize)
+);
+dispatch!(
+    /// Starts a shortest-path search from `row`: `d[j] = c[j] - v[j]`, `pred[j] = row`. Returns
+    /// the minimum label.
+    init_labels, init_labels_avx2, init_labels_body,
+    (c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], row: usize) -> f64
+);
+dispatch!(
+    /// Relaxes every column through `row`: `d[j] = min(d[j], h + (c[j] - v[j]))`, recording `row`
+    /// as the predecessor where it improves. Returns the minimum label over all columns.
+    relax, relax_avx2, relax_body,
+    (c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], h: f64, row: usize) -> f64
+);
+
 /// Lanes per chunk: two AVX registers or four SSE2 registers of `f64`.
 const LANES: usize = 8;
 
@@ -23,8 +65,8 @@ fn fold_lanes(acc: [f64; LANES]) -> f64 {
 
 /// Minimum of `c[j] - v[j]` and the first column reaching it (`usize::MAX` when the slice is
 /// empty or every value is `+inf`).
-#[inline]
-pub(crate) fn min_reduced(c: &[f64], v: &[f64]) -> (f64, usize) {
+#[inline(always)]
+fn min_reduced_body(c: &[f64], v: &[f64]) -> (f64, usize) {
     let n = c.len().min(v.len());
     let (c, v) = (&c[..n], &v[..n]);
     let mut acc = [f64::INFINITY; LANES];
@@ -70,14 +112,8 @@ pub(crate) fn two_smallest(c: &[f64], v: &[f64]) -> (f64, usize, f64, usize) {
 
 /// Starts a shortest-path search from `row`: `d[j] = c[j] - v[j]`, `pred[j] = row`. Returns the
 /// minimum label.
-#[inline]
-pub(crate) fn init_labels(
-    c: &[f64],
-    v: &[f64],
-    d: &mut [f64],
-    pred: &mut [usize],
-    row: usize,
-) -> f64 {
+#[inline(always)]
+fn init_labels_body(c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], row: usize) -> f64 {
     let n = d.len();
     let (c, v, pred) = (&c[..n], &v[..n], &mut pred[..n]);
     let mut acc = [f64::INFINITY; LANES];
@@ -114,15 +150,8 @@ pub(crate) fn init_labels(
 ///
 /// Columns already settled carry `d = +inf` and `v = -inf`, so `c - v = +inf` never improves them
 /// and they never win the minimum: no mask is needed.
-#[inline]
-pub(crate) fn relax(
-    c: &[f64],
-    v: &[f64],
-    d: &mut [f64],
-    pred: &mut [usize],
-    h: f64,
-    row: usize,
-) -> f64 {
+#[inline(always)]
+fn relax_body(c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], h: f64, row: usize) -> f64 {
     let n = d.len();
     let (c, v, pred) = (&c[..n], &v[..n], &mut pred[..n]);
     let mut acc = [f64::INFINITY; LANES];
