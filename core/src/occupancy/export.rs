@@ -2,7 +2,7 @@
 
 use super::model::logit;
 use super::store::cell_index;
-use super::{CellRect, LOGODDS_SCALE, OccupancyError, OccupancyMap, TILE_SIZE};
+use super::{CellRect, LOGODDS_SCALE, OccupancyError, OccupancyMap, TILE_SIZE, TileKey};
 use crate::{Cell, Grid};
 
 /// Largest dense export, cells (2^28: a 16 384² window, 1 GiB as `f32`).
