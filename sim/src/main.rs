@@ -5,7 +5,11 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
-#[command(name = "cairn-sim", version, about = "Cairn simulator, benchmarks and demo")]
+#[command(
+    name = "cairn-sim",
+    version,
+    about = "Cairn simulator, benchmarks and demo"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -26,7 +30,19 @@ enum MapCommand {
     Info {
         /// A ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
         path: PathBuf,
-        /// Cell size in metres, for files that carry none (bare images, `.map`).
+        /// Cell size in metres: required for a bare image; a `.map` defaults to 0.2; a `.yaml`
+        /// sets its own (a different value here is an error).
+        #[arg(long)]
+        resolution: Option<f64>,
+    },
+    /// Convert a map: OUT ending in .yaml writes ROS map_server YAML + PGM, .png an 8-bit PNG.
+    Convert {
+        /// A ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
+        input: PathBuf,
+        /// The file to write (`.yaml`/`.yml` or `.png`).
+        output: PathBuf,
+        /// Cell size in metres: required for a bare image; a `.map` defaults to 0.2; a `.yaml`
+        /// sets its own (a different value here is an error).
         #[arg(long)]
         resolution: Option<f64>,
     },
@@ -41,6 +57,11 @@ fn main() -> anyhow::Result<()> {
                 println!("{json}");
                 Ok(())
             }
+            MapCommand::Convert {
+                input,
+                output,
+                resolution,
+            } => cairn_sim::mapcmd::convert(&input, &output, resolution),
         },
     }
 }
