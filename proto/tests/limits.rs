@@ -258,3 +258,26 @@ fn content_types_name_the_message() {
     );
     assert_eq!(MessageKind::from_content_type("text/plain"), None);
 }
+
+#[test]
+fn a_typical_raw_tile_costs_little_beyond_its_cells() {
+    // The README promises: a 64×64 raw tile is 4096 bytes of cells plus under 100 bytes.
+    let tile = TileDelta {
+        header: Some(Header::new(SenderKind::Robot, 12, 123_456, 1.7e9)),
+        layer: 12,
+        tile_x: -300,
+        tile_y: 250,
+        version: 100_000,
+        geometry: Some(TileGeometry {
+            resolution: 0.05,
+            tile_size: 64,
+            origin_x: -12.5,
+            origin_y: 30.25,
+            logodds_scale: 0.05,
+        }),
+        encoding: CellEncoding::I8 as i32,
+        cells: vec![0x55; 64 * 64],
+    };
+    let n = fits(&tile);
+    assert!(n > 4096 && n < 4096 + 100, "{n} bytes");
+}
