@@ -1,1 +1,3 @@
 //! Cairn robot agent (under construction).
+
+pub mod logic;

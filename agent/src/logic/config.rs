@@ -1,0 +1,414 @@
+//! The agent's configuration: every tunable of the decision logic in one serde struct.
+//!
+//! Defaults live in one place ([`AgentConfig::default`] and the `Default` impls of the
+//! sub-structs); [`AgentConfig::validate`] checks ranges and returns a typed error naming the key.
+//! Units are SI and given on every field.
+
+use serde::Deserialize;
+
+/// How the agent picks its next target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DecisionMode {
+    /// Bid every `bid_period` and go where the coordinator's assignment says. Without an
+    /// assignment for `coordinator_timeout` the agent falls back to [`DecisionMode::Utility`]
+    /// (announcing intents) and returns to assignments when they arrive again.
+    #[default]
+    Coordinated,
+    /// Yamauchi's frontier exploration: the reachable frontier with the smallest path cost.
+    Nearest,
+    /// The target with the best `IG − α·cost`, with targets near peers' announced intents
+    /// discounted (implicit coordination through intents).
+    Utility,
+}
+
+/// Everything the agent's logic can be tuned with.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AgentConfig {
+    /// How targets are chosen; can be changed at runtime with `Agent::set_mode`.
+    pub mode: DecisionMode,
+    /// Map cell size, metres.
+    pub resolution: f64,
+    /// Robot footprint radius (a disc), metres.
+    pub robot_radius: f64,
+    /// Extra clearance added to the robot radius when inflating obstacles for planning, metres.
+    pub inflation_margin: f64,
+    /// Sensor model and beam settings used for mapping and information gain.
+    pub sensor: SensorConfig,
+    /// Minimum time between two deltas of the same tile, seconds. A tile changed more often is
+    /// sent at most this often (its latest version; nothing is lost, intermediate versions are
+    /// simply superseded).
+    pub delta_period: f64,
+    /// Time between two planning cycles (frontier clustering, cost field, scoring), seconds.
+    pub plan_period: f64,
+    /// Time between two bids in `Coordinated` mode, seconds.
+    pub bid_period: f64,
+    /// Without an assignment for this long the agent falls back to `Utility`, seconds.
+    pub coordinator_timeout: f64,
+    /// Number of best targets a bid carries.
+    pub bid_targets: usize,
+    /// Utility weight α: `U = IG − α·cost`, bits per metre.
+    pub alpha: f64,
+    /// Targets whose expected information gain is below this are treated as explored, bits.
+    pub ig_floor: f64,
+    /// Frontier clusters smaller than this are ignored, cells.
+    pub min_frontier_cells: usize,
+    /// Frontier clusters are split into pieces of at most this many cells.
+    pub max_frontier_cells: usize,
+    /// Intents older than this are forgotten, seconds.
+    pub intent_timeout: f64,
+    /// Targets within this distance of a peer's intended viewpoint or centroid are discounted in
+    /// `Utility` mode, metres.
+    pub intent_radius: f64,
+    /// Factor (0..=1) applied to the information gain of a target near a peer's intent.
+    pub intent_discount: f64,
+    /// Path following and speed limits.
+    pub motion: MotionConfig,
+    /// Safety envelope and peer handling.
+    pub avoid: AvoidConfig,
+}
+
+/// The range sensor as the agent models it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    /// Probability that a cell at a beam's end is occupied (inverse sensor model), 0..1.
+    pub p_hit: f64,
+    /// Probability that a cell a beam passes through is occupied, 0..1.
+    pub p_miss: f64,
+    /// Lower clamp of a cell's occupancy probability, 0..1.
+    pub p_min: f64,
+    /// Upper clamp of a cell's occupancy probability, 0..1.
+    pub p_max: f64,
+    /// Readings are used up to this range; longer or non-finite readings clear up to it, metres.
+    pub max_range: f64,
+    /// Beams simulated per viewpoint for the expected information gain.
+    pub ig_beams: u32,
+    /// Field of view of the simulated beams, radians (2π for a full circle).
+    pub ig_fov: f64,
+    /// Range of the simulated beams, metres.
+    pub ig_range: f64,
+}
+
+/// Path following (pure pursuit) and speed limits.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionConfig {
+    /// Maximum forward speed, m/s.
+    pub max_v: f64,
+    /// Maximum angular speed, rad/s.
+    pub max_w: f64,
+    /// Pure-pursuit lookahead distance, metres.
+    pub lookahead: f64,
+    /// Heading error above which the robot turns in place, radians.
+    pub rotate_in_place: f64,
+    /// Gain from heading error to angular speed, 1/s.
+    pub heading_gain: f64,
+    /// A viewpoint closer than this counts as reached, metres.
+    pub goal_tolerance: f64,
+    /// If the distance to the goal has not shrunk by `stall_distance` within this time the agent
+    /// replans with the cells that blocked it marked temporarily, seconds.
+    pub stall_time: f64,
+    /// Progress needed within `stall_time` to not count as stalled, metres.
+    pub stall_distance: f64,
+    /// How long cells marked blocked by a stall stay blocked, seconds.
+    pub blocked_ttl: f64,
+    /// An assigned viewpoint that is not reachable on the agent's own map is replaced by the
+    /// cheapest reachable cell within this distance of it, metres.
+    pub viewpoint_search_radius: f64,
+}
+
+/// Safety envelope against scan points, map obstacles and peers.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AvoidConfig {
+    /// Horizon over which the commanded arc is checked, seconds.
+    pub horizon: f64,
+    /// Time step of the arc check, seconds.
+    pub check_step: f64,
+    /// Clearance kept between the footprint and any scan point or occupied cell, metres.
+    pub safety_margin: f64,
+    /// Peers closer than this and approaching trigger the yield rule, metres.
+    pub yield_distance: f64,
+    /// Peer positions older than this are forgotten, seconds.
+    pub peer_timeout: f64,
+    /// Radius assumed for peers' footprints when marking them in the planning grid, metres.
+    pub peer_radius: f64,
+    /// Only peers closer than this are obstacles for planning and the envelope, metres.
+    pub peer_plan_radius: f64,
+    /// Backing-off speed of a yielding robot, m/s (positive number; applied backwards).
+    pub back_off_speed: f64,
+}
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        Self {
+            mode: DecisionMode::default(),
+            resolution: 0.05,
+            robot_radius: 0.2,
+            inflation_margin: 0.05,
+            sensor: SensorConfig::default(),
+            delta_period: 0.5,
+            plan_period: 1.0,
+            bid_period: 2.0,
+            coordinator_timeout: 6.0,
+            bid_targets: 50,
+            alpha: 5.0,
+            ig_floor: 2.0,
+            min_frontier_cells: 3,
+            max_frontier_cells: 60,
+            intent_timeout: 20.0,
+            intent_radius: 2.0,
+            intent_discount: 0.1,
+            motion: MotionConfig::default(),
+            avoid: AvoidConfig::default(),
+        }
+    }
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self {
+            p_hit: 0.7,
+            p_miss: 0.4,
+            p_min: 0.12,
+            p_max: 0.97,
+            max_range: 10.0,
+            ig_beams: 90,
+            ig_fov: std::f64::consts::TAU,
+            ig_range: 6.0,
+        }
+    }
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        Self {
+            max_v: 0.5,
+            max_w: 1.5,
+            lookahead: 0.5,
+            rotate_in_place: 0.8,
+            heading_gain: 2.0,
+            goal_tolerance: 0.25,
+            stall_time: 6.0,
+            stall_distance: 0.2,
+            blocked_ttl: 10.0,
+            viewpoint_search_radius: 1.0,
+        }
+    }
+}
+
+impl Default for AvoidConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 1.0,
+            check_step: 0.1,
+            safety_margin: 0.05,
+            yield_distance: 1.5,
+            peer_timeout: 2.0,
+            peer_radius: 0.2,
+            peer_plan_radius: 3.0,
+            back_off_speed: 0.1,
+        }
+    }
+}
+
+/// A configuration value out of its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A value that must be finite and strictly positive is not.
+    #[error("`{key}` must be a finite number > 0, got {value}")]
+    NotPositive {
+        /// Dotted key of the offending field.
+        key: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A value that must be finite and non-negative is not.
+    #[error("`{key}` must be a finite number >= 0, got {value}")]
+    Negative {
+        /// Dotted key of the offending field.
+        key: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A probability or factor outside its interval.
+    #[error("`{key}` must lie in {lo}..={hi}, got {value}")]
+    OutOfRange {
+        /// Dotted key of the offending field.
+        key: &'static str,
+        /// The value given.
+        value: f64,
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// A count that must be at least one is zero.
+    #[error("`{key}` must be at least 1")]
+    Zero {
+        /// Dotted key of the offending field.
+        key: &'static str,
+    },
+    /// Two values that must be ordered are not.
+    #[error("`{lower}` must be below `{upper}`")]
+    Order {
+        /// Key that must be the smaller.
+        lower: &'static str,
+        /// Key that must be the larger.
+        upper: &'static str,
+    },
+}
+
+fn positive(key: &'static str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::NotPositive { key, value })
+    }
+}
+
+fn non_negative(key: &'static str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::Negative { key, value })
+    }
+}
+
+fn within(key: &'static str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    // Written so that NaN fails.
+    if value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange { key, value, lo, hi })
+    }
+}
+
+fn nonzero(key: &'static str, value: usize) -> Result<(), ConfigError> {
+    if value > 0 {
+        Ok(())
+    } else {
+        Err(ConfigError::Zero { key })
+    }
+}
+
+impl AgentConfig {
+    /// Checks every value; the first problem found is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("resolution", self.resolution)?;
+        positive("robot_radius", self.robot_radius)?;
+        non_negative("inflation_margin", self.inflation_margin)?;
+        non_negative("delta_period", self.delta_period)?;
+        positive("plan_period", self.plan_period)?;
+        positive("bid_period", self.bid_period)?;
+        positive("coordinator_timeout", self.coordinator_timeout)?;
+        nonzero("bid_targets", self.bid_targets)?;
+        non_negative("alpha", self.alpha)?;
+        non_negative("ig_floor", self.ig_floor)?;
+        nonzero("min_frontier_cells", self.min_frontier_cells)?;
+        nonzero("max_frontier_cells", self.max_frontier_cells)?;
+        if self.max_frontier_cells < self.min_frontier_cells {
+            return Err(ConfigError::Order {
+                lower: "min_frontier_cells",
+                upper: "max_frontier_cells",
+            });
+        }
+        positive("intent_timeout", self.intent_timeout)?;
+        non_negative("intent_radius", self.intent_radius)?;
+        within("intent_discount", self.intent_discount, 0.0, 1.0)?;
+
+        let s = &self.sensor;
+        within("sensor.p_hit", s.p_hit, 0.5, 1.0 - 1e-9)?;
+        within("sensor.p_miss", s.p_miss, 1e-9, 0.5)?;
+        within("sensor.p_min", s.p_min, 1e-9, 0.5)?;
+        within("sensor.p_max", s.p_max, 0.5, 1.0 - 1e-9)?;
+        positive("sensor.max_range", s.max_range)?;
+        nonzero("sensor.ig_beams", s.ig_beams as usize)?;
+        within("sensor.ig_fov", s.ig_fov, 1e-6, std::f64::consts::TAU)?;
+        positive("sensor.ig_range", s.ig_range)?;
+
+        let m = &self.motion;
+        positive("motion.max_v", m.max_v)?;
+        positive("motion.max_w", m.max_w)?;
+        positive("motion.lookahead", m.lookahead)?;
+        within(
+            "motion.rotate_in_place",
+            m.rotate_in_place,
+            0.0,
+            std::f64::consts::PI,
+        )?;
+        positive("motion.heading_gain", m.heading_gain)?;
+        positive("motion.goal_tolerance", m.goal_tolerance)?;
+        positive("motion.stall_time", m.stall_time)?;
+        non_negative("motion.stall_distance", m.stall_distance)?;
+        non_negative("motion.blocked_ttl", m.blocked_ttl)?;
+        non_negative("motion.viewpoint_search_radius", m.viewpoint_search_radius)?;
+
+        let a = &self.avoid;
+        positive("avoid.horizon", a.horizon)?;
+        positive("avoid.check_step", a.check_step)?;
+        if a.check_step > a.horizon {
+            return Err(ConfigError::Order {
+                lower: "avoid.check_step",
+                upper: "avoid.horizon",
+            });
+        }
+        non_negative("avoid.safety_margin", a.safety_margin)?;
+        non_negative("avoid.yield_distance", a.yield_distance)?;
+        positive("avoid.peer_timeout", a.peer_timeout)?;
+        non_negative("avoid.peer_radius", a.peer_radius)?;
+        non_negative("avoid.peer_plan_radius", a.peer_plan_radius)?;
+        non_negative("avoid.back_off_speed", a.back_off_speed)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        assert_eq!(AgentConfig::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let mut c = AgentConfig::default();
+        c.motion.max_v = f64::NAN;
+        assert!(matches!(
+            c.validate(),
+            Err(ConfigError::NotPositive {
+                key: "motion.max_v",
+                ..
+            })
+        ));
+        let mut c = AgentConfig::default();
+        c.intent_discount = 1.5;
+        assert!(matches!(
+            c.validate(),
+            Err(ConfigError::OutOfRange {
+                key: "intent_discount",
+                ..
+            })
+        ));
+        let mut c = AgentConfig::default();
+        c.bid_targets = 0;
+        assert_eq!(c.validate(), Err(ConfigError::Zero { key: "bid_targets" }));
+    }
+
+    #[test]
+    fn toml_round_trip_and_unknown_keys_rejected() {
+        let c: AgentConfig =
+            toml::from_str("mode = \"nearest\"\nalpha = 2.0\n[motion]\nmax_v = 0.3\n")
+                .expect("valid toml");
+        assert_eq!(c.mode, DecisionMode::Nearest);
+        assert_eq!(c.alpha, 2.0);
+        assert_eq!(c.motion.max_v, 0.3);
+        assert_eq!(c.motion.max_w, MotionConfig::default().max_w);
+        assert!(toml::from_str::<AgentConfig>("alpah = 2.0\n").is_err());
+        assert!(toml::from_str::<AgentConfig>("[motion]\nmaxv = 2.0\n").is_err());
+    }
+}

@@ -1,0 +1,287 @@
+//! The agent's map: its own layer and peers' layers (the occupancy module's layered map), dense
+//! mirrors for planning and information gain, the incremental frontier set, and the delta rate
+//! limit.
+//!
+//! Mirrors: a ternary `Grid<Cell>` and a log-odds `Grid<f32>` over a window of the map aligned
+//! to tiles (the occupancy module's [`Mirror`]). A scan or a peer delta refreshes only the cells
+//! it touched; when a change falls outside the window, the window grows (to the union, plus a
+//! margin of one tile, so growth is rare) and is rebuilt, which also makes the frontier set
+//! rebuild on its next update.
+//!
+//! Ternary classification of a fused log-odds value: the occupancy module's default
+//! [`CellThresholds`] — `Free` below p = 0.45, `Occupied` above p = 0.55, `Unknown` in between
+//! (never observed, or too uncertain to plan on). One free pass (p = 0.4) already counts as
+//! free; one hit (p = 0.7) as occupied.
+//!
+//! Gain mirror: information gain is computed on a third mirror in which known cells (free or
+//! occupied by the classification above) are saturated to ±16 nats (entropy ≈ 0) and the rest
+//! stay 0 (1 bit), so a viewpoint's gain counts the not-yet-known cells its sensor would see —
+//! the entropy a fully resolving observation would remove. On the raw log-odds every
+//! well-observed free cell keeps H(0.12) = 0.53 bit under the default clamps, which would make
+//! every viewpoint look informative and no target ever explored.
+//!
+//! Delta rate limit: every tile of the own layer that a scan changed is queued; a queued tile is
+//! sent (its latest version) once at least `delta_period` seconds passed since it was last
+//! sent. Intermediate versions are never needed: a delta carries the whole tile and receivers
+//! keep the highest version, so nothing is lost by skipping them.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use cairn_core::frontier::{self, FrontierConfig, FrontierMap, Target};
+use cairn_core::occupancy::{
+    ApplyOutcome, CellRect, CellThresholds, LOGODDS_SCALE, Mirror, MirrorRefresh, OccupancyError,
+    OccupancyMap, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey,
+};
+use cairn_core::{Cell, Grid, RobotId};
+
+use super::config::AgentConfig;
+use super::{LaserScan, Pose2};
+
+/// Log-odds magnitude that known cells get in the gain mirror: H(p(16 nats)) ≈ 2e-6 bit.
+const SATURATED_L: f32 = 16.0;
+
+/// The default [`CellThresholds`] in fixed point, rounded as the occupancy module rounds them
+/// (for an integer `q`: `q < x ⇔ q < ⌈x⌉` and `q > x ⇔ q > ⌊x⌋`).
+#[derive(Debug, Clone, Copy)]
+struct Classifier {
+    free: i32,
+    occupied: i32,
+}
+
+impl Classifier {
+    fn new() -> Self {
+        let t = CellThresholds::default();
+        let logit = |p: f64| (p / (1.0 - p)).ln();
+        let scale = f64::from(LOGODDS_SCALE);
+        Self {
+            free: (logit(t.free_below) * scale).ceil() as i32,
+            occupied: (logit(t.occupied_above) * scale).floor() as i32,
+        }
+    }
+
+    #[inline]
+    fn cell(&self, q: i32) -> Cell {
+        if q > self.occupied {
+            Cell::Occupied
+        } else if q < self.free {
+            Cell::Free
+        } else {
+            Cell::Unknown
+        }
+    }
+
+    #[inline]
+    fn gain(&self, q: i32) -> f32 {
+        match self.cell(q) {
+            Cell::Unknown => 0.0,
+            Cell::Free => -SATURATED_L,
+            Cell::Occupied => SATURATED_L,
+        }
+    }
+}
+
+/// Layers, mirrors, frontier set and outgoing-delta queue.
+#[derive(Debug)]
+pub struct MapState {
+    me: RobotId,
+    map: OccupancyMap,
+    class: Classifier,
+    cells: Mirror<Cell>,
+    logodds: Mirror<f32>,
+    gain: Mirror<f32>,
+    frontier: Option<FrontierMap>,
+    /// Changed region (mirror cells) since the frontier set was last updated.
+    frontier_dirty: Option<CellRect>,
+    queued: BTreeSet<TileKey>,
+    last_sent: BTreeMap<TileKey, f64>,
+    /// Scans the occupancy map refused (bad header or beyond its limits).
+    pub rejected_scans: u64,
+    /// Mirror refreshes refused (a window beyond the export limit).
+    pub mirror_errors: u64,
+}
+
+impl MapState {
+    /// An empty map for robot `me` with the configured resolution and sensor model; cell
+    /// `(0, 0)` has its corner at the world origin.
+    pub fn new(me: RobotId, cfg: &AgentConfig) -> Result<Self, OccupancyError> {
+        let s = &cfg.sensor;
+        let mut model = SensorModel::from_probabilities(s.p_hit, s.p_miss, s.p_min, s.p_max);
+        model.max_range = s.max_range;
+        let map = OccupancyMap::with_model(cfg.resolution, [0.0, 0.0], model, Default::default())?;
+        Ok(Self {
+            me,
+            map,
+            class: Classifier::new(),
+            cells: Mirror::new(TILE_SIZE),
+            logodds: Mirror::new(TILE_SIZE),
+            gain: Mirror::new(TILE_SIZE),
+            frontier: None,
+            frontier_dirty: None,
+            queued: BTreeSet::new(),
+            last_sent: BTreeMap::new(),
+            rejected_scans: 0,
+            mirror_errors: 0,
+        })
+    }
+
+    /// The layered occupancy map.
+    pub fn occupancy(&self) -> &OccupancyMap {
+        &self.map
+    }
+
+    /// The ternary mirror (`None` before anything was observed).
+    pub fn cells(&self) -> Option<&Grid<Cell>> {
+        self.cells.grid()
+    }
+
+    /// The log-odds mirror, nats, 0 = unknown (`None` before anything was observed).
+    pub fn logodds(&self) -> Option<&Grid<f32>> {
+        self.logodds.grid()
+    }
+
+    /// The gain mirror: log-odds saturated by class (see the module docs), what information
+    /// gain is computed on (`None` before anything was observed).
+    pub fn gain(&self) -> Option<&Grid<f32>> {
+        self.gain.grid()
+    }
+
+    /// Inserts a scan taken at `pose` into the own layer and refreshes the mirrors.
+    pub fn insert_scan(&mut self, pose: Pose2, scan: &LaserScan) {
+        let s = Scan {
+            angle_min: scan.angle_min,
+            angle_increment: scan.angle_increment,
+            range_min: 0.0,
+            range_max: scan.range_max,
+            ranges: scan.ranges.clone(),
+        };
+        match self
+            .map
+            .insert_scan(self.me, [pose.x, pose.y, pose.yaw], &s)
+        {
+            Ok(up) => {
+                self.queued.extend(up.tiles.iter().copied());
+                self.refresh(up.dirty);
+            }
+            Err(_) => self.rejected_scans += 1,
+        }
+    }
+
+    /// Merges a peer's delta; returns whether the map changed.
+    pub fn apply_peer(&mut self, delta: &TileDelta) -> Result<bool, OccupancyError> {
+        match self.map.apply_delta(delta)? {
+            ApplyOutcome::Applied { dirty, .. } => {
+                self.refresh(dirty);
+                Ok(true)
+            }
+            ApplyOutcome::Stale { .. } => Ok(false),
+        }
+    }
+
+    /// Deltas of queued own tiles whose last send is at least `period` seconds old, in tile
+    /// order.
+    pub fn take_deltas(&mut self, now: f64, period: f64) -> Vec<TileDelta> {
+        let mut out = Vec::new();
+        let mut sent = Vec::new();
+        for key in &self.queued {
+            if self.last_sent.get(key).is_some_and(|t| now - t < period) {
+                continue;
+            }
+            if let Some(d) = self.map.tile_delta(self.me, *key) {
+                out.push(d);
+            }
+            sent.push(*key);
+        }
+        for key in sent {
+            self.queued.remove(&key);
+            self.last_sent.insert(key, now);
+        }
+        out
+    }
+
+    /// Refreshes the mirrors over `dirty` (map cells), growing them first if needed.
+    fn refresh(&mut self, dirty: CellRect) {
+        let class = self.class;
+        let r = self
+            .map
+            .refresh_mirror(&mut self.cells, dirty, |q| class.cell(q));
+        let l = self.map.refresh_logodds(&mut self.logodds, dirty);
+        let g = self
+            .map
+            .refresh_mirror(&mut self.gain, dirty, |q| class.gain(q));
+        if l.is_err() || g.is_err() {
+            self.mirror_errors += 1;
+        }
+        match r {
+            Ok(MirrorRefresh::Unchanged) => {}
+            Ok(MirrorRefresh::Updated(rect)) => {
+                let w = self.cells.rect();
+                let local = CellRect {
+                    x0: rect.x0 - w.x0,
+                    y0: rect.y0 - w.y0,
+                    x1: rect.x1 - w.x0,
+                    y1: rect.y1 - w.y0,
+                };
+                self.frontier_dirty = Some(match self.frontier_dirty {
+                    Some(d) => d.union(&local),
+                    None => local,
+                });
+            }
+            Ok(MirrorRefresh::Reallocated(_)) => {
+                // The window moved: every mirror cell is renumbered; rebuild the frontier set.
+                self.frontier = None;
+                self.frontier_dirty = None;
+            }
+            Err(_) => self.mirror_errors += 1,
+        }
+    }
+
+    /// Frontier targets on the ternary mirror, after bringing the frontier set up to date.
+    pub fn frontier_targets(&mut self, cfg: &FrontierConfig) -> Option<Vec<Target>> {
+        let cells = self.cells.grid()?;
+        match self.frontier.as_mut() {
+            None => {
+                self.frontier = FrontierMap::new(cells).ok();
+            }
+            Some(f) => {
+                if let Some(d) = self.frontier_dirty {
+                    let r = frontier::CellRect {
+                        x0: d.x0,
+                        y0: d.y0,
+                        x1: d.x1,
+                        y1: d.y1,
+                    };
+                    if f.update(cells, r).is_err() {
+                        self.frontier = FrontierMap::new(cells).ok();
+                    }
+                }
+            }
+        }
+        self.frontier_dirty = None;
+        self.frontier.as_ref()?.targets(cells, cfg).ok()
+    }
+
+    /// The ternary map over the occupancy map's known bounds (independent of the mirror's
+    /// growth history, so two agents holding the same tiles export the same grid); `None` for
+    /// an empty map.
+    pub fn export_all(&self) -> Option<Grid<Cell>> {
+        let b = self.map.bounds()?;
+        self.map.to_cells(b, &CellThresholds::default()).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn classification_matches_the_thresholds() {
+        let c = Classifier::new();
+        let q = |l: f64| (l * f64::from(LOGODDS_SCALE)).round() as i32;
+        assert_eq!(c.cell(0), Cell::Unknown);
+        assert_eq!(c.cell(q(-0.405)), Cell::Free);
+        assert_eq!(c.cell(q(0.847)), Cell::Occupied);
+        assert_eq!(c.cell(q(0.1)), Cell::Unknown);
+        assert_eq!(c.gain(q(-0.405)), -SATURATED_L);
+        assert_eq!(c.gain(0), 0.0);
+    }
+}

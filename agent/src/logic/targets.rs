@@ -1,0 +1,368 @@
+//! One planning cycle: frontier targets, one cost field, scores; and target choice.
+//!
+//! Per cycle the agent (1) brings its [`FrontierMap`](cairn_core::frontier::FrontierMap) up to
+//! date from the mirror's dirty region and clusters it, (2) inflates a copy of the ternary
+//! mirror in which peers' footprints and temporarily blocked spots are stamped as obstacles,
+//! (3) runs one Dijkstra cost field from the robot's cell, and (4) scores every target at a
+//! reachable viewpoint: information gain by simulated beams on the gain mirror (see [`super::mapping`]), path cost
+//! from the field, utility `IG − α·cost`. Planning uses [`UnknownPolicy::Blocked`]: paths run
+//! through known free space only and end on the known/unknown border.
+
+use cairn_core::frontier::FrontierConfig;
+use cairn_core::ig::{self, IgScratch, SensorSpec};
+use cairn_core::planning::{CostField, Traversability, UnknownPolicy, astar, inflate, smooth_path};
+use cairn_core::{Cell, Grid, GridGeometry};
+
+use super::Pose2;
+use super::config::AgentConfig;
+use super::mapping::MapState;
+
+/// One target as scored for this robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    /// Target id within this cycle's snapshot.
+    pub id: u32,
+    /// Frontier centroid, world metres.
+    pub centroid: [f64; 2],
+    /// Reachable viewpoint (the frontier module's, moved to the nearest reachable cell when
+    /// needed), world metres.
+    pub viewpoint: [f64; 2],
+    /// Frontier size, cells.
+    pub size: u32,
+    /// Expected information gain at the viewpoint, bits.
+    pub ig: f64,
+    /// Path cost to the viewpoint, metres (`f64::INFINITY` when unreachable).
+    pub cost: f64,
+    /// `ig − α·cost`.
+    pub utility: f64,
+}
+
+/// The products of one planning cycle.
+#[derive(Debug)]
+pub struct PlanCycle {
+    /// Traversability the field was computed on (with peers and blocked spots stamped).
+    pub trav: Traversability,
+    /// Cost field from the robot's (nearest traversable) cell.
+    pub field: CostField,
+    /// Every target, in snapshot order.
+    pub scored: Vec<Scored>,
+}
+
+/// Reusable buffers for planning.
+#[derive(Debug, Default)]
+pub struct Planner {
+    scratch: IgScratch,
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// The frontier settings derived from the agent's configuration.
+pub fn frontier_config(cfg: &AgentConfig) -> FrontierConfig {
+    FrontierConfig {
+        min_cluster_cells: cfg.min_frontier_cells as u32,
+        max_target_cells: cfg.max_frontier_cells as u32,
+        robot_radius_m: cfg.robot_radius + cfg.inflation_margin,
+        viewpoint_search_m: cfg.motion.viewpoint_search_radius,
+    }
+}
+
+/// The simulated sensor for information gain.
+pub fn sensor_spec(cfg: &AgentConfig) -> SensorSpec {
+    SensorSpec {
+        beams: cfg.sensor.ig_beams,
+        fov: cfg.sensor.ig_fov,
+        max_range: cfg.sensor.ig_range,
+        occupied_prob: 0.65,
+        skip_shadowed: false,
+    }
+}
+
+/// The traversable cell nearest to the cell `c` within `max_cells`, ties to the smaller
+/// `(dy, dx)` scan order; `None` when none.
+fn nearest_traversable(trav: &Traversability, c: (i64, i64), max_cells: i64) -> Option<(i64, i64)> {
+    if trav.is_traversable(c.0, c.1) {
+        return Some(c);
+    }
+    let mut best: Option<((i64, i64), i64)> = None;
+    for dy in -max_cells..=max_cells {
+        for dx in -max_cells..=max_cells {
+            let d2 = dx * dx + dy * dy;
+            if d2 > max_cells * max_cells || best.is_some_and(|(_, b)| d2 >= b) {
+                continue;
+            }
+            if trav.is_traversable(c.0 + dx, c.1 + dy) {
+                best = Some(((c.0 + dx, c.1 + dy), d2));
+            }
+        }
+    }
+    best.map(|(c, _)| c)
+}
+
+/// The reachable cell nearest to `point` within `radius` metres (ties: the cheaper), with its
+/// cost; `None` when nothing within reach is reachable.
+pub fn reachable_near(
+    field: &CostField,
+    point: [f64; 2],
+    radius: f64,
+) -> Option<((i64, i64), f64)> {
+    let g = field.geometry();
+    let (cx, cy) = g.world_to_cell(point[0], point[1]);
+    let direct = field.cost(cx, cy);
+    if direct.is_finite() {
+        return Some(((cx, cy), direct));
+    }
+    let k = (radius / g.resolution).ceil() as i64;
+    let mut best: Option<((i64, i64), f64, f64)> = None;
+    for y in cy - k..=cy + k {
+        for x in cx - k..=cx + k {
+            let c = field.cost(x, y);
+            if !c.is_finite() {
+                continue;
+            }
+            let d = dist(g.cell_center(x, y), point);
+            if d > radius {
+                continue;
+            }
+            let better = match best {
+                None => true,
+                Some((_, bd, bc)) => d < bd - 1e-12 || (d <= bd + 1e-12 && c < bc),
+            };
+            if better {
+                best = Some(((x, y), d, c));
+            }
+        }
+    }
+    best.map(|(c, _, cost)| (c, cost))
+}
+
+/// Marks discs of `radius` metres around `points` as occupied in a copy of `cells`.
+fn stamp(cells: &Grid<Cell>, points: &[[f64; 2]], radius: f64) -> Grid<Cell> {
+    let mut grid = cells.clone();
+    let g: GridGeometry = *grid.geometry();
+    let k = (radius / g.resolution).ceil() as i64;
+    for p in points {
+        let (cx, cy) = g.world_to_cell(p[0], p[1]);
+        for y in cy - k..=cy + k {
+            for x in cx - k..=cx + k {
+                if dist(g.cell_center(x, y), *p) <= radius + 1e-9 {
+                    if let Some(c) = grid.get_mut(x, y) {
+                        *c = Cell::Occupied;
+                    }
+                }
+            }
+        }
+    }
+    grid
+}
+
+impl Planner {
+    /// Runs one planning cycle from `pose`. `avoid` lists points to keep out of planning: the
+    /// first `peers` are peers' positions (stamped with the peer radius plus the safety margin), the rest temporarily
+    /// blocked spots (stamped as single cells). `None` when the map is still empty or the
+    /// robot has no traversable cell near it.
+    pub fn plan_cycle(
+        &mut self,
+        map: &mut MapState,
+        pose: Pose2,
+        avoid: &[[f64; 2]],
+        peers: usize,
+        cfg: &AgentConfig,
+    ) -> Option<PlanCycle> {
+        let targets = map.frontier_targets(&frontier_config(cfg))?;
+        let cells = map.cells()?;
+        let radius = cfg.robot_radius + cfg.inflation_margin;
+        let trav = if avoid.is_empty() {
+            inflate(cells, radius, UnknownPolicy::Blocked).ok()?
+        } else {
+            let (peer_pts, marks) = avoid.split_at(peers.min(avoid.len()));
+            // A path must pass a peer with the envelope's margin to spare, or the envelope
+            // stops the robot beside it; one extra cell absorbs the grid's rounding.
+            let peer_stamp = cfg.avoid.peer_radius + cfg.avoid.safety_margin + cfg.resolution;
+            let stamped = stamp(cells, peer_pts, peer_stamp);
+            let stamped = stamp(&stamped, marks, 0.0);
+            inflate(&stamped, radius, UnknownPolicy::Blocked).ok()?
+        };
+        let g = *cells.geometry();
+        let here = g.world_to_cell(pose.x, pose.y);
+        // The robot may stand inside the inflation margin (it was pushed there, or the map
+        // changed under it); plan from the nearest cell it could be on.
+        let reach = ((radius + cfg.avoid.peer_radius) / g.resolution).ceil() as i64 + 1;
+        let start = nearest_traversable(&trav, here, reach)?;
+        let field = CostField::compute(&trav, start).ok()?;
+        let spec = sensor_spec(cfg);
+        let logodds = map.gain()?;
+        let mut scored = Vec::with_capacity(targets.len());
+        for t in &targets {
+            let Some(vp) = t.viewpoint else {
+                continue;
+            };
+            let (viewpoint, cost) = match reachable_near(&field, vp.world, 2.0 * radius) {
+                Some((c, cost)) => (g.cell_center(c.0, c.1), cost),
+                None => (vp.world, f64::INFINITY),
+            };
+            let ig = if cost.is_finite() {
+                ig::information_gain(
+                    logodds,
+                    [viewpoint[0], viewpoint[1], 0.0],
+                    &spec,
+                    &mut self.scratch,
+                )
+                .unwrap_or(0.0)
+            } else {
+                0.0
+            };
+            scored.push(Scored {
+                id: t.id,
+                centroid: t.centroid,
+                viewpoint,
+                size: t.size_cells,
+                ig,
+                cost,
+                utility: ig::utility(ig, cost, cfg.alpha),
+            });
+        }
+        Some(PlanCycle {
+            trav,
+            field,
+            scored,
+        })
+    }
+
+    /// Expected information gain of a full sensor sweep at `point`, bits (0 off the map).
+    pub fn information_gain_at(
+        &mut self,
+        map: &MapState,
+        point: [f64; 2],
+        cfg: &AgentConfig,
+    ) -> f64 {
+        let Some(logodds) = map.gain() else {
+            return 0.0;
+        };
+        ig::information_gain(
+            logodds,
+            [point[0], point[1], 0.0],
+            &sensor_spec(cfg),
+            &mut self.scratch,
+        )
+        .unwrap_or(0.0)
+    }
+}
+
+/// A smoothed path (world metres) from the robot to the reachable cell nearest `goal` within
+/// `motion.viewpoint_search_radius`; `None` when there is none.
+pub fn path_to(plan: &PlanCycle, goal: [f64; 2], cfg: &AgentConfig) -> Option<Vec<[f64; 2]>> {
+    let (cell, _) = reachable_near(&plan.field, goal, cfg.motion.viewpoint_search_radius)?;
+    let path = plan.field.path_to(cell)?;
+    let smooth = smooth_path(&plan.trav, &path.cells);
+    let g = plan.field.geometry();
+    Some(smooth.iter().map(|&(x, y)| g.cell_center(x, y)).collect())
+}
+
+/// A smoothed path to `goal` planned on the mirror without peers (blocked spots `marks` still
+/// stamped), by A* to the traversable cell nearest `goal`.
+pub fn path_ignoring_peers(
+    map: &MapState,
+    pose: Pose2,
+    goal: [f64; 2],
+    marks: &[[f64; 2]],
+    cfg: &AgentConfig,
+) -> Option<Vec<[f64; 2]>> {
+    let cells = map.cells()?;
+    let radius = cfg.robot_radius + cfg.inflation_margin;
+    let trav = if marks.is_empty() {
+        inflate(cells, radius, UnknownPolicy::Blocked).ok()?
+    } else {
+        inflate(&stamp(cells, marks, 0.0), radius, UnknownPolicy::Blocked).ok()?
+    };
+    let g = *cells.geometry();
+    let reach = (radius / g.resolution).ceil() as i64 + 1;
+    let start = nearest_traversable(&trav, g.world_to_cell(pose.x, pose.y), reach)?;
+    let k = (cfg.motion.viewpoint_search_radius / g.resolution).ceil() as i64;
+    let target = nearest_traversable(&trav, g.world_to_cell(goal[0], goal[1]), k)?;
+    let path = astar(&trav, start, target).ok()??;
+    let smooth = smooth_path(&trav, &path.cells);
+    Some(smooth.iter().map(|&(x, y)| g.cell_center(x, y)).collect())
+}
+
+/// Yamauchi's choice: the cheapest reachable target (ties: lower id).
+pub fn choose_nearest<'a>(usable: &[&'a Scored]) -> Option<&'a Scored> {
+    usable
+        .iter()
+        .copied()
+        .min_by(|a, b| a.cost.total_cmp(&b.cost).then(a.id.cmp(&b.id)))
+}
+
+/// The best `IG·d − α·cost`, where `d` is `intent_discount` for targets within `intent_radius`
+/// of a peer's announced viewpoint or centroid and 1 otherwise (ties: lower id).
+pub fn choose_utility<'a>(
+    usable: &[&'a Scored],
+    intents: &[[[f64; 2]; 2]],
+    cfg: &AgentConfig,
+) -> Option<&'a Scored> {
+    let value = |s: &Scored| {
+        let near = intents.iter().any(|[vp, c]| {
+            dist(*vp, s.viewpoint) < cfg.intent_radius || dist(*c, s.centroid) < cfg.intent_radius
+        });
+        let ig = if near {
+            s.ig * cfg.intent_discount
+        } else {
+            s.ig
+        };
+        ig::utility(ig, s.cost, cfg.alpha)
+    };
+    usable
+        .iter()
+        .copied()
+        .map(|s| (value(s), s))
+        .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.id.cmp(&a.1.id)))
+        .map(|(_, s)| s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scored(id: u32, ig: f64, cost: f64, at: [f64; 2]) -> Scored {
+        Scored {
+            id,
+            centroid: at,
+            viewpoint: at,
+            size: 10,
+            ig,
+            cost,
+            utility: ig - 5.0 * cost,
+        }
+    }
+
+    #[test]
+    fn nearest_and_utility_choices() {
+        let a = scored(0, 100.0, 5.0, [5.0, 0.0]);
+        let b = scored(1, 20.0, 1.0, [1.0, 0.0]);
+        let c = scored(2, 300.0, 8.0, [0.0, 8.0]);
+        let all = [&a, &b, &c];
+        assert_eq!(choose_nearest(&all).map(|s| s.id), Some(1));
+        let cfg = AgentConfig::default(); // alpha 5
+        // Utilities: a 75, b 15, c 260.
+        assert_eq!(choose_utility(&all, &[], &cfg).map(|s| s.id), Some(2));
+        // A peer heading for c discounts it to 30 - 40 < 75.
+        let intents = [[[0.0, 8.5], [0.0, 9.0]]];
+        assert_eq!(choose_utility(&all, &intents, &cfg).map(|s| s.id), Some(0));
+        assert_eq!(choose_nearest(&[]), None);
+    }
+
+    #[test]
+    fn stamping_marks_discs() {
+        let g = GridGeometry {
+            width: 10,
+            height: 10,
+            resolution: 0.1,
+            origin: [0.0, 0.0],
+        };
+        let grid = Grid::filled(g, Cell::Free);
+        let s = stamp(&grid, &[[0.55, 0.55]], 0.1);
+        let n = s.data().iter().filter(|c| **c == Cell::Occupied).count();
+        assert_eq!(n, 5); // the centre cell and its four neighbours
+    }
+}

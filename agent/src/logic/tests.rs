@@ -1,0 +1,339 @@
+//! Closed-loop tests of the agent against the tiny ray-cast world in `testsim`.
+
+use cairn_core::fleet::{Assignment, AssignmentEntry, RobotId};
+use cairn_core::{Cell, Grid};
+
+use super::testsim::{TestWorld, grid_from_rows, upsample};
+use super::*;
+
+const DT: f64 = 0.1;
+const BEAMS: usize = 180;
+const RANGE: f64 = 4.0;
+
+/// Settings for the small test worlds: 0.1 m cells, 4 m laser.
+fn test_config(mode: DecisionMode) -> AgentConfig {
+    let mut c = AgentConfig {
+        mode,
+        resolution: 0.1,
+        ..AgentConfig::default()
+    };
+    c.sensor.max_range = RANGE;
+    c.sensor.ig_range = RANGE;
+    c.sensor.ig_beams = 60;
+    c
+}
+
+/// Two 4 m × 3 m rooms joined by a 1 m wide, 2 m long corridor (0.2 m characters, upsampled
+/// to 0.1 m cells).
+fn rooms_and_corridor() -> Grid<Cell> {
+    let mut rows: Vec<String> = Vec::new();
+    let w = 52;
+    rows.push("#".repeat(w));
+    for y in 0..15 {
+        let mut r = String::new();
+        r.push('#');
+        r.push_str(&".".repeat(20));
+        let corridor = (5..10).contains(&y);
+        r.push_str(&(if corridor { "." } else { "#" }).repeat(10));
+        r.push_str(&".".repeat(20));
+        r.push('#');
+        rows.push(r);
+    }
+    rows.push("#".repeat(w));
+    let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+    upsample(&grid_from_rows(&refs, 0.2), 2)
+}
+
+/// Fraction of `world`'s free cells (connected to `from`) that the agent's map knows.
+fn coverage(world: &TestWorld, agent: &Agent, from: [f64; 2]) -> f64 {
+    let cells = world.connected_free(from);
+    let Some(mirror) = agent.map().cells() else {
+        return 0.0;
+    };
+    let g = world.map.geometry();
+    let mg = mirror.geometry();
+    let known = cells
+        .iter()
+        .filter(|&&(x, y)| {
+            let c = g.cell_center(x, y);
+            let (mx, my) = mg.world_to_cell(c[0], c[1]);
+            mirror.get(mx, my).is_some_and(|v| *v != Cell::Unknown)
+        })
+        .count();
+    known as f64 / cells.len() as f64
+}
+
+/// Feeds robot `i`'s sensors to `agent` and returns its outputs.
+fn sense_and_tick(world: &TestWorld, i: usize, agent: &mut Agent, now: f64) -> Outputs {
+    agent.on_pose(now, world.poses[i]);
+    let scan = world.scan(i, BEAMS, RANGE);
+    agent.on_scan(now, &scan);
+    agent.tick(now)
+}
+
+fn explore_alone(mode: DecisionMode) -> (f64, usize, u32) {
+    let start = Pose2::new(1.0, 1.5, 0.3);
+    let mut world = TestWorld::new(rooms_and_corridor(), vec![start], 0.2);
+    let mut agent = Agent::new(RobotId(0), test_config(mode)).expect("valid config");
+    let mut done_ticks = 0;
+    let mut ticks = 0;
+    for k in 0..4000 {
+        ticks = k;
+        let now = k as f64 * DT;
+        let out = sense_and_tick(&world, 0, &mut agent, now);
+        assert!(out.cmd.v.abs() <= agent.config().motion.max_v + 1e-9);
+        world.step(DT, &[out.cmd]);
+        if out.status.phase == Phase::Done {
+            done_ticks += 1;
+            if done_ticks > 20 {
+                break;
+            }
+        } else {
+            done_ticks = 0;
+        }
+    }
+    (
+        coverage(&world, &agent, start.xy()),
+        ticks,
+        world.collisions[0],
+    )
+}
+
+#[test]
+fn single_agent_explores_rooms_and_corridor_nearest() {
+    let (cov, ticks, collisions) = explore_alone(DecisionMode::Nearest);
+    assert!(cov >= 0.99, "coverage {cov} after {ticks} ticks");
+    assert!(ticks < 4000 - 1, "did not finish: coverage {cov}");
+    assert_eq!(collisions, 0, "commanded into a wall");
+}
+
+#[test]
+fn single_agent_explores_rooms_and_corridor_utility() {
+    let (cov, ticks, collisions) = explore_alone(DecisionMode::Utility);
+    assert!(cov >= 0.99, "coverage {cov} after {ticks} ticks");
+    assert!(ticks < 4000 - 1, "did not finish: coverage {cov}");
+    assert_eq!(collisions, 0, "commanded into a wall");
+}
+
+fn assignment(epoch: u64, round: u64, robot: u32, vp: [f64; 2]) -> Assignment {
+    Assignment {
+        round,
+        epoch,
+        entries: vec![AssignmentEntry {
+            robot: RobotId(robot),
+            target_id: round as u32,
+            viewpoint: vp,
+            centroid: vp,
+        }],
+        unassigned: vec![],
+    }
+}
+
+#[test]
+fn assignments_follow_epoch_and_round_and_fallback_returns() {
+    let start = Pose2::new(1.0, 1.5, 0.0);
+    let world = TestWorld::new(rooms_and_corridor(), vec![start], 0.2);
+    let mut cfg = test_config(DecisionMode::Coordinated);
+    cfg.coordinator_timeout = 3.0;
+    let mut agent = Agent::new(RobotId(0), cfg).expect("valid config");
+    let mut now = 0.0;
+    // The robot stays put (commands are not applied) so the targets it bid stay valid.
+    let step = |agent: &mut Agent, now: &mut f64| {
+        let out = sense_and_tick(&world, 0, agent, *now);
+        *now += DT;
+        out
+    };
+    let out = step(&mut agent, &mut now);
+    assert_eq!(out.status.active, ActiveMode::Coordinated);
+    assert_eq!(out.status.phase, Phase::Waiting);
+    let bid = out.bid.expect("bids at once");
+    assert!(!bid.targets.is_empty(), "sees frontiers from the start");
+    assert!(bid.targets.len() <= agent.config().bid_targets);
+    // Best utility first.
+    assert!(bid.targets.windows(2).all(|w| w[0].utility >= w[1].utility));
+    let vp_a = bid.targets[0].viewpoint;
+    let vp_b = bid.targets[bid.targets.len() - 1].viewpoint;
+
+    agent.on_assignment(&assignment(2, 5, 0, vp_a));
+    let out = step(&mut agent, &mut now);
+    assert_eq!(out.status.goal, Some(vp_a));
+    assert_eq!(out.status.assignment, Some((2, 5)));
+    // Duplicate, older round, older epoch: all ignored.
+    agent.on_assignment(&assignment(2, 5, 0, [9.0, 2.0]));
+    agent.on_assignment(&assignment(2, 4, 0, [9.0, 2.0]));
+    agent.on_assignment(&assignment(1, 50, 0, [9.0, 2.0]));
+    let out = step(&mut agent, &mut now);
+    assert_eq!(out.status.goal, Some(vp_a));
+    assert_eq!(out.status.stale_assignments, 3);
+    assert_eq!(out.status.assignment, Some((2, 5)));
+    // A newer epoch wins even with a small round.
+    agent.on_assignment(&assignment(3, 1, 0, vp_b));
+    let out = step(&mut agent, &mut now);
+    assert_eq!(out.status.goal, Some(vp_b));
+    assert_eq!(out.status.active, ActiveMode::Coordinated);
+    // A round that leaves this robot out: it stops and waits. (Inputs between ticks carry the
+    // clock of the last tick.)
+    let accepted_at = now - DT;
+    agent.on_assignment(&Assignment {
+        round: 2,
+        epoch: 3,
+        entries: vec![],
+        unassigned: vec![RobotId(0)],
+    });
+    let out = step(&mut agent, &mut now);
+    assert_eq!(out.status.goal, None);
+    assert_eq!(out.cmd, VelocityCommand::default());
+
+    // Silence from the coordinator: fall back to own utility choices, announcing intents.
+    let mut saw_intent = false;
+    let mut fell_back_at = None;
+    let mut bids = 0;
+    for _ in 0..60 {
+        let out = step(&mut agent, &mut now);
+        bids += usize::from(out.bid.is_some());
+        if out.status.active == ActiveMode::Fallback {
+            fell_back_at.get_or_insert(now - DT);
+            saw_intent |= out.intent.is_some();
+        } else {
+            assert!(out.intent.is_none(), "no intents while coordinated");
+        }
+    }
+    let t = fell_back_at.expect("fell back after the timeout");
+    assert!(t - accepted_at > 3.0, "fell back too early at {t}");
+    assert!(t - accepted_at < 3.0 + 2.0 * DT, "fell back late at {t}");
+    assert!(saw_intent, "announces intents in fallback");
+    // Bids continue so a restarted coordinator can pick the robot up again.
+    assert!(bids >= 2);
+    // The coordinator comes back: the agent follows it again.
+    agent.on_assignment(&assignment(4, 1, 0, vp_a));
+    let out = step(&mut agent, &mut now);
+    assert_eq!(out.status.active, ActiveMode::Coordinated);
+    assert_eq!(out.status.goal, Some(vp_a));
+    assert!(out.intent.is_none());
+}
+
+#[test]
+fn peer_deltas_twice_or_reordered_give_the_same_map() {
+    let world = TestWorld::new(
+        rooms_and_corridor(),
+        vec![Pose2::new(1.0, 1.5, 0.0), Pose2::new(8.0, 1.5, 3.0)],
+        0.2,
+    );
+    let mut a = Agent::new(RobotId(1), test_config(DecisionMode::Nearest)).expect("config");
+    let mut deltas = Vec::new();
+    // Scans from a few poses so several tiles and versions exist.
+    for (k, p) in [(1.0, 1.5), (2.5, 2.0), (4.0, 1.5), (5.5, 1.6)]
+        .iter()
+        .enumerate()
+    {
+        let mut w = TestWorld::new(world.map.clone(), vec![Pose2::new(p.0, p.1, 0.0)], 0.2);
+        w.poses[0] = Pose2::new(p.0, p.1, 0.0);
+        let now = k as f64;
+        a.on_pose(now, w.poses[0]);
+        a.on_scan(now, &w.scan(0, BEAMS, RANGE));
+        deltas.extend(a.tick(now).deltas);
+    }
+    assert!(deltas.len() > 1, "several deltas");
+    let receive = |order: &[usize]| {
+        let mut b = Agent::new(RobotId(2), test_config(DecisionMode::Nearest)).expect("config");
+        for &i in order {
+            b.on_peer_delta(&deltas[i]);
+        }
+        b.tick(0.0);
+        assert_eq!(b.status().rejected_deltas, 0);
+        b.map().export_all().expect("received something")
+    };
+    let n = deltas.len();
+    let forward: Vec<usize> = (0..n).collect();
+    let reverse: Vec<usize> = (0..n).rev().collect();
+    let twice: Vec<usize> = (0..n).chain(0..n).collect();
+    let interleaved: Vec<usize> = (0..n).step_by(2).chain((1..n).step_by(2)).collect();
+    let reference = receive(&forward);
+    assert!(reference.data().iter().any(|c| *c != Cell::Unknown));
+    assert_eq!(receive(&reverse), reference);
+    assert_eq!(receive(&twice), reference);
+    assert_eq!(receive(&interleaved), reference);
+    // And the sender's own map agrees with what the receiver rebuilt.
+    assert_eq!(a.map().export_all(), Some(reference));
+}
+
+#[test]
+fn two_agents_meeting_in_a_corridor_do_not_deadlock() {
+    // Two 6 m rooms joined by a 2 m wide, 4.4 m long corridor (0.2 m characters, upsampled to
+    // 0.1 m cells). The robots start at opposite ends of the corridor on its centre line, facing
+    // each other, and each is assigned a viewpoint in the room behind the other.
+    let mut rows: Vec<String> = Vec::new();
+    let w = 84;
+    rows.push("#".repeat(w));
+    for y in 0..16 {
+        let mut r = String::from("#");
+        r.push_str(&".".repeat(30));
+        let corridor = (3..13).contains(&y);
+        r.push_str(&(if corridor { "." } else { "#" }).repeat(22));
+        r.push_str(&".".repeat(30));
+        r.push('#');
+        rows.push(r);
+    }
+    rows.push("#".repeat(w));
+    let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+    let map = upsample(&grid_from_rows(&refs, 0.2), 2);
+    // Corridor: x in [6.2, 10.6), y in [0.8, 2.8).
+    let y_mid = 1.8;
+    let starts = vec![
+        Pose2::new(6.6, y_mid, 0.0),
+        Pose2::new(10.2, y_mid, std::f64::consts::PI),
+    ];
+    let goals = [[11.4, y_mid], [5.4, y_mid]];
+    let mut world = TestWorld::new(map, starts, 0.2);
+    let mut agents: Vec<Agent> = (0..2)
+        .map(|i| Agent::new(RobotId(i), test_config(DecisionMode::Coordinated)).expect("config"))
+        .collect();
+    let mut passed = [false, false];
+    let mut inbox: [Vec<cairn_core::occupancy::TileDelta>; 2] = [Vec::new(), Vec::new()];
+    for k in 0..1500 {
+        let now = k as f64 * DT;
+        // One second of standing still and sharing maps, then the assignment, repeated every
+        // two seconds as a coordinator does.
+        if k >= 10 && k % 20 == 10 {
+            for (i, a) in agents.iter_mut().enumerate() {
+                a.on_assignment(&Assignment {
+                    round: k as u64,
+                    epoch: 1,
+                    entries: vec![AssignmentEntry {
+                        robot: RobotId(i as u32),
+                        target_id: i as u32,
+                        viewpoint: goals[i],
+                        centroid: goals[i],
+                    }],
+                    unassigned: vec![],
+                });
+            }
+        }
+        let mut cmds = Vec::new();
+        for i in 0..2 {
+            let other = 1 - i;
+            agents[i].on_peer_pose(now, RobotId(other as u32), world.poses[other].xy());
+            for d in inbox[i].drain(..) {
+                agents[i].on_peer_delta(&d);
+            }
+            let out = sense_and_tick(&world, i, &mut agents[i], now);
+            if k > 10 && k < 15 {
+                assert!(out.status.goal.is_some(), "robot {i} took its assignment");
+            }
+            cmds.push(out.cmd);
+            inbox[other].extend(out.deltas);
+        }
+        world.step(DT, &cmds);
+        passed[0] |= world.poses[0].x > 10.6;
+        passed[1] |= world.poses[1].x < 6.2;
+        if passed[0] && passed[1] {
+            break;
+        }
+    }
+    assert!(
+        passed[0] && passed[1],
+        "passed {passed:?}, ended at {:?}",
+        world.poses
+    );
+    assert_eq!(world.collisions, vec![0, 0]);
+}
