@@ -286,7 +286,8 @@ impl Agent {
         if !now.is_finite()
             || !scan.angle_min.is_finite()
             || !scan.angle_increment.is_finite()
-            || !(scan.range_max > 0.0)
+            || scan.range_max.is_nan()
+            || scan.range_max <= 0.0
         {
             self.status.rejected_inputs += 1;
             return;
@@ -438,16 +439,16 @@ impl Agent {
             // choice so the next assignment (already accepted, or arriving) takes over.
             if self.active.is_some() {
                 self.drop_goal();
-                if active == ActiveMode::Coordinated {
-                    if let Assigned::Target(e) = self.coord.assigned().clone() {
-                        let key = self.coord.last_seen().unwrap_or((0, 0));
-                        self.set_goal(Goal {
-                            viewpoint: e.viewpoint,
-                            centroid: e.centroid,
-                            assigned: Some((e.target_id, key)),
-                            stalls: 0,
-                        });
-                    }
+                if active == ActiveMode::Coordinated
+                    && let Assigned::Target(e) = self.coord.assigned().clone()
+                {
+                    let key = self.coord.last_seen().unwrap_or((0, 0));
+                    self.set_goal(Goal {
+                        viewpoint: e.viewpoint,
+                        centroid: e.centroid,
+                        assigned: Some((e.target_id, key)),
+                        stalls: 0,
+                    });
                 }
             }
             self.active = Some(active);

@@ -385,8 +385,10 @@ mod tests {
                 ..
             })
         ));
-        let mut c = AgentConfig::default();
-        c.intent_discount = 1.5;
+        let c = AgentConfig {
+            intent_discount: 1.5,
+            ..AgentConfig::default()
+        };
         assert!(matches!(
             c.validate(),
             Err(ConfigError::OutOfRange {
@@ -394,8 +396,10 @@ mod tests {
                 ..
             })
         ));
-        let mut c = AgentConfig::default();
-        c.bid_targets = 0;
+        let c = AgentConfig {
+            bid_targets: 0,
+            ..AgentConfig::default()
+        };
         assert_eq!(c.validate(), Err(ConfigError::Zero { key: "bid_targets" }));
     }
 

@@ -148,7 +148,7 @@ impl PathFollower {
         // (a sharp turn is taken slowly) and near the goal (to stop there without overshoot).
         let curvature = 2.0 * err.sin() / ld;
         let turn_factor = 1.0 - 0.7 * (err.abs() / cfg.rotate_in_place.max(1e-6));
-        let approach = (to_goal / (2.0 * cfg.lookahead)).min(1.0).max(0.2);
+        let approach = (to_goal / (2.0 * cfg.lookahead)).clamp(0.2, 1.0);
         let mut v = cfg.max_v * turn_factor.max(0.1) * approach;
         let mut w = v * curvature;
         if w.abs() > cfg.max_w {

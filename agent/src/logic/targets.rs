@@ -146,10 +146,10 @@ fn stamp(cells: &Grid<Cell>, points: &[[f64; 2]], radius: f64) -> Grid<Cell> {
         let (cx, cy) = g.world_to_cell(p[0], p[1]);
         for y in cy - k..=cy + k {
             for x in cx - k..=cx + k {
-                if dist(g.cell_center(x, y), *p) <= radius + 1e-9 {
-                    if let Some(c) = grid.get_mut(x, y) {
-                        *c = Cell::Occupied;
-                    }
+                if dist(g.cell_center(x, y), *p) <= radius + 1e-9
+                    && let Some(c) = grid.get_mut(x, y)
+                {
+                    *c = Cell::Occupied;
                 }
             }
         }
