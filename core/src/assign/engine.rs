@@ -175,7 +175,9 @@ impl Engine {
             return Outcome::LeftOut(i0);
         }
 
-        let mut mu = kernels::init_labels(row0, &self.v, &mut self.d, &mut self.pred, i0);
+        kernels::init_labels(row0, &self.v, &mut self.d, &mut self.pred, i0);
+        // The fast check above already found the first minimum of exactly these labels.
+        let (mut mu, mut jmin) = (mu0, j0);
         self.settled.clear();
         self.tree.clear();
         let sink = loop {
@@ -184,11 +186,8 @@ impl Engine {
             }
             // The first column at the minimum label: if it has room the search ends, else it is
             // settled. (A tied column with room is then found on the next round, still at `mu`,
-            // so no full scan for ties is needed.)
-            let Some(first) = self.d.iter().position(|&dj| dj == mu) else {
-                // `mu` is the minimum of `d`, so this cannot happen; stop as if exhausted.
-                break NONE;
-            };
+            // so no scan for ties is needed.)
+            let first = jmin;
             if cols.has_room(first) {
                 break first;
             }
@@ -199,7 +198,7 @@ impl Engine {
             self.v[j] = f64::NEG_INFINITY;
             self.rowq.clear();
             cols.rows_of(j, &mut self.rowq);
-            let mut next = f64::INFINITY;
+            let mut next = (f64::INFINITY, NONE);
             for q in 0..self.rowq.len() {
                 let r = self.rowq[q];
                 let row = &c[r * m..(r + 1) * m];
@@ -210,9 +209,9 @@ impl Engine {
             }
             if self.rowq.is_empty() {
                 // A column of capacity zero: nothing behind it; find the next minimum.
-                next = self.d.iter().copied().fold(f64::INFINITY, f64::min);
+                next = kernels::argmin(&self.d);
             }
-            mu = next;
+            (mu, jmin) = next;
         };
 
         if sink != NONE {

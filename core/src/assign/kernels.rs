@@ -44,9 +44,10 @@ dispatch!(
 );
 dispatch!(
     /// Relaxes every column through `row`: `d[j] = min(d[j], h + (c[j] - v[j]))`, recording `row`
-    /// as the predecessor where it improves. Returns the minimum label over all columns.
+    /// as the predecessor where it improves. Returns the minimum label over all columns and the
+    /// first column holding it (`usize::MAX` when all are `+inf`).
     relax, relax_avx2, relax_body,
-    (c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], h: f64, row: usize) -> f64
+    (c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], h: f64, row: usize) -> (f64, usize)
 );
 
 /// Lanes per chunk: two AVX registers or four SSE2 registers of `f64`.
@@ -151,14 +152,25 @@ fn init_labels_body(c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], row
 /// Columns already settled carry `d = +inf` and `v = -inf`, so `c - v = +inf` never improves them
 /// and they never win the minimum: no mask is needed.
 #[inline(always)]
-fn relax_body(c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], h: f64, row: usize) -> f64 {
+fn relax_body(
+    c: &[f64],
+    v: &[f64],
+    d: &mut [f64],
+    pred: &mut [usize],
+    h: f64,
+    row: usize,
+) -> (f64, usize) {
     let n = d.len();
     let (c, v, pred) = (&c[..n], &v[..n], &mut pred[..n]);
     let mut acc = [f64::INFINITY; LANES];
+    // Chunk index at which each lane's minimum was first seen: the argmin comes out of the same
+    // sweep instead of a second pass over the labels.
+    let mut arg = [0u64; LANES];
     let mut cc = c.chunks_exact(LANES);
     let mut vc = v.chunks_exact(LANES);
     let mut dc = d.chunks_exact_mut(LANES);
     let mut pc = pred.chunks_exact_mut(LANES);
+    let mut k = 0u64;
     for (((cs, vs), ds), ps) in (&mut cc).zip(&mut vc).zip(&mut dc).zip(&mut pc) {
         for l in 0..LANES {
             let x = h + (cs[l] - vs[l]);
@@ -167,23 +179,59 @@ fn relax_body(c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], h: f64, r
             let new = if better { x } else { old };
             ds[l] = new;
             ps[l] = if better { row } else { ps[l] };
-            acc[l] = lt_min(new, acc[l]);
+            let take = new < acc[l];
+            acc[l] = if take { new } else { acc[l] };
+            arg[l] = if take { k } else { arg[l] };
         }
+        k += 1;
     }
-    let mut best = fold_lanes(acc);
+    let (mut best, mut at) = lanes_argmin(acc, arg);
+    let base = n - cc.remainder().len();
     let rem = cc
         .remainder()
         .iter()
         .zip(vc.remainder())
         .zip(dc.into_remainder())
         .zip(pc.into_remainder());
-    for (((&cj, &vj), dj), pj) in rem {
+    for (t, (((&cj, &vj), dj), pj)) in rem.enumerate() {
         let x = h + (cj - vj);
         if x < *dj {
             *dj = x;
             *pj = row;
         }
-        best = lt_min(*dj, best);
+        if *dj < best {
+            best = *dj;
+            at = base + t;
+        }
+    }
+    (best, at)
+}
+
+/// Combines per-lane minima and first chunk indices into the overall minimum and its first
+/// index (`usize::MAX` when everything is `+inf`).
+#[inline(always)]
+fn lanes_argmin(acc: [f64; LANES], arg: [u64; LANES]) -> (f64, usize) {
+    let best = fold_lanes(acc);
+    if best == f64::INFINITY {
+        return (best, usize::MAX);
+    }
+    let mut at = usize::MAX;
+    for l in 0..LANES {
+        if acc[l] == best {
+            at = at.min(arg[l] as usize * LANES + l);
+        }
+    }
+    (best, at)
+}
+
+/// Minimum of `d` and its first index (`usize::MAX` when all `+inf`); a plain scan for the rare
+/// cases outside the fused sweeps.
+pub(crate) fn argmin(d: &[f64]) -> (f64, usize) {
+    let mut best = (f64::INFINITY, usize::MAX);
+    for (j, &x) in d.iter().enumerate() {
+        if x < best.0 {
+            best = (x, j);
+        }
     }
     best
 }
@@ -215,7 +263,8 @@ mod tests {
         let mut d: Vec<f64> = (0..n).map(|j| ((j * 5) % 11) as f64).collect();
         let mut pred = vec![9; n];
         let (d0, h) = (d.clone(), 0.5);
-        let best = relax(&c, &v, &mut d, &mut pred, h, 4);
+        let (best, at) = relax(&c, &v, &mut d, &mut pred, h, 4);
+        assert_eq!((best, at), argmin(&d));
         for j in 0..n {
             let x = h + (c[j] - v[j]);
             assert_eq!(d[j], d0[j].min(x));
