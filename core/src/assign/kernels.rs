@@ -170,8 +170,8 @@ fn relax_body(
     let mut vc = v.chunks_exact(LANES);
     let mut dc = d.chunks_exact_mut(LANES);
     let mut pc = pred.chunks_exact_mut(LANES);
-    let mut k = 0u64;
-    for (((cs, vs), ds), ps) in (&mut cc).zip(&mut vc).zip(&mut dc).zip(&mut pc) {
+    let chunks = (&mut cc).zip(&mut vc).zip(&mut dc).zip(&mut pc);
+    for (k, (((cs, vs), ds), ps)) in (0u64..).zip(chunks) {
         for l in 0..LANES {
             let x = h + (cs[l] - vs[l]);
             let old = ds[l];
@@ -183,7 +183,6 @@ fn relax_body(
             acc[l] = if take { new } else { acc[l] };
             arg[l] = if take { k } else { arg[l] };
         }
-        k += 1;
     }
     let (mut best, mut at) = lanes_argmin(acc, arg);
     let base = n - cc.remainder().len();

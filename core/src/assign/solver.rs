@@ -159,8 +159,8 @@ impl Solver {
             unit.reset(k);
             if n == k && !m.has_forbidden {
                 init::jv_init(c, n, eng, unit, free_rows, scratch_a, scratch_b);
-                for q in 0..free_rows.len() {
-                    let _: Outcome = eng.augment(c, k, unit, free_rows[q]);
+                for &i in free_rows.iter() {
+                    let _: Outcome = eng.augment(c, k, unit, i);
                 }
             } else {
                 for i in 0..n {

@@ -2,13 +2,16 @@
 //! (Kuhn–Munkres in the shortest-path form taught in competitive-programming references), written
 //! independently of the solver under test and kept deliberately plain. Finite costs only.
 
+/// Cost lookup in the orientation the method works in.
+type Getter<'a> = Box<dyn Fn(usize, usize) -> f64 + 'a>;
+
 /// Minimum total cost of assigning every row of the smaller side, for a row-major `r × c` matrix.
 pub fn reference_total(r: usize, c: usize, a: &[f64]) -> f64 {
     if r == 0 || c == 0 {
         return 0.0;
     }
     // Work with n <= m: transpose if needed.
-    let (n, m, get): (usize, usize, Box<dyn Fn(usize, usize) -> f64>) = if r <= c {
+    let (n, m, get): (usize, usize, Getter) = if r <= c {
         (r, c, Box::new(move |i, j| a[i * c + j]))
     } else {
         (c, r, Box::new(move |i, j| a[j * c + i]))
