@@ -1,3 +1,4 @@
 //! Cairn coordinator: collects bids, assigns targets exactly, broadcasts assignments.
 
+pub mod logic;
 pub mod solve;

@@ -1,6 +1,10 @@
 //! Cairn simulator: worlds from real maps, simulated vehicles and lasers, a simulated lossy
 //! network, the lockstep benchmark runner and the demo.
 
+pub mod bench;
+pub mod lockstep;
 pub mod mapcmd;
 pub mod net;
+pub mod plot;
+pub mod report;
 pub mod world;

@@ -18,6 +18,42 @@ enum Command {
         #[command(subcommand)]
         command: MapCommand,
     },
+    /// Run every (strategy, seed) pair in the lockstep simulator and write a report.
+    ///
+    /// Writes DIR/report.json (one object per run), DIR/report.md (tables and plots),
+    /// DIR/coverage.png and one DIR/map-<strategy>-seed<seed>.png per strategy.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct BenchArgs {
+    /// The world: a ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
+    #[arg(long)]
+    map: PathBuf,
+    /// Cell size in metres, for files that carry none (bare images, `.map`).
+    #[arg(long)]
+    resolution: Option<f64>,
+    /// Robots per run.
+    #[arg(long, default_value_t = 4)]
+    robots: usize,
+    /// Comma-separated strategies: hungarian, burgard, nearest, utility.
+    #[arg(long, default_value = "hungarian,burgard,nearest,utility")]
+    strategies: String,
+    /// Comma-separated root seeds; `a..b` is a range (b excluded), e.g. `1..6`.
+    #[arg(long, default_value = "1..6")]
+    seeds: String,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Time limit per run, sim seconds.
+    #[arg(long, default_value_t = 900.0)]
+    max_time: f64,
+    /// Runs in parallel (each run is deterministic on its own; the output does not depend on it).
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -42,5 +78,39 @@ fn main() -> anyhow::Result<()> {
                 Ok(())
             }
         },
+        Command::Bench(args) => bench(args),
     }
+}
+
+fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    let strategies = cairn_sim::bench::parse_strategies(&args.strategies)
+        .map_err(anyhow::Error::msg)
+        .context("--strategies")?;
+    let seeds = cairn_sim::bench::parse_seeds(&args.seeds)
+        .map_err(anyhow::Error::msg)
+        .context("--seeds")?;
+    anyhow::ensure!(args.robots >= 1, "--robots must be at least 1");
+    anyhow::ensure!(
+        args.max_time.is_finite() && args.max_time > 0.0,
+        "--max-time must be a positive number of seconds"
+    );
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let cfg = cairn_sim::bench::BenchConfig {
+        map: args.map,
+        resolution: args.resolution,
+        robots: args.robots,
+        strategies,
+        seeds,
+        out: args.out,
+        max_time: args.max_time,
+        threads: args.threads,
+        progress: !args.quiet,
+        command,
+    };
+    let outcome = cairn_sim::bench::run(&cfg)?;
+    for f in &outcome.files {
+        eprintln!("wrote {}", f.display());
+    }
+    Ok(())
 }

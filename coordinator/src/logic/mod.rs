@@ -1,0 +1,524 @@
+//! The coordinator's decision logic as a pure state machine.
+//!
+//! Inputs: [`Coordinator::on_bid`], [`Coordinator::on_robot_up`], [`Coordinator::on_robot_down`]
+//! (presence; the daemon feeds zenoh liveliness here, the simulator its own bookkeeping).
+//! Output: [`Coordinator::tick`] returns an [`Assignment`] when a round is due. Time is the
+//! caller's (`now`, seconds); nothing here reads a clock, spawns, or touches the network, so the
+//! same code runs in the daemon and in the lockstep simulator (STYLE.md, raft-rs).
+//!
+//! # A round
+//! 1. Bids older than [`CoordinatorConfig::bid_staleness`] are dropped; robots reported down are
+//!    left out, so a lost robot's target is free again in the next round.
+//! 2. The fresh bids' frontier reports are merged into one target set ([`targets`]).
+//! 3. A robot × target table of path costs is built; targets a robot did not report are
+//!    estimated or forbidden ([`UnreportedCost`]).
+//! 4. The strategy decides:
+//!    - [`Strategy::Hungarian`]: exact minimum-cost assignment (`cairn_core::assign`) of the matrix
+//!      `cost_ij = path_ij − IG_j / α` (metres; this is `−utility / α` with the seed-000 utility
+//!      `IG − α·cost`), or with [`CostModel::PathCost`] `path_ij − ε·IG_j` (path cost, IG only
+//!      breaking near-ties). When robots outnumber targets, every target gets capacity
+//!      `⌈robots / targets⌉` (seed 000's target duplication, done with capacities instead of
+//!      copied columns).
+//!    - [`Strategy::Burgard`]: greedy sequential assignment with utility discounting ([`burgard`]).
+//!    - [`Strategy::Nearest`] / [`Strategy::Utility`]: uncoordinated; the agents decide alone and
+//!      `tick` never returns a round.
+//!
+//!    Both coordinated strategies give a robot a bonus of [`CoordinatorConfig::keep_bonus`]
+//!    metres for the target it was assigned last round, so two nearly equal options do not make
+//!    it oscillate between rounds.
+//!
+//! # When rounds happen
+//! Every [`CoordinatorConfig::round_period`] seconds, and early (but not more often than
+//! [`CoordinatorConfig::min_round_interval`]) after an event: a robot came up or went down, a new
+//! robot bid for the first time, a robot reached its target (its bid position is within
+//! [`CoordinatorConfig::reach_radius`] of the assigned viewpoint), or a robot's bid no longer
+//! contains its assigned target (the frontier was explored). A round needs at least one fresh bid.
+//!
+//! # Determinism
+//! Robots are kept in a `BTreeMap`; targets are merged in `(robot, local_id)` order; ties in
+//! every strategy go to the lower index. The same inputs at the same times give the same rounds.
+
+pub mod burgard;
+pub mod costs;
+pub mod targets;
+
+mod hungarian;
+
+use std::collections::BTreeMap;
+
+use cairn_core::fleet::{Assignment, AssignmentEntry, Bid, RobotId};
+use serde::{Deserialize, Serialize};
+
+pub use costs::{RoundTable, UnreportedCost, build_table};
+pub use targets::{MergedTarget, merge_targets};
+
+use targets::dist;
+
+/// How targets are assigned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Strategy {
+    /// Exact minimum-cost assignment every round (explicit coordination).
+    Hungarian,
+    /// Greedy sequential assignment with utility discounting (Burgard et al. 2005).
+    Burgard,
+    /// Uncoordinated: each agent goes to its nearest frontier (Yamauchi); no coordinator rounds.
+    Nearest,
+    /// Uncoordinated: each agent maximises its own utility; no coordinator rounds.
+    Utility,
+}
+
+impl Strategy {
+    /// All strategies, in a fixed order.
+    pub const ALL: [Strategy; 4] = [
+        Strategy::Hungarian,
+        Strategy::Burgard,
+        Strategy::Nearest,
+        Strategy::Utility,
+    ];
+
+    /// Whether this strategy needs the coordinator.
+    pub fn is_coordinated(self) -> bool {
+        matches!(self, Strategy::Hungarian | Strategy::Burgard)
+    }
+
+    /// The lower-case name used on command lines and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Hungarian => "hungarian",
+            Strategy::Burgard => "burgard",
+            Strategy::Nearest => "nearest",
+            Strategy::Utility => "utility",
+        }
+    }
+}
+
+impl std::str::FromStr for Strategy {
+    type Err = LogicError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Strategy::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| LogicError::UnknownStrategy(s.to_owned()))
+    }
+}
+
+impl std::fmt::Display for Strategy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What the Hungarian strategy minimises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CostModel {
+    /// `path − IG/α` metres: minus the seed-000 utility, scaled to metres.
+    #[default]
+    Utility,
+    /// `path − 1e-6·IG` metres: shortest total travel; IG only breaks near-ties.
+    PathCost,
+}
+
+/// Errors of the coordinator logic.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LogicError {
+    /// A configuration value is out of range.
+    #[error("invalid coordinator config: {field} = {value} ({why})")]
+    InvalidConfig {
+        /// The offending key.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        why: &'static str,
+    },
+    /// A strategy name that is not one of `hungarian`, `burgard`, `nearest`, `utility`.
+    #[error("unknown strategy {0:?} (expected hungarian, burgard, nearest or utility)")]
+    UnknownStrategy(String),
+    /// The exact solver rejected the matrix (cannot happen for matrices this module builds; kept
+    /// matchable so a caller can log it rather than crash).
+    #[error("assignment solver failed: {0}")]
+    Solver(String),
+}
+
+/// Coordinator settings. Units in each field's docs; defaults in [`Default`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CoordinatorConfig {
+    /// Assignment strategy.
+    pub strategy: Strategy,
+    /// What the Hungarian strategy minimises.
+    pub cost_model: CostModel,
+    /// Seconds between periodic rounds. Default 2.0.
+    pub round_period: f64,
+    /// Minimum seconds between two rounds, for event-triggered rounds. Default 0.3.
+    pub min_round_interval: f64,
+    /// Bids older than this many seconds are dropped. Default 5.0.
+    pub bid_staleness: f64,
+    /// Reports of different robots whose centroids are within this many metres are one target.
+    /// Default 1.0.
+    pub merge_radius: f64,
+    /// Information gain per metre of path, bits/m (the seed's α; match the agents'). Default 20.
+    pub alpha: f64,
+    /// Sensor range for Burgard's overlap discount, metres. Default 8.0.
+    pub sensor_range: f64,
+    /// A robot within this many metres of its assigned viewpoint has reached it. Default 0.5.
+    pub reach_radius: f64,
+    /// Cost bonus for keeping last round's target, metres. Default 1.0.
+    pub keep_bonus: f64,
+    /// Cap on merged targets per round (largest gains kept). Default 256.
+    pub max_targets: usize,
+    /// Cost of targets a robot did not report.
+    pub unreported: UnreportedCost,
+}
+
+impl Default for CoordinatorConfig {
+    fn default() -> Self {
+        Self {
+            strategy: Strategy::Hungarian,
+            cost_model: CostModel::Utility,
+            round_period: 2.0,
+            min_round_interval: 0.3,
+            bid_staleness: 5.0,
+            merge_radius: 1.0,
+            alpha: 20.0,
+            sensor_range: 8.0,
+            reach_radius: 0.5,
+            keep_bonus: 1.0,
+            max_targets: 256,
+            unreported: UnreportedCost::ViaNearestOwn,
+        }
+    }
+}
+
+impl CoordinatorConfig {
+    /// Checks every value's range.
+    pub fn validate(&self) -> Result<(), LogicError> {
+        let positive = [
+            ("round_period", self.round_period),
+            ("bid_staleness", self.bid_staleness),
+            ("alpha", self.alpha),
+            ("sensor_range", self.sensor_range),
+        ];
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(LogicError::InvalidConfig {
+                    field,
+                    value,
+                    why: "must be finite and > 0",
+                });
+            }
+        }
+        let non_negative = [
+            ("min_round_interval", self.min_round_interval),
+            ("merge_radius", self.merge_radius),
+            ("reach_radius", self.reach_radius),
+            ("keep_bonus", self.keep_bonus),
+        ];
+        for (field, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(LogicError::InvalidConfig {
+                    field,
+                    value,
+                    why: "must be finite and >= 0",
+                });
+            }
+        }
+        if self.max_targets == 0 {
+            return Err(LogicError::InvalidConfig {
+                field: "max_targets",
+                value: 0.0,
+                why: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Why the next round comes early.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum RoundTrigger {
+    /// A robot came up, or bid for the first time.
+    RobotUp,
+    /// A robot went down.
+    RobotDown,
+    /// A robot reached its assigned viewpoint.
+    Reached,
+    /// A robot's bid no longer contains its assigned target.
+    TargetGone,
+}
+
+/// Counters for logs and reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CoordinatorStats {
+    /// Rounds published.
+    pub rounds: u64,
+    /// Bids accepted.
+    pub bids: u64,
+    /// Bids ignored: older than the robot's latest, from before it went down, or malformed.
+    pub bids_ignored: u64,
+    /// Bids dropped for staleness.
+    pub bids_stale: u64,
+    /// Rounds in which the exact solver failed and Burgard's greedy stood in.
+    pub solver_fallbacks: u64,
+}
+
+#[derive(Debug, Clone, Default)]
+struct RobotState {
+    up: bool,
+    /// When the robot was last reported down; bids stamped before it are from the old life.
+    down_at: Option<f64>,
+    bid: Option<Bid>,
+    assigned: Option<AssignmentEntry>,
+}
+
+/// The coordinator state machine; see the module docs.
+#[derive(Debug, Clone)]
+pub struct Coordinator {
+    epoch: u64,
+    config: CoordinatorConfig,
+    round: u64,
+    last_round_at: Option<f64>,
+    pending: Option<RoundTrigger>,
+    robots: BTreeMap<RobotId, RobotState>,
+    stats: CoordinatorStats,
+    solver: hungarian::Solver,
+}
+
+impl Coordinator {
+    /// A coordinator for `epoch` (strictly greater than any earlier run's: agents ignore older
+    /// epochs). Fails if the config does not validate.
+    pub fn new(epoch: u64, config: CoordinatorConfig) -> Result<Self, LogicError> {
+        config.validate()?;
+        Ok(Self {
+            epoch,
+            config,
+            round: 0,
+            last_round_at: None,
+            pending: None,
+            robots: BTreeMap::new(),
+            stats: CoordinatorStats::default(),
+            solver: hungarian::Solver::default(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &CoordinatorConfig {
+        &self.config
+    }
+
+    /// The epoch.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+
+    /// The last published round (0 before the first).
+    pub fn round(&self) -> u64 {
+        self.round
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> CoordinatorStats {
+        self.stats
+    }
+
+    /// Robots currently considered up, sorted.
+    pub fn robots_up(&self) -> Vec<RobotId> {
+        self.robots
+            .iter()
+            .filter(|(_, s)| s.up)
+            .map(|(id, _)| *id)
+            .collect()
+    }
+
+    fn trigger(&mut self, why: RoundTrigger) {
+        // Keep the first reason; any reason makes the round early.
+        self.pending.get_or_insert(why);
+    }
+
+    /// A robot's bid. A bid is also evidence the robot is up.
+    pub fn on_bid(&mut self, now: f64, bid: Bid) {
+        let _ = now;
+        if !(bid.stamp.is_finite() && bid.position.iter().all(|v| v.is_finite())) {
+            self.stats.bids_ignored += 1;
+            return;
+        }
+        let reach = self.config.reach_radius;
+        let merge = self.config.merge_radius;
+        let state = self.robots.entry(bid.robot).or_default();
+        if state.down_at.is_some_and(|t| bid.stamp <= t)
+            || state.bid.as_ref().is_some_and(|b| bid.stamp < b.stamp)
+        {
+            self.stats.bids_ignored += 1;
+            return;
+        }
+        let first = !state.up || state.bid.is_none();
+        state.up = true;
+        let mut why = first.then_some(RoundTrigger::RobotUp);
+        if let Some(a) = &state.assigned {
+            if dist(bid.position, a.viewpoint) <= reach {
+                why.get_or_insert(RoundTrigger::Reached);
+            } else if !bid.targets.iter().any(|t| dist(t.centroid, a.centroid) <= merge) {
+                why.get_or_insert(RoundTrigger::TargetGone);
+            }
+        }
+        state.bid = Some(bid);
+        self.stats.bids += 1;
+        if let Some(why) = why {
+            self.trigger(why);
+        }
+    }
+
+    /// Presence: the robot is up (e.g. its liveliness token appeared).
+    pub fn on_robot_up(&mut self, now: f64, robot: RobotId) {
+        let _ = now;
+        let state = self.robots.entry(robot).or_default();
+        if !state.up {
+            state.up = true;
+            self.trigger(RoundTrigger::RobotUp);
+        }
+    }
+
+    /// Presence: the robot is gone. Its bid and target are released; the next round comes early.
+    pub fn on_robot_down(&mut self, now: f64, robot: RobotId) {
+        let state = self.robots.entry(robot).or_default();
+        let was_up = state.up;
+        state.up = false;
+        state.down_at = Some(now);
+        state.bid = None;
+        state.assigned = None;
+        if was_up {
+            self.trigger(RoundTrigger::RobotDown);
+        }
+    }
+
+    /// Advances to `now`; returns the round's assignment when one is due.
+    pub fn tick(&mut self, now: f64) -> Option<Assignment> {
+        let staleness = self.config.bid_staleness;
+        for state in self.robots.values_mut() {
+            if state.bid.as_ref().is_some_and(|b| now - b.stamp > staleness) {
+                state.bid = None;
+                self.stats.bids_stale += 1;
+            }
+        }
+        if !self.config.strategy.is_coordinated() {
+            return None;
+        }
+        let due = match self.last_round_at {
+            None => true,
+            Some(t) => {
+                now - t >= self.config.round_period
+                    || (self.pending.is_some() && now - t >= self.config.min_round_interval)
+            }
+        };
+        if !due {
+            return None;
+        }
+        let bids: Vec<&Bid> = self
+            .robots
+            .values()
+            .filter(|s| s.up)
+            .filter_map(|s| s.bid.as_ref())
+            .collect();
+        if bids.is_empty() {
+            return None;
+        }
+        let decision = self.decide(&bids);
+        let targets = decision.targets;
+        let robots: Vec<RobotId> = bids.iter().map(|b| b.robot).collect();
+        self.round += 1;
+        self.last_round_at = Some(now);
+        self.pending = None;
+        self.stats.rounds += 1;
+        let mut entries = Vec::new();
+        let mut unassigned = Vec::new();
+        for (robot, choice) in robots.iter().zip(decision.choice) {
+            let entry = choice.map(|j| {
+                let t = &targets[j];
+                AssignmentEntry {
+                    robot: *robot,
+                    target_id: t.id,
+                    viewpoint: t.report_of(*robot).map_or(t.viewpoint, |r| r.viewpoint),
+                    centroid: t.centroid,
+                }
+            });
+            if let Some(state) = self.robots.get_mut(robot) {
+                state.assigned = entry.clone();
+            }
+            match entry {
+                Some(e) => entries.push(e),
+                None => unassigned.push(*robot),
+            }
+        }
+        Some(Assignment {
+            round: self.round,
+            epoch: self.epoch,
+            entries,
+            unassigned,
+        })
+    }
+
+    fn decide(&mut self, bids: &[&Bid]) -> Decision {
+        let cfg = &self.config;
+        let targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
+        let table = build_table(bids, &targets, cfg.unreported);
+        // The column of each robot's previous target, if it is still in the set.
+        let keep: Vec<Option<usize>> = bids
+            .iter()
+            .map(|b| {
+                let prev = self.robots.get(&b.robot)?.assigned.as_ref()?;
+                targets
+                    .iter()
+                    .map(|t| (dist(t.centroid, prev.centroid), t.id as usize))
+                    .filter(|(d, _)| *d <= cfg.merge_radius)
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(_, j)| j)
+            })
+            .collect();
+        let choice = if targets.is_empty() {
+            vec![None; bids.len()]
+        } else {
+            match cfg.strategy {
+                Strategy::Hungarian => {
+                    let ig_scale = match cfg.cost_model {
+                        CostModel::Utility => 1.0 / cfg.alpha,
+                        CostModel::PathCost => 1e-6,
+                    };
+                    match self.solver.assign(&table, ig_scale, &keep, cfg.keep_bonus) {
+                        Ok(c) => c,
+                        Err(_) => {
+                            self.stats.solver_fallbacks += 1;
+                            self.burgard(&table, &targets, &keep)
+                        }
+                    }
+                }
+                _ => self.burgard(&table, &targets, &keep),
+            }
+        };
+        Decision { targets, choice }
+    }
+
+    fn burgard(
+        &self,
+        table: &RoundTable,
+        targets: &[MergedTarget],
+        keep: &[Option<usize>],
+    ) -> Vec<Option<usize>> {
+        let cfg = &self.config;
+        let bonus: Vec<Option<(usize, f64)>> = keep
+            .iter()
+            .map(|k| k.map(|j| (j, cfg.alpha * cfg.keep_bonus)))
+            .collect();
+        burgard::assign(table, targets, cfg.alpha, cfg.sensor_range, &bonus)
+    }
+}
+
+struct Decision {
+    targets: Vec<MergedTarget>,
+    choice: Vec<Option<usize>>,
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,248 @@
+//! Merging the robots' frontier reports into one deduplicated target set.
+//!
+//! Two robots that share a map see the same frontier, each with its own local id and a slightly
+//! different centroid. The coordinator must treat them as one target, or the assignment would send
+//! both robots to the same place believing they go to different ones.
+//!
+//! Rule (deterministic, independent of bid arrival order): reports are visited sorted by
+//! `(robot, local_id)`. Each report joins the nearest existing cluster whose *anchor* (the centroid
+//! of the cluster's first report) lies within the merge radius and that holds no report of the same
+//! robot yet; otherwise it founds a new cluster. A robot's own targets are never merged with each
+//! other: the robot already split them on purpose (large frontiers are chopped into pieces), and
+//! keeping one report per robot per cluster makes "robot i's cost to cluster j" well defined.
+//! Anchors instead of running centroids keep the rule simple to reason about (no drift that could
+//! let a cluster creep towards reports far from its origin).
+
+use cairn_core::fleet::{Bid, BidTarget, RobotId};
+
+/// One report of a target by one robot, as kept inside a cluster.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    /// Who reported it.
+    pub robot: RobotId,
+    /// The robot's report.
+    pub target: BidTarget,
+}
+
+/// One deduplicated target: the reports of the same frontier by different robots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MergedTarget {
+    /// Index in the merged set (also the coordinator-wide target id of the round).
+    pub id: u32,
+    /// The founding report's centroid, world metres.
+    pub anchor: [f64; 2],
+    /// Mean of the members' centroids, world metres (what the assignment publishes).
+    pub centroid: [f64; 2],
+    /// The viewpoint of the member with the largest information gain (ties: first member).
+    pub viewpoint: [f64; 2],
+    /// Largest information gain any member reported, bits. Robots compute IG on their own merged
+    /// maps; the largest value is the least-explored view, and it is the same for every robot so
+    /// the gain term cannot favour one robot over another for the same target.
+    pub information_gain: f64,
+    /// Largest frontier size any member reported, cells.
+    pub size: u32,
+    /// Members sorted by robot id; at most one per robot.
+    pub reports: Vec<Report>,
+}
+
+impl MergedTarget {
+    /// The report of `robot`, if it reported this target.
+    pub fn report_of(&self, robot: RobotId) -> Option<&BidTarget> {
+        self.reports
+            .binary_search_by_key(&robot, |r| r.robot)
+            .ok()
+            .map(|i| &self.reports[i].target)
+    }
+}
+
+/// Euclidean distance between two points, metres.
+pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Merges the targets of `bids` (any order) into clusters; see the module docs for the rule.
+///
+/// Targets with non-finite coordinates or gain are skipped (the wire layer validates, but the
+/// coordinator must not be steered by a NaN either way). `max_targets` caps the result to the
+/// clusters of largest information gain (ties by id) so a flood of reports cannot blow up the
+/// matrix; ids are then renumbered densely in anchor order.
+pub fn merge_targets<'a>(
+    bids: impl IntoIterator<Item = &'a Bid>,
+    merge_radius: f64,
+    max_targets: usize,
+) -> Vec<MergedTarget> {
+    let mut reports: Vec<Report> = bids
+        .into_iter()
+        .flat_map(|b| {
+            b.targets.iter().map(move |t| Report {
+                robot: b.robot,
+                target: t.clone(),
+            })
+        })
+        .filter(|r| {
+            let t = &r.target;
+            t.centroid.iter().chain(t.viewpoint.iter()).all(|v| v.is_finite())
+                && t.information_gain.is_finite()
+                && !t.path_cost.is_nan()
+        })
+        .collect();
+    reports.sort_by(|a, b| {
+        (a.robot, a.target.local_id)
+            .cmp(&(b.robot, b.target.local_id))
+    });
+    // Duplicate local ids within one robot's bid are a sender bug; keep the first.
+    reports.dedup_by(|b, a| a.robot == b.robot && a.target.local_id == b.target.local_id);
+
+    let mut clusters: Vec<(([f64; 2]), Vec<Report>)> = Vec::new();
+    for report in reports {
+        let c = report.target.centroid;
+        let mut best: Option<(f64, usize)> = None;
+        for (i, (anchor, members)) in clusters.iter().enumerate() {
+            let d = dist(*anchor, c);
+            if d <= merge_radius
+                && !members.iter().any(|m| m.robot == report.robot)
+                && best.is_none_or(|(bd, _)| d < bd)
+            {
+                best = Some((d, i));
+            }
+        }
+        match best {
+            Some((_, i)) => clusters[i].1.push(report),
+            None => clusters.push((c, vec![report])),
+        }
+    }
+
+    let mut merged: Vec<MergedTarget> = clusters
+        .into_iter()
+        .map(|(anchor, mut reports)| {
+            reports.sort_by_key(|r| r.robot);
+            let n = reports.len() as f64;
+            let centroid = [
+                reports.iter().map(|r| r.target.centroid[0]).sum::<f64>() / n,
+                reports.iter().map(|r| r.target.centroid[1]).sum::<f64>() / n,
+            ];
+            let mut best = &reports[0].target;
+            for r in &reports[1..] {
+                if r.target.information_gain > best.information_gain {
+                    best = &r.target;
+                }
+            }
+            MergedTarget {
+                id: 0,
+                anchor,
+                centroid,
+                viewpoint: best.viewpoint,
+                information_gain: best.information_gain,
+                size: reports.iter().map(|r| r.target.size).max().unwrap_or(0),
+                reports,
+            }
+        })
+        .collect();
+    if merged.len() > max_targets {
+        let mut order: Vec<usize> = (0..merged.len()).collect();
+        order.sort_by(|&a, &b| {
+            merged[b]
+                .information_gain
+                .total_cmp(&merged[a].information_gain)
+                .then(a.cmp(&b))
+        });
+        let mut keep = vec![false; merged.len()];
+        for &i in order.iter().take(max_targets) {
+            keep[i] = true;
+        }
+        let mut k = keep.iter();
+        merged.retain(|_| *k.next().unwrap_or(&false));
+    }
+    for (i, m) in merged.iter_mut().enumerate() {
+        m.id = i as u32;
+    }
+    merged
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn target(local_id: u32, c: [f64; 2], ig: f64, cost: f64) -> BidTarget {
+        BidTarget {
+            local_id,
+            centroid: c,
+            viewpoint: c,
+            size: 10,
+            information_gain: ig,
+            path_cost: cost,
+            utility: ig - cost,
+        }
+    }
+
+    fn bid(robot: u32, targets: Vec<BidTarget>) -> Bid {
+        Bid {
+            robot: RobotId(robot),
+            seen_round: 0,
+            stamp: 0.0,
+            position: [0.0, 0.0],
+            targets,
+        }
+    }
+
+    #[test]
+    fn same_frontier_from_two_robots_is_one_target() {
+        let a = bid(0, vec![target(0, [1.0, 1.0], 10.0, 2.0)]);
+        let b = bid(1, vec![target(7, [1.3, 0.9], 12.0, 5.0)]);
+        let m = merge_targets([&a, &b], 0.5, 100);
+        assert_eq!(m.len(), 1);
+        assert_eq!(m[0].reports.len(), 2);
+        assert_eq!(m[0].information_gain, 12.0);
+        assert!(m[0].report_of(RobotId(1)).is_some());
+        assert!(m[0].report_of(RobotId(2)).is_none());
+    }
+
+    #[test]
+    fn a_robots_own_targets_stay_apart() {
+        let a = bid(
+            0,
+            vec![
+                target(0, [1.0, 1.0], 10.0, 2.0),
+                target(1, [1.2, 1.0], 10.0, 2.0),
+            ],
+        );
+        assert_eq!(merge_targets([&a], 0.5, 100).len(), 2);
+    }
+
+    #[test]
+    fn far_targets_stay_apart_and_order_does_not_matter() {
+        let a = bid(
+            0,
+            vec![
+                target(0, [1.0, 1.0], 10.0, 2.0),
+                target(1, [5.0, 1.0], 3.0, 2.0),
+            ],
+        );
+        let b = bid(1, vec![target(0, [5.2, 1.1], 4.0, 1.0)]);
+        let m1 = merge_targets([&a, &b], 0.5, 100);
+        let m2 = merge_targets([&b, &a], 0.5, 100);
+        assert_eq!(m1, m2);
+        assert_eq!(m1.len(), 2);
+    }
+
+    #[test]
+    fn cap_keeps_the_largest_gains() {
+        let a = bid(
+            0,
+            (0..5)
+                .map(|i| target(i, [i as f64 * 10.0, 0.0], i as f64, 1.0))
+                .collect(),
+        );
+        let m = merge_targets([&a], 0.5, 2);
+        assert_eq!(m.len(), 2);
+        assert_eq!(m[0].information_gain, 3.0);
+        assert_eq!(m[1].information_gain, 4.0);
+        assert_eq!((m[0].id, m[1].id), (0, 1));
+    }
+
+    #[test]
+    fn nan_reports_are_skipped() {
+        let a = bid(0, vec![target(0, [f64::NAN, 1.0], 10.0, 2.0)]);
+        assert!(merge_targets([&a], 0.5, 100).is_empty());
+    }
+}

@@ -1,0 +1,224 @@
+use super::*;
+use cairn_core::fleet::BidTarget;
+
+fn target(local_id: u32, c: [f64; 2], ig: f64, cost: f64) -> BidTarget {
+    BidTarget {
+        local_id,
+        centroid: c,
+        viewpoint: c,
+        size: 10,
+        information_gain: ig,
+        path_cost: cost,
+        utility: ig - cost,
+    }
+}
+
+fn bid(robot: u32, stamp: f64, position: [f64; 2], targets: Vec<BidTarget>) -> Bid {
+    Bid {
+        robot: RobotId(robot),
+        seen_round: 0,
+        stamp,
+        position,
+        targets,
+    }
+}
+
+fn coordinator(strategy: Strategy) -> Coordinator {
+    Coordinator::new(
+        7,
+        CoordinatorConfig {
+            strategy,
+            ..CoordinatorConfig::default()
+        },
+    )
+    .unwrap()
+}
+
+/// Each robot reports both targets with its own path cost, from its own position.
+fn two_by_two(c: &mut Coordinator, stamp: f64, costs: [[f64; 2]; 2]) {
+    for (r, row) in costs.iter().enumerate() {
+        c.on_bid(
+            stamp,
+            bid(
+                r as u32,
+                stamp,
+                [r as f64, -5.0],
+                vec![
+                    target(0, [0.0, 0.0], 1000.0, row[0]),
+                    target(1, [10.0, 0.0], 1000.0, row[1]),
+                ],
+            ),
+        );
+    }
+}
+
+#[test]
+fn hungarian_finds_the_optimum_greedy_misses() {
+    // Greedy by smallest cost gives robot 0 target 0 (cost 1), leaving robot 1 cost 10: total 11.
+    // The optimum is 2 + 3 = 5.
+    let mut c = coordinator(Strategy::Hungarian);
+    two_by_two(&mut c, 0.0, [[1.0, 2.0], [3.0, 10.0]]);
+    let a = c.tick(0.0).unwrap();
+    assert_eq!((a.round, a.epoch), (1, 7));
+    let got: Vec<(u32, u32)> = a.entries.iter().map(|e| (e.robot.0, e.target_id)).collect();
+    assert_eq!(got, vec![(0, 1), (1, 0)]);
+    assert!(a.unassigned.is_empty());
+}
+
+#[test]
+fn seed_example_has_optimum_eight() {
+    // Seed 000's 4×4 example: robots a–d × targets W–Z, optimum 8 (b–W, c–X, d–Y, a–Z).
+    let m = [[3.0, 2.0, 3.0, 2.0], [2.0, 5.0, 6.0, 3.0], [7.0, 1.0, 3.0, 5.0], [6.0, 2.0, 3.0, 5.0]];
+    let mut c = Coordinator::new(
+        1,
+        CoordinatorConfig {
+            cost_model: CostModel::PathCost,
+            ..CoordinatorConfig::default()
+        },
+    )
+    .unwrap();
+    for (r, row) in m.iter().enumerate() {
+        let targets = row
+            .iter()
+            .enumerate()
+            .map(|(j, &cost)| target(j as u32, [j as f64 * 10.0, 0.0], 1.0, cost))
+            .collect();
+        c.on_bid(0.0, bid(r as u32, 0.0, [0.0, 0.0], targets));
+    }
+    let a = c.tick(0.0).unwrap();
+    let got: Vec<u32> = a.entries.iter().map(|e| e.target_id).collect();
+    assert_eq!(got, vec![3, 0, 1, 2]);
+    let total: f64 = a
+        .entries
+        .iter()
+        .map(|e| m[e.robot.0 as usize][e.target_id as usize])
+        .sum();
+    assert_eq!(total, 8.0);
+}
+
+#[test]
+fn robots_outnumbering_targets_share_them() {
+    let mut c = coordinator(Strategy::Hungarian);
+    for r in 0..3 {
+        c.on_bid(0.0, bid(r, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
+    }
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(a.entries.len(), 3);
+    assert!(a.entries.iter().all(|e| e.target_id == 0));
+}
+
+#[test]
+fn rounds_come_on_period_and_on_events() {
+    let mut c = coordinator(Strategy::Hungarian);
+    two_by_two(&mut c, 0.0, [[1.0, 2.0], [3.0, 10.0]]);
+    assert!(c.tick(0.0).is_some());
+    // Nothing happened: no round before the period.
+    assert!(c.tick(1.0).is_none());
+    two_by_two(&mut c, 1.5, [[1.0, 2.0], [3.0, 10.0]]);
+    assert!(c.tick(1.9).is_none());
+    assert_eq!(c.tick(2.0).map(|a| a.round), Some(2));
+    // Robot 0 (assigned target 1 at x = 10) reaches its viewpoint: an early round.
+    c.on_bid(
+        2.5,
+        bid(0, 2.5, [10.0, 0.0], vec![target(0, [0.0, 0.0], 10.0, 10.0)]),
+    );
+    assert!(c.tick(2.6).is_some());
+    // A new robot is an event too, but not before the minimum interval.
+    c.on_robot_up(2.7, RobotId(5));
+    c.on_bid(2.7, bid(5, 2.7, [0.0, 0.0], vec![target(0, [0.0, 0.0], 1.0, 1.0)]));
+    assert!(c.tick(2.7).is_none());
+    assert!(c.tick(2.9).is_some());
+}
+
+#[test]
+fn stale_bids_and_lost_robots_release_targets() {
+    let mut c = coordinator(Strategy::Hungarian);
+    c.on_bid(0.0, bid(0, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
+    c.on_bid(
+        0.0,
+        bid(
+            1,
+            0.0,
+            [0.0, 0.0],
+            vec![target(0, [1.0, 0.0], 5.0, 0.5), target(1, [9.0, 0.0], 5.0, 9.0)],
+        ),
+    );
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(a.entries[0].target_id, 0);
+    assert_eq!(a.entries[1].target_id, 1);
+    // Robot 0 dies: robot 1 takes the near target in the next round.
+    c.on_robot_down(0.5, RobotId(0));
+    let a = c.tick(0.5).unwrap();
+    assert_eq!(a.entries.len(), 1);
+    assert_eq!((a.entries[0].robot, a.entries[0].target_id), (RobotId(1), 0));
+    // A late bid from before its death is ignored.
+    c.on_bid(0.6, bid(0, 0.4, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
+    assert!(c.robots_up() == vec![RobotId(1)]);
+    // Robot 1 stops bidding: after the staleness limit nobody bids, no rounds.
+    assert!(c.tick(10.0).is_none());
+    assert_eq!(c.stats().bids_stale, 1);
+}
+
+#[test]
+fn unreachable_robots_are_listed_unassigned() {
+    let mut c = coordinator(Strategy::Hungarian);
+    c.on_bid(0.0, bid(0, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
+    c.on_bid(0.0, bid(1, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, f64::INFINITY)]));
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(a.entries.len(), 1);
+    assert_eq!(a.unassigned, vec![RobotId(1)]);
+}
+
+#[test]
+fn uncoordinated_strategies_never_round() {
+    for s in [Strategy::Nearest, Strategy::Utility] {
+        let mut c = coordinator(s);
+        two_by_two(&mut c, 0.0, [[1.0, 2.0], [3.0, 10.0]]);
+        assert!(c.tick(0.0).is_none());
+    }
+}
+
+#[test]
+fn burgard_strategy_assigns_everyone() {
+    let mut c = coordinator(Strategy::Burgard);
+    two_by_two(&mut c, 0.0, [[1.0, 2.0], [3.0, 10.0]]);
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(a.entries.len(), 2);
+    // Greedy: robot 0 takes target 0 first (best utility), robot 1 the discounted rest.
+    assert_eq!(a.entries[0].target_id, 0);
+    assert_eq!(a.entries[1].target_id, 1);
+}
+
+#[test]
+fn config_is_validated_and_strategies_parse() {
+    let bad = CoordinatorConfig {
+        alpha: 0.0,
+        ..CoordinatorConfig::default()
+    };
+    assert!(matches!(
+        Coordinator::new(1, bad),
+        Err(LogicError::InvalidConfig { field: "alpha", .. })
+    ));
+    for s in Strategy::ALL {
+        assert_eq!(s.name().parse::<Strategy>(), Ok(s));
+    }
+    assert!(matches!("greedy".parse::<Strategy>(), Err(LogicError::UnknownStrategy(_))));
+}
+
+#[test]
+fn same_inputs_same_rounds_whatever_the_bid_order() {
+    let bids = [
+        bid(2, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0), target(1, [4.0, 4.0], 9.0, 6.0)]),
+        bid(0, 0.0, [3.0, 0.0], vec![target(3, [1.2, 0.1], 6.0, 2.0)]),
+        bid(1, 0.0, [5.0, 5.0], vec![target(0, [4.1, 4.0], 9.0, 1.0), target(1, [8.0, 0.0], 2.0, 5.0)]),
+    ];
+    let mut a = coordinator(Strategy::Hungarian);
+    let mut b = coordinator(Strategy::Hungarian);
+    for x in bids.iter() {
+        a.on_bid(0.0, x.clone());
+    }
+    for x in bids.iter().rev() {
+        b.on_bid(0.0, x.clone());
+    }
+    assert_eq!(a.tick(0.0), b.tick(0.0));
+}

@@ -1,0 +1,322 @@
+//! `cairn-sim bench`: every (strategy, seed) pair on one map, in lockstep, with a report.
+//!
+//! Runs are independent and deterministic, so they may run on several threads; results are put
+//! back in (strategy, seed) order before anything is written, so the output never depends on the
+//! thread count or on scheduling. The one wall-clock figure, `wall_seconds`, is measured around
+//! each run here (the runner itself never reads a clock).
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use cairn_coordinator::logic::Strategy;
+use cairn_core::{Cell, Grid};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::lockstep::{self, LockstepError, RunOutput, Scenario};
+use crate::plot;
+use crate::report::{self, ReportContext, ReportError, RunSummary};
+
+/// Errors of the bench command.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The map could not be loaded.
+    #[error("cannot load map {path}: {source}")]
+    Map {
+        /// The map file.
+        path: PathBuf,
+        /// Why.
+        source: cairn_core::mapio::MapError,
+    },
+    /// A run could not be set up or failed.
+    #[error("run {strategy} seed {seed}: {source}")]
+    Run {
+        /// Strategy of the run.
+        strategy: Strategy,
+        /// Seed of the run.
+        seed: u64,
+        /// Why.
+        source: LockstepError,
+    },
+    /// Writing the report failed.
+    #[error(transparent)]
+    Report(#[from] ReportError),
+    /// The output folder could not be made.
+    #[error("cannot create {path}: {source}")]
+    OutDir {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Nothing to run.
+    #[error("nothing to run: give at least one strategy and one seed")]
+    Empty,
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct BenchConfig {
+    /// Map file (anything `cairn_core::mapio::load_map` reads).
+    pub map: PathBuf,
+    /// Cell size for files without one, metres.
+    pub resolution: Option<f64>,
+    /// Robots per run.
+    pub robots: usize,
+    /// Strategies, in report order.
+    pub strategies: Vec<Strategy>,
+    /// Root seeds.
+    pub seeds: Vec<u64>,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Time limit per run, sim seconds.
+    pub max_time: f64,
+    /// Worker threads (runs in parallel); 1 runs them one after the other.
+    pub threads: usize,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    /// The command line, restated in the report.
+    pub command: String,
+}
+
+/// What a bench produced.
+#[derive(Debug, Clone)]
+pub struct BenchOutcome {
+    /// One summary per run, in (strategy, seed) order.
+    pub runs: Vec<RunSummary>,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// The scenario the bench uses for one run: the lockstep defaults with the bench's choices.
+pub fn scenario(map: Grid<Cell>, robots: usize, strategy: Strategy, seed: u64, max_time: f64) -> Scenario {
+    Scenario {
+        robots,
+        strategy,
+        seed,
+        max_time,
+        ..Scenario::new(map)
+    }
+}
+
+/// Runs the bench and writes `report.json`, `report.md` and the PNGs into `cfg.out`.
+pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
+    if cfg.strategies.is_empty() || cfg.seeds.is_empty() {
+        return Err(BenchError::Empty);
+    }
+    let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution).map_err(|source| {
+        BenchError::Map {
+            path: cfg.map.clone(),
+            source,
+        }
+    })?;
+    let map = loaded.grid;
+    std::fs::create_dir_all(&cfg.out).map_err(|source| BenchError::OutDir {
+        path: cfg.out.clone(),
+        source,
+    })?;
+    let jobs: Vec<(Strategy, u64)> = cfg
+        .strategies
+        .iter()
+        .flat_map(|&s| cfg.seeds.iter().map(move |&seed| (s, seed)))
+        .collect();
+    let bar = if cfg.progress {
+        ProgressBar::with_draw_target(Some(jobs.len() as u64), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} runs {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let results: Mutex<Vec<Option<Result<RunOutput, BenchError>>>> =
+        Mutex::new((0..jobs.len()).map(|_| None).collect());
+    let next = AtomicUsize::new(0);
+    let threads = cfg.threads.clamp(1, jobs.len());
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&(strategy, seed)) = jobs.get(k) else {
+                        break;
+                    };
+                    let sc = scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time);
+                    let t0 = Instant::now();
+                    let out = lockstep::run(&sc)
+                        .map(|mut o| {
+                            o.record.summary.wall_seconds = t0.elapsed().as_secs_f64();
+                            o
+                        })
+                        .map_err(|source| BenchError::Run {
+                            strategy,
+                            seed,
+                            source,
+                        });
+                    if let Ok(o) = &out {
+                        bar.set_message(format!(
+                            "{strategy} seed {seed}: coverage {:.1} % at {:.0} s",
+                            100.0 * o.record.summary.coverage,
+                            o.record.summary.sim_seconds
+                        ));
+                    }
+                    bar.inc(1);
+                    if let Ok(mut r) = results.lock() {
+                        r[k] = Some(out);
+                    }
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let results = results.into_inner().unwrap_or_else(|p| p.into_inner());
+    let mut outputs = Vec::with_capacity(jobs.len());
+    for (k, r) in results.into_iter().enumerate() {
+        match r {
+            Some(r) => outputs.push(r?),
+            None => {
+                // A worker thread died before storing its result: report it as a run failure.
+                let (strategy, seed) = jobs[k];
+                return Err(BenchError::Run {
+                    strategy,
+                    seed,
+                    source: LockstepError::Aborted,
+                });
+            }
+        }
+    }
+    write_outputs(cfg, &map, &outputs)
+}
+
+fn write_outputs(
+    cfg: &BenchConfig,
+    map: &Grid<Cell>,
+    outputs: &[RunOutput],
+) -> Result<BenchOutcome, BenchError> {
+    let runs: Vec<RunSummary> = outputs.iter().map(|o| o.record.summary.clone()).collect();
+    let mut files = Vec::new();
+    let json_path = cfg.out.join("report.json");
+    report::write_file(&json_path, &report::to_json(&runs)?)?;
+    files.push(json_path);
+
+    let mut images = Vec::new();
+    // Strategies in the order given on the command line.
+    let mut curves: Vec<(String, Vec<Vec<(f64, f64)>>)> = Vec::new();
+    for o in outputs {
+        let name = &o.record.summary.strategy;
+        let curve = o.record.coverage_curve.clone();
+        match curves.iter_mut().find(|(n, _)| n == name) {
+            Some((_, v)) => v.push(curve),
+            None => curves.push((name.clone(), vec![curve])),
+        }
+    }
+    let t_max = outputs
+        .iter()
+        .map(|o| o.record.summary.sim_seconds)
+        .fold(0.0, f64::max);
+    let cov_path = cfg.out.join("coverage.png");
+    let drawn = plot::coverage_plot(&cov_path, &curves, t_max)?;
+    images.push((
+        "coverage.png".to_owned(),
+        match drawn {
+            plot::Drawn::WithText => "Coverage against sim time: median over seeds (line), min–max (band)".to_owned(),
+            plot::Drawn::WithoutText => "Coverage against sim time (drawn without text: no font found); colours in the order of --strategies: blue, orange, green, red".to_owned(),
+        },
+    ));
+    files.push(cov_path);
+
+    let scale = (1200 / map.width().max(map.height()).max(1)).clamp(1, 8);
+    for o in outputs {
+        let s = &o.record.summary;
+        // One map per strategy: the first seed's run.
+        if Some(&s.seed) != cfg.seeds.first() {
+            continue;
+        }
+        let file = format!("map-{}-seed{}.png", s.strategy, s.seed);
+        let path = cfg.out.join(&file);
+        plot::map_plot(&path, &o.merged_map, &o.record.trajectories, scale)?;
+        images.push((
+            file,
+            format!(
+                "{} seed {}: final merged map with each robot's trajectory in its own colour",
+                s.strategy, s.seed
+            ),
+        ));
+        files.push(path);
+    }
+
+    let ctx = ReportContext {
+        map: cfg.map.display().to_string(),
+        size: (map.width(), map.height()),
+        resolution: map.resolution(),
+        reachable_cells: outputs.first().map_or(0, |o| o.reachable_cells),
+        robots: cfg.robots,
+        max_time: cfg.max_time,
+        command: cfg.command.clone(),
+        images,
+    };
+    let md_path = cfg.out.join("report.md");
+    report::write_file(&md_path, &report::to_markdown(&runs, &ctx))?;
+    files.push(md_path);
+    Ok(BenchOutcome { runs, files })
+}
+
+/// Parses a comma-separated list of seeds, with `a..b` ranges (`b` excluded): `1,2,5..8`.
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
+    let mut out = Vec::new();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        if let Some((a, b)) = part.split_once("..") {
+            let a: u64 = a.parse().map_err(|_| format!("bad seed range {part:?}"))?;
+            let b: u64 = b.parse().map_err(|_| format!("bad seed range {part:?}"))?;
+            if b <= a || b - a > 10_000 {
+                return Err(format!("seed range {part:?} is empty or too long"));
+            }
+            out.extend(a..b);
+        } else {
+            out.push(part.parse().map_err(|_| format!("bad seed {part:?}"))?);
+        }
+    }
+    if out.is_empty() {
+        return Err("no seeds given".to_owned());
+    }
+    Ok(out)
+}
+
+/// Parses a comma-separated list of strategy names.
+pub fn parse_strategies(s: &str) -> Result<Vec<Strategy>, String> {
+    let v: Result<Vec<Strategy>, _> = s
+        .split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .map(str::parse)
+        .collect();
+    let v = v.map_err(|e| e.to_string())?;
+    if v.is_empty() {
+        return Err("no strategies given".to_owned());
+    }
+    Ok(v)
+}
+
+/// The folder part of a path for messages.
+pub fn display_dir(p: &Path) -> String {
+    p.display().to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_and_strategies_parse() {
+        assert_eq!(parse_seeds("1,2, 5..8").unwrap(), vec![1, 2, 5, 6, 7]);
+        assert!(parse_seeds("x").is_err());
+        assert!(parse_seeds("5..5").is_err());
+        assert_eq!(
+            parse_strategies("hungarian,nearest").unwrap(),
+            vec![Strategy::Hungarian, Strategy::Nearest]
+        );
+        assert!(parse_strategies("hungarian,magic").is_err());
+    }
+}

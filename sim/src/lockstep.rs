@@ -1,0 +1,492 @@
+//! The lockstep runner: the real agent and coordinator cores on a virtual clock.
+//!
+//! One run = one [`Scenario`]. Time advances in fixed steps of [`Scenario::dt`] seconds; tick `k`
+//! is at `t = k·dt` (computed from `k`, never accumulated, so long runs do not drift). Every tick
+//! does, in this order:
+//!
+//! 1. **Network.** Messages due at `t` are delivered (the [`Network`] orders them
+//!    deterministically) and handed to their receivers: tile deltas, intents, peer positions and
+//!    assignments to agents; bids to the coordinator.
+//! 2. **Sensing** (every `1 / scan_rate` s). For each robot in index order: a pose estimate
+//!    (truth + noise) and a laser scan from the [`World`], fed to the agent.
+//! 3. **Control** (every `1 / control_rate` s). Each agent ticks in index order; its velocity
+//!    command is held until the next control tick; its deltas, intent and position go to every
+//!    other robot, its bid to the coordinator. Then the coordinator ticks (coordinated strategies
+//!    only) and its assignment goes to every robot.
+//! 4. **Motion.** The world advances by `dt` with the held commands.
+//!
+//! Randomness: one root seed per run ([`Scenario::seed`]). The world derives its own streams
+//! (start placement, odometry); the runner takes each robot's laser-noise and pose-noise streams
+//! and the network's seed from [`crate::rng`] with fixed purpose tags, so adding a robot or a link
+//! does not shift any other stream.
+//!
+//! # When a run ends
+//! At the first of:
+//! - **explored**: the ground truth says at least [`Scenario::end_coverage`] (default 99.9 %) of
+//!   the free cells reachable from the start have been observed (checked once per simulated
+//!   second), or every agent has reported no target at all for [`Scenario::idle_time`] seconds
+//!   in a row (no reachable frontier is left in any robot's map);
+//! - **max_time**: `t ≥ max_time`.
+//!
+//! Coverage, t50/t90/t99 and the coverage curve are computed from the world's per-cell
+//! first-seen times over the reachable cells, so they do not depend on the check interval.
+
+use std::sync::Arc;
+
+use cairn_agent::logic as agent;
+use cairn_coordinator::logic::{Coordinator, CoordinatorConfig, LogicError, Strategy};
+use cairn_core::fleet::{Assignment, Bid, Intent, RobotId};
+use cairn_core::occupancy::TileDelta;
+use cairn_core::{Cell, Grid};
+use rand_chacha::ChaCha8Rng;
+
+use crate::net::{Endpoint, NetConfig, NetError, Network};
+use crate::report::{RunRecord, RunSummary};
+use crate::rng;
+use crate::world::{self, World, WorldConfig, WorldError};
+
+/// Purpose tag of the network's seed (id 0).
+pub const PURPOSE_NETWORK: &str = "lockstep-network";
+
+/// Errors of a lockstep run.
+#[derive(Debug, thiserror::Error)]
+pub enum LockstepError {
+    /// The world could not be built or stepped.
+    #[error("world: {0}")]
+    World(#[from] WorldError),
+    /// The network configuration was rejected.
+    #[error("network: {0}")]
+    Net(#[from] NetError),
+    /// The agent configuration was rejected.
+    #[error("agent config: {0}")]
+    Agent(#[from] agent::ConfigError),
+    /// The coordinator configuration was rejected.
+    #[error("coordinator: {0}")]
+    Coordinator(#[from] LogicError),
+    /// A scenario value is out of range.
+    #[error("invalid scenario: {0}")]
+    Scenario(String),
+    /// The run did not finish (a worker thread of the bench died).
+    #[error("run aborted")]
+    Aborted,
+}
+
+/// What travels over the simulated network. Large payloads are shared (`Arc`) so that sending
+/// one delta to N peers does not copy its cells N times.
+#[derive(Debug, Clone)]
+pub enum Message {
+    /// A tile of a robot's own layer, robot → robots.
+    Delta(Arc<TileDelta>),
+    /// A robot's bid, robot → coordinator.
+    Bid(Arc<Bid>),
+    /// A round's assignment, coordinator → robots.
+    Assignment(Arc<Assignment>),
+    /// A robot's self-chosen target, robot → robots.
+    Intent(Arc<Intent>),
+    /// A robot's position estimate (world metres), robot → robots, so peers can yield.
+    Position {
+        /// Who.
+        robot: RobotId,
+        /// Where, world metres.
+        position: [f64; 2],
+    },
+}
+
+impl Message {
+    /// Approximate encoded size, bytes (for bandwidth caps).
+    pub fn size_bytes(&self) -> usize {
+        match self {
+            Message::Delta(d) => 24 + d.cells.len(),
+            Message::Bid(b) => 40 + 64 * b.targets.len(),
+            Message::Assignment(a) => 24 + 44 * a.entries.len() + 4 * a.unassigned.len(),
+            Message::Intent(_) => 44,
+            Message::Position { .. } => 20,
+        }
+    }
+}
+
+/// One run's inputs. [`Scenario::new`] gives the defaults; the runner overrides the world's
+/// robot count and seed and the agents' decision mode and map resolution from the scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Ground-truth world map.
+    pub map: Grid<Cell>,
+    /// Number of robots. Default 4.
+    pub robots: usize,
+    /// Strategy. Default Hungarian.
+    pub strategy: Strategy,
+    /// Root seed. Default 1.
+    pub seed: u64,
+    /// Time limit, sim seconds. Default 900.
+    pub max_time: f64,
+    /// Time step, seconds. Default 0.05.
+    pub dt: f64,
+    /// Laser scans per second per robot, Hz. Default 10.
+    pub scan_rate: f64,
+    /// Agent control ticks per second, Hz. Default 10.
+    pub control_rate: f64,
+    /// Interval of the recorded coverage curve, seconds. Default 1.0.
+    pub sample_interval: f64,
+    /// Coverage (fraction of reachable free cells) at which a run counts as explored.
+    /// Default 0.999.
+    pub end_coverage: f64,
+    /// Seconds during which every agent must report no target for the run to end as explored.
+    /// Default 5.0.
+    pub idle_time: f64,
+    /// World settings (its `robots` and `seed` are set from the scenario).
+    pub world: WorldConfig,
+    /// Agent settings (its `mode` follows the strategy; `resolution` is the map's).
+    pub agent: agent::AgentConfig,
+    /// Coordinator settings (its `strategy` is the scenario's).
+    pub coordinator: CoordinatorConfig,
+    /// Network settings. Default: lossless, no delay.
+    pub net: NetConfig,
+    /// Coordinator epoch. Default 1.
+    pub epoch: u64,
+}
+
+impl Scenario {
+    /// The defaults on `map`.
+    pub fn new(map: Grid<Cell>) -> Self {
+        let agent = agent::AgentConfig::default();
+        let coordinator = CoordinatorConfig {
+            alpha: agent.alpha,
+            sensor_range: agent.sensor.ig_range,
+            ..CoordinatorConfig::default()
+        };
+        Self {
+            map,
+            robots: 4,
+            strategy: Strategy::Hungarian,
+            seed: 1,
+            max_time: 900.0,
+            dt: 0.05,
+            scan_rate: 10.0,
+            control_rate: 10.0,
+            sample_interval: 1.0,
+            end_coverage: 0.999,
+            idle_time: 5.0,
+            world: WorldConfig::default(),
+            agent,
+            coordinator,
+            net: NetConfig::default(),
+            epoch: 1,
+        }
+    }
+
+    fn ticks_per(&self, rate_hz: f64, name: &str) -> Result<u64, LockstepError> {
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(LockstepError::Scenario(format!("{name} must be > 0 Hz")));
+        }
+        Ok(((1.0 / (rate_hz * self.dt)).round() as u64).max(1))
+    }
+
+    fn validate(&self) -> Result<(), LockstepError> {
+        let bad = |s: &str| Err(LockstepError::Scenario(s.to_owned()));
+        if self.robots == 0 {
+            return bad("robots must be >= 1");
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 1.0) {
+            return bad("dt must be in (0, 1] seconds");
+        }
+        if !(self.max_time.is_finite() && self.max_time > 0.0) {
+            return bad("max_time must be > 0 seconds");
+        }
+        if !(self.sample_interval.is_finite() && self.sample_interval > 0.0) {
+            return bad("sample_interval must be > 0 seconds");
+        }
+        if !(self.end_coverage > 0.0 && self.end_coverage <= 1.0) {
+            return bad("end_coverage must be in (0, 1]");
+        }
+        if !(self.idle_time.is_finite() && self.idle_time >= 0.0) {
+            return bad("idle_time must be >= 0 seconds");
+        }
+        Ok(())
+    }
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// Summary (with `wall_seconds` 0: the caller measures it), curve and trajectories.
+    pub record: RunRecord,
+    /// The final merged map: ground truth of every cell some robot observed, unknown elsewhere.
+    pub merged_map: Grid<Cell>,
+    /// Free cells reachable from the start (the coverage denominator).
+    pub reachable_cells: usize,
+}
+
+fn to_agent_pose(p: world::Pose2) -> agent::Pose2 {
+    agent::Pose2::new(p.x, p.y, p.yaw)
+}
+
+fn to_agent_scan(s: world::LaserScan) -> agent::LaserScan {
+    agent::LaserScan {
+        angle_min: s.angle_min,
+        angle_increment: s.angle_increment,
+        range_max: s.range_max,
+        ranges: s.ranges,
+    }
+}
+
+fn to_world_cmd(c: agent::VelocityCommand) -> world::VelocityCommand {
+    world::VelocityCommand::new(c.v, c.w)
+}
+
+fn mode_for(strategy: Strategy) -> agent::DecisionMode {
+    match strategy {
+        Strategy::Hungarian | Strategy::Burgard => agent::DecisionMode::Coordinated,
+        Strategy::Nearest => agent::DecisionMode::Nearest,
+        Strategy::Utility => agent::DecisionMode::Utility,
+    }
+}
+
+/// Runs one scenario to its end; see the module docs.
+pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
+    sc.validate()?;
+    let n = sc.robots;
+    let world_cfg = WorldConfig {
+        robots: n,
+        seed: sc.seed,
+        ..sc.world.clone()
+    };
+    let mut world = World::new(sc.map.clone(), world_cfg)?;
+    let start = world.true_pose(0)?.position();
+    let reachable = world.reachable_free_cells(start)?;
+    let reachable_idx: Vec<usize> = reachable
+        .data()
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| **r)
+        .map(|(i, _)| i)
+        .collect();
+
+    let agent_cfg = agent::AgentConfig {
+        mode: mode_for(sc.strategy),
+        resolution: sc.map.resolution(),
+        ..sc.agent.clone()
+    };
+    let mut agents = (0..n)
+        .map(|i| agent::Agent::new(RobotId(i as u32), agent_cfg.clone()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut coordinator = if sc.strategy.is_coordinated() {
+        let cfg = CoordinatorConfig {
+            strategy: sc.strategy,
+            ..sc.coordinator.clone()
+        };
+        Some(Coordinator::new(sc.epoch, cfg)?)
+    } else {
+        None
+    };
+    let mut net: Network<Message> = Network::new(
+        n as u32,
+        sc.net.clone(),
+        rng::derive_seed(sc.seed, PURPOSE_NETWORK, 0),
+        Message::size_bytes,
+    )?;
+    let mut laser_rng: Vec<ChaCha8Rng> = (0..n)
+        .map(|i| rng::stream(sc.seed, rng::PURPOSE_LASER, i as u64))
+        .collect();
+    let mut pose_rng: Vec<ChaCha8Rng> = (0..n)
+        .map(|i| rng::stream(sc.seed, rng::PURPOSE_POSE, i as u64))
+        .collect();
+
+    let scan_every = sc.ticks_per(sc.scan_rate, "scan_rate")?;
+    let control_every = sc.ticks_per(sc.control_rate, "control_rate")?;
+    let check_every = ((1.0 / sc.dt).round() as u64).max(1);
+    let last_tick = (sc.max_time / sc.dt).ceil() as u64;
+    let mut cmds = vec![world::VelocityCommand::new(0.0, 0.0); n];
+    let mut idle_since: Option<f64> = None;
+    let mut ended = "max_time";
+    let mut end_time = sc.max_time;
+
+    if let Some(c) = coordinator.as_mut() {
+        for i in 0..n {
+            c.on_robot_up(0.0, RobotId(i as u32));
+        }
+    }
+
+    for k in 0..=last_tick {
+        let t = k as f64 * sc.dt;
+        // 1. Network.
+        for d in net.deliver(t)? {
+            match (d.to, d.msg) {
+                (Endpoint::Robot(i), msg) => {
+                    let Some(a) = agents.get_mut(i as usize) else {
+                        continue;
+                    };
+                    match msg {
+                        Message::Delta(delta) => a.on_peer_delta(&delta),
+                        Message::Assignment(asg) => a.on_assignment(&asg),
+                        Message::Intent(intent) => a.on_intent(&intent),
+                        Message::Position { robot, position } => a.on_peer_pose(t, robot, position),
+                        Message::Bid(_) => {}
+                    }
+                }
+                (Endpoint::Coordinator, Message::Bid(bid)) => {
+                    if let Some(c) = coordinator.as_mut() {
+                        c.on_bid(t, (*bid).clone());
+                    }
+                }
+                (Endpoint::Coordinator, _) => {}
+            }
+        }
+        // 2. Sensing.
+        if k % scan_every == 0 {
+            for i in 0..n {
+                let pose = world.pose_estimate(i, &mut pose_rng[i])?;
+                agents[i].on_pose(t, to_agent_pose(pose));
+                let scan = world.scan(i, &mut laser_rng[i])?;
+                agents[i].on_scan(t, &to_agent_scan(scan));
+            }
+        }
+        // 3. Control.
+        if k % control_every == 0 {
+            let mut all_idle = true;
+            for i in 0..n {
+                let me = Endpoint::Robot(i as u32);
+                let out = agents[i].tick(t);
+                cmds[i] = to_world_cmd(out.cmd);
+                all_idle &= out.status.targets == 0;
+                for delta in out.deltas {
+                    let delta = Arc::new(delta);
+                    for j in (0..n).filter(|&j| j != i) {
+                        net.send(t, me, Endpoint::Robot(j as u32), Message::Delta(delta.clone()))?;
+                    }
+                }
+                if let Some(intent) = out.intent {
+                    let intent = Arc::new(intent);
+                    for j in (0..n).filter(|&j| j != i) {
+                        net.send(t, me, Endpoint::Robot(j as u32), Message::Intent(intent.clone()))?;
+                    }
+                }
+                if let Some(p) = agents[i].pose() {
+                    for j in (0..n).filter(|&j| j != i) {
+                        let msg = Message::Position {
+                            robot: RobotId(i as u32),
+                            position: p.xy(),
+                        };
+                        net.send(t, me, Endpoint::Robot(j as u32), msg)?;
+                    }
+                }
+                if let Some(bid) = out.bid
+                    && coordinator.is_some()
+                {
+                    net.send(t, me, Endpoint::Coordinator, Message::Bid(Arc::new(bid)))?;
+                }
+            }
+            if let Some(c) = coordinator.as_mut()
+                && let Some(a) = c.tick(t)
+            {
+                let a = Arc::new(a);
+                for j in 0..n {
+                    let msg = Message::Assignment(a.clone());
+                    net.send(t, Endpoint::Coordinator, Endpoint::Robot(j as u32), msg)?;
+                }
+            }
+            if all_idle && t > 0.0 {
+                let since = *idle_since.get_or_insert(t);
+                if t - since >= sc.idle_time {
+                    ended = "explored";
+                    end_time = t;
+                    break;
+                }
+            } else {
+                idle_since = None;
+            }
+        }
+        if k % check_every == 0 && k > 0 {
+            let seen = world.observations().first_seen();
+            let observed = reachable_idx.iter().filter(|&&i| seen[i].is_finite()).count();
+            if !reachable_idx.is_empty()
+                && observed as f64 >= sc.end_coverage * reachable_idx.len() as f64
+            {
+                ended = "explored";
+                end_time = t;
+                break;
+            }
+        }
+        if k == last_tick {
+            end_time = t;
+            break;
+        }
+        // 4. Motion.
+        world.step(sc.dt, &cmds)?;
+    }
+
+    let cov = world.coverage(&reachable)?;
+    let mut times: Vec<f64> = {
+        let seen = world.observations().first_seen();
+        reachable_idx
+            .iter()
+            .map(|&i| seen[i])
+            .filter(|s| s.is_finite())
+            .collect()
+    };
+    times.sort_by(f64::total_cmp);
+    let total = reachable_idx.len().max(1) as f64;
+    let samples = (end_time / sc.sample_interval).floor() as usize;
+    let mut curve = Vec::with_capacity(samples + 2);
+    let mut at = 0usize;
+    for s in 0..=samples {
+        let ts = s as f64 * sc.sample_interval;
+        while at < times.len() && times[at] <= ts {
+            at += 1;
+        }
+        curve.push((ts, at as f64 / total));
+    }
+    if curve.last().is_none_or(|&(ts, _)| ts < end_time) {
+        curve.push((end_time, times.len() as f64 / total));
+    }
+
+    let mut distance = 0.0;
+    let mut collisions = 0;
+    let mut trajectories = Vec::with_capacity(n);
+    for i in 0..n {
+        distance += world.distance_driven(i)?;
+        collisions += world.collisions(i)?;
+        trajectories.push(
+            world
+                .trajectory(i)?
+                .iter()
+                .map(|s| s.pose.position())
+                .collect(),
+        );
+    }
+    let observers = world.observations().observers();
+    let merged_map = Grid::from_vec(
+        *sc.map.geometry(),
+        sc.map
+            .data()
+            .iter()
+            .zip(observers)
+            .map(|(c, &o)| if o > 0 { *c } else { Cell::Unknown })
+            .collect(),
+    )
+    .ok_or_else(|| LockstepError::Scenario("observation grid does not match the map".into()))?;
+    let summary = RunSummary {
+        strategy: sc.strategy.name().to_owned(),
+        seed: sc.seed,
+        robots: n,
+        t50: cov.t50,
+        t90: cov.t90,
+        t99: cov.t99,
+        coverage: cov.fraction,
+        distance,
+        overlap: cov.overlap,
+        collisions,
+        rounds: coordinator.as_ref().map_or(0, |c| c.stats().rounds),
+        sim_seconds: end_time,
+        ended: ended.to_owned(),
+        wall_seconds: 0.0,
+    };
+    Ok(RunOutput {
+        record: RunRecord {
+            summary,
+            coverage_curve: curve,
+            trajectories,
+        },
+        merged_map,
+        reachable_cells: reachable_idx.len(),
+    })
+}
