@@ -7,4 +7,5 @@ pub mod mapcmd;
 pub mod net;
 pub mod plot;
 pub mod report;
+pub mod rng;
 pub mod world;
