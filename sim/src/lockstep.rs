@@ -57,9 +57,9 @@ pub enum LockstepError {
     /// The network configuration was rejected.
     #[error("network: {0}")]
     Net(#[from] NetError),
-    /// The agent configuration was rejected.
+    /// An agent could not be built (e.g. its configuration was rejected).
     #[error("agent config: {0}")]
-    Agent(#[from] agent::ConfigError),
+    Agent(#[from] agent::AgentError),
     /// The coordinator configuration was rejected.
     #[error("coordinator: {0}")]
     Coordinator(#[from] LogicError),
@@ -96,7 +96,7 @@ impl Message {
     /// Approximate encoded size, bytes (for bandwidth caps).
     pub fn size_bytes(&self) -> usize {
         match self {
-            Message::Delta(d) => 24 + d.cells.len(),
+            Message::Delta(d) => 24 + 2 * d.cells.len(),
             Message::Bid(b) => 40 + 64 * b.targets.len(),
             Message::Assignment(a) => 24 + 44 * a.entries.len() + 4 * a.unassigned.len(),
             Message::Intent(_) => 44,

@@ -416,15 +416,17 @@ impl Coordinator {
         if !due {
             return None;
         }
-        let bids: Vec<&Bid> = self
+        // Cloned so that deciding may update the solver state (warm start) and counters.
+        let owned: Vec<Bid> = self
             .robots
             .values()
             .filter(|s| s.up)
-            .filter_map(|s| s.bid.as_ref())
+            .filter_map(|s| s.bid.clone())
             .collect();
-        if bids.is_empty() {
+        if owned.is_empty() {
             return None;
         }
+        let bids: Vec<&Bid> = owned.iter().collect();
         let decision = self.decide(&bids);
         let targets = decision.targets;
         let robots: Vec<RobotId> = bids.iter().map(|b| b.robot).collect();

@@ -93,7 +93,7 @@ pub fn merge_targets<'a>(
     // Duplicate local ids within one robot's bid are a sender bug; keep the first.
     reports.dedup_by(|b, a| a.robot == b.robot && a.target.local_id == b.target.local_id);
 
-    let mut clusters: Vec<(([f64; 2]), Vec<Report>)> = Vec::new();
+    let mut clusters: Vec<([f64; 2], Vec<Report>)> = Vec::new();
     for report in reports {
         let c = report.target.centroid;
         let mut best: Option<(f64, usize)> = None;
