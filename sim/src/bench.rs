@@ -90,7 +90,13 @@ pub struct BenchOutcome {
 }
 
 /// The scenario the bench uses for one run: the lockstep defaults with the bench's choices.
-pub fn scenario(map: Grid<Cell>, robots: usize, strategy: Strategy, seed: u64, max_time: f64) -> Scenario {
+pub fn scenario(
+    map: Grid<Cell>,
+    robots: usize,
+    strategy: Strategy,
+    seed: u64,
+    max_time: f64,
+) -> Scenario {
     Scenario {
         robots,
         strategy,

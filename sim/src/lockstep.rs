@@ -351,13 +351,23 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
                 for delta in out.deltas {
                     let delta = Arc::new(delta);
                     for j in (0..n).filter(|&j| j != i) {
-                        net.send(t, me, Endpoint::Robot(j as u32), Message::Delta(delta.clone()))?;
+                        net.send(
+                            t,
+                            me,
+                            Endpoint::Robot(j as u32),
+                            Message::Delta(delta.clone()),
+                        )?;
                     }
                 }
                 if let Some(intent) = out.intent {
                     let intent = Arc::new(intent);
                     for j in (0..n).filter(|&j| j != i) {
-                        net.send(t, me, Endpoint::Robot(j as u32), Message::Intent(intent.clone()))?;
+                        net.send(
+                            t,
+                            me,
+                            Endpoint::Robot(j as u32),
+                            Message::Intent(intent.clone()),
+                        )?;
                     }
                 }
                 if let Some(p) = agents[i].pose() {
@@ -397,7 +407,10 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
         }
         if k % check_every == 0 && k > 0 {
             let seen = world.observations().first_seen();
-            let observed = reachable_idx.iter().filter(|&&i| seen[i].is_finite()).count();
+            let observed = reachable_idx
+                .iter()
+                .filter(|&&i| seen[i].is_finite())
+                .count();
             if !reachable_idx.is_empty()
                 && observed as f64 >= sc.end_coverage * reachable_idx.len() as f64
             {

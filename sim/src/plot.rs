@@ -232,7 +232,10 @@ mod tests {
 
     #[test]
     fn band_holds_last_values_and_orders() {
-        let curves = vec![vec![(0.0, 0.0), (1.0, 0.5), (2.0, 1.0)], vec![(0.0, 0.0), (4.0, 0.2)]];
+        let curves = vec![
+            vec![(0.0, 0.0), (1.0, 0.5), (2.0, 1.0)],
+            vec![(0.0, 0.0), (4.0, 0.2)],
+        ];
         let b = band(&curves, 4.0, 4);
         assert_eq!(b.len(), 5);
         assert_eq!(b[1], (1.0, 0.25, 0.0, 0.5));

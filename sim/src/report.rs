@@ -143,13 +143,7 @@ impl Spread {
 
 fn cell(s: Option<Spread>, digits: usize) -> String {
     match s {
-        Some(s) => format!(
-            "{:.d$} ({:.d$}–{:.d$})",
-            s.median,
-            s.min,
-            s.max,
-            d = digits
-        ),
+        Some(s) => format!("{:.d$} ({:.d$}–{:.d$})", s.median, s.min, s.max, d = digits),
         None => "–".to_owned(),
     }
 }
@@ -210,10 +204,9 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
     let mut by: BTreeMap<(usize, String), Vec<&RunSummary>> = BTreeMap::new();
     for r in runs {
         // Keep the strategies in their canonical order, unknown names last.
-        let rank = r
-            .strategy
-            .parse::<Strategy>()
-            .map_or(usize::MAX, |s| Strategy::ALL.iter().position(|&k| k == s).unwrap_or(0));
+        let rank = r.strategy.parse::<Strategy>().map_or(usize::MAX, |s| {
+            Strategy::ALL.iter().position(|&k| k == s).unwrap_or(0)
+        });
         by.entry((rank, r.strategy.clone())).or_default().push(r);
     }
     let mut md = String::new();
@@ -223,7 +216,11 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
         "- map: `{}` ({}×{} cells at {} m; {} free cells reachable from the start)",
         ctx.map, ctx.size.0, ctx.size.1, ctx.resolution, ctx.reachable_cells
     );
-    let _ = writeln!(md, "- robots: {}; time limit: {} s (sim)", ctx.robots, ctx.max_time);
+    let _ = writeln!(
+        md,
+        "- robots: {}; time limit: {} s (sim)",
+        ctx.robots, ctx.max_time
+    );
     let _ = writeln!(md, "- command: `{}`", ctx.command);
     let _ = writeln!(
         md,
@@ -237,8 +234,12 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     for ((_, name), rs) in &by {
-        let f = |g: &dyn Fn(&RunSummary) -> f64| Spread::of(&rs.iter().map(|r| g(r)).collect::<Vec<_>>());
-        let t = |g: &dyn Fn(&RunSummary) -> Option<f64>| time_cell(&rs.iter().map(|r| g(r)).collect::<Vec<_>>());
+        let f = |g: &dyn Fn(&RunSummary) -> f64| {
+            Spread::of(&rs.iter().map(|r| g(r)).collect::<Vec<_>>())
+        };
+        let t = |g: &dyn Fn(&RunSummary) -> Option<f64>| {
+            time_cell(&rs.iter().map(|r| g(r)).collect::<Vec<_>>())
+        };
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
@@ -253,7 +254,11 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
             cell(f(&|r| r.collisions as f64), 0),
             cell(f(&|r| r.rounds as f64), 0),
             cell(
-                f(&|r| if r.wall_seconds > 0.0 { r.sim_seconds / r.wall_seconds } else { f64::INFINITY }),
+                f(&|r| if r.wall_seconds > 0.0 {
+                    r.sim_seconds / r.wall_seconds
+                } else {
+                    f64::INFINITY
+                }),
                 0
             ),
         );

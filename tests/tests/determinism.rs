@@ -9,7 +9,9 @@ use cairn_sim::bench::{BenchConfig, run};
 use cairn_sim::report::strip_wall_clock;
 
 fn repo_map(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(rel)
 }
 
 fn bench_into(dir: &std::path::Path, threads: usize) -> String {

@@ -101,7 +101,10 @@ mod tests {
             path_cost: vec![1.0, 2.0],
             gains: vec![10.0],
         };
-        assert_eq!(assign(&table, &targets, 1.0, 8.0, &[None, None]), vec![Some(0), Some(0)]);
+        assert_eq!(
+            assign(&table, &targets, 1.0, 8.0, &[None, None]),
+            vec![Some(0), Some(0)]
+        );
     }
 
     #[test]
@@ -112,6 +115,9 @@ mod tests {
             path_cost: vec![1.0, f64::INFINITY],
             gains: vec![10.0],
         };
-        assert_eq!(assign(&table, &targets, 1.0, 8.0, &[None, None]), vec![Some(0), None]);
+        assert_eq!(
+            assign(&table, &targets, 1.0, 8.0, &[None, None]),
+            vec![Some(0), None]
+        );
     }
 }

@@ -45,7 +45,11 @@ impl RoundTable {
 }
 
 /// Builds the table for `bids` (sorted by robot) against `targets`.
-pub fn build_table(bids: &[&Bid], targets: &[MergedTarget], unreported: UnreportedCost) -> RoundTable {
+pub fn build_table(
+    bids: &[&Bid],
+    targets: &[MergedTarget],
+    unreported: UnreportedCost,
+) -> RoundTable {
     let m = targets.len();
     let mut path_cost = Vec::with_capacity(bids.len() * m);
     for bid in bids {
@@ -71,13 +75,20 @@ pub fn build_table(bids: &[&Bid], targets: &[MergedTarget], unreported: Unreport
             };
             // Negative path costs are nonsense from a sender; treat them as free travel rather
             // than let them outweigh everything.
-            path_cost.push(if c.is_nan() { f64::INFINITY } else { c.max(0.0) });
+            path_cost.push(if c.is_nan() {
+                f64::INFINITY
+            } else {
+                c.max(0.0)
+            });
         }
     }
     RoundTable {
         robots: bids.iter().map(|b| b.robot).collect(),
         path_cost,
-        gains: targets.iter().map(|t| t.information_gain.max(0.0)).collect(),
+        gains: targets
+            .iter()
+            .map(|t| t.information_gain.max(0.0))
+            .collect(),
     }
 }
 

@@ -360,7 +360,11 @@ impl Coordinator {
         if let Some(a) = &state.assigned {
             if dist(bid.position, a.viewpoint) <= reach {
                 why.get_or_insert(RoundTrigger::Reached);
-            } else if !bid.targets.iter().any(|t| dist(t.centroid, a.centroid) <= merge) {
+            } else if !bid
+                .targets
+                .iter()
+                .any(|t| dist(t.centroid, a.centroid) <= merge)
+            {
                 why.get_or_insert(RoundTrigger::TargetGone);
             }
         }
@@ -398,7 +402,11 @@ impl Coordinator {
     pub fn tick(&mut self, now: f64) -> Option<Assignment> {
         let staleness = self.config.bid_staleness;
         for state in self.robots.values_mut() {
-            if state.bid.as_ref().is_some_and(|b| now - b.stamp > staleness) {
+            if state
+                .bid
+                .as_ref()
+                .is_some_and(|b| now - b.stamp > staleness)
+            {
                 state.bid = None;
                 self.stats.bids_stale += 1;
             }

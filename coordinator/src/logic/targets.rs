@@ -81,15 +81,15 @@ pub fn merge_targets<'a>(
         })
         .filter(|r| {
             let t = &r.target;
-            t.centroid.iter().chain(t.viewpoint.iter()).all(|v| v.is_finite())
+            t.centroid
+                .iter()
+                .chain(t.viewpoint.iter())
+                .all(|v| v.is_finite())
                 && t.information_gain.is_finite()
                 && !t.path_cost.is_nan()
         })
         .collect();
-    reports.sort_by(|a, b| {
-        (a.robot, a.target.local_id)
-            .cmp(&(b.robot, b.target.local_id))
-    });
+    reports.sort_by(|a, b| (a.robot, a.target.local_id).cmp(&(b.robot, b.target.local_id)));
     // Duplicate local ids within one robot's bid are a sender bug; keep the first.
     reports.dedup_by(|b, a| a.robot == b.robot && a.target.local_id == b.target.local_id);
 

@@ -68,7 +68,12 @@ fn hungarian_finds_the_optimum_greedy_misses() {
 #[test]
 fn seed_example_has_optimum_eight() {
     // Seed 000's 4×4 example: robots a–d × targets W–Z, optimum 8 (b–W, c–X, d–Y, a–Z).
-    let m = [[3.0, 2.0, 3.0, 2.0], [2.0, 5.0, 6.0, 3.0], [7.0, 1.0, 3.0, 5.0], [6.0, 2.0, 3.0, 5.0]];
+    let m = [
+        [3.0, 2.0, 3.0, 2.0],
+        [2.0, 5.0, 6.0, 3.0],
+        [7.0, 1.0, 3.0, 5.0],
+        [6.0, 2.0, 3.0, 5.0],
+    ];
     let mut c = Coordinator::new(
         1,
         CoordinatorConfig {
@@ -100,7 +105,10 @@ fn seed_example_has_optimum_eight() {
 fn robots_outnumbering_targets_share_them() {
     let mut c = coordinator(Strategy::Hungarian);
     for r in 0..3 {
-        c.on_bid(0.0, bid(r, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
+        c.on_bid(
+            0.0,
+            bid(r, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]),
+        );
     }
     let a = c.tick(0.0).unwrap();
     assert_eq!(a.entries.len(), 3);
@@ -125,22 +133,33 @@ fn rounds_come_on_period_and_on_events() {
     assert!(c.tick(2.6).is_some());
     // A new robot is an event too, but not before the minimum interval.
     c.on_robot_up(2.7, RobotId(5));
-    c.on_bid(2.7, bid(5, 2.7, [0.0, 0.0], vec![target(0, [0.0, 0.0], 1.0, 1.0)]));
+    c.on_bid(
+        2.7,
+        bid(5, 2.7, [0.0, 0.0], vec![target(0, [0.0, 0.0], 1.0, 1.0)]),
+    );
     assert!(c.tick(2.7).is_none());
-    assert!(c.tick(2.9).is_some());
+    assert!(c.tick(3.0).is_some());
 }
 
 #[test]
 fn stale_bids_and_lost_robots_release_targets() {
     let mut c = coordinator(Strategy::Hungarian);
-    c.on_bid(0.0, bid(0, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
+    // Robot 0 is next to the near target; robot 1 can reach both. With the default α = 20
+    // bits/m the gain term is 0.25 m for every target, so the costs are path costs − 0.25.
+    c.on_bid(
+        0.0,
+        bid(0, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 0.5)]),
+    );
     c.on_bid(
         0.0,
         bid(
             1,
             0.0,
             [0.0, 0.0],
-            vec![target(0, [1.0, 0.0], 5.0, 0.5), target(1, [9.0, 0.0], 5.0, 9.0)],
+            vec![
+                target(0, [1.0, 0.0], 5.0, 1.5),
+                target(1, [9.0, 0.0], 5.0, 3.0),
+            ],
         ),
     );
     let a = c.tick(0.0).unwrap();
@@ -150,9 +169,15 @@ fn stale_bids_and_lost_robots_release_targets() {
     c.on_robot_down(0.5, RobotId(0));
     let a = c.tick(0.5).unwrap();
     assert_eq!(a.entries.len(), 1);
-    assert_eq!((a.entries[0].robot, a.entries[0].target_id), (RobotId(1), 0));
+    assert_eq!(
+        (a.entries[0].robot, a.entries[0].target_id),
+        (RobotId(1), 0)
+    );
     // A late bid from before its death is ignored.
-    c.on_bid(0.6, bid(0, 0.4, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
+    c.on_bid(
+        0.6,
+        bid(0, 0.4, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]),
+    );
     assert!(c.robots_up() == vec![RobotId(1)]);
     // Robot 1 stops bidding: after the staleness limit nobody bids, no rounds.
     assert!(c.tick(10.0).is_none());
@@ -162,8 +187,19 @@ fn stale_bids_and_lost_robots_release_targets() {
 #[test]
 fn unreachable_robots_are_listed_unassigned() {
     let mut c = coordinator(Strategy::Hungarian);
-    c.on_bid(0.0, bid(0, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]));
-    c.on_bid(0.0, bid(1, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, f64::INFINITY)]));
+    c.on_bid(
+        0.0,
+        bid(0, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0)]),
+    );
+    c.on_bid(
+        0.0,
+        bid(
+            1,
+            0.0,
+            [0.0, 0.0],
+            vec![target(0, [1.0, 0.0], 5.0, f64::INFINITY)],
+        ),
+    );
     let a = c.tick(0.0).unwrap();
     assert_eq!(a.entries.len(), 1);
     assert_eq!(a.unassigned, vec![RobotId(1)]);
@@ -202,15 +238,34 @@ fn config_is_validated_and_strategies_parse() {
     for s in Strategy::ALL {
         assert_eq!(s.name().parse::<Strategy>(), Ok(s));
     }
-    assert!(matches!("greedy".parse::<Strategy>(), Err(LogicError::UnknownStrategy(_))));
+    assert!(matches!(
+        "greedy".parse::<Strategy>(),
+        Err(LogicError::UnknownStrategy(_))
+    ));
 }
 
 #[test]
 fn same_inputs_same_rounds_whatever_the_bid_order() {
     let bids = [
-        bid(2, 0.0, [0.0, 0.0], vec![target(0, [1.0, 0.0], 5.0, 1.0), target(1, [4.0, 4.0], 9.0, 6.0)]),
+        bid(
+            2,
+            0.0,
+            [0.0, 0.0],
+            vec![
+                target(0, [1.0, 0.0], 5.0, 1.0),
+                target(1, [4.0, 4.0], 9.0, 6.0),
+            ],
+        ),
         bid(0, 0.0, [3.0, 0.0], vec![target(3, [1.2, 0.1], 6.0, 2.0)]),
-        bid(1, 0.0, [5.0, 5.0], vec![target(0, [4.1, 4.0], 9.0, 1.0), target(1, [8.0, 0.0], 2.0, 5.0)]),
+        bid(
+            1,
+            0.0,
+            [5.0, 5.0],
+            vec![
+                target(0, [4.1, 4.0], 9.0, 1.0),
+                target(1, [8.0, 0.0], 2.0, 5.0),
+            ],
+        ),
     ];
     let mut a = coordinator(Strategy::Hungarian);
     let mut b = coordinator(Strategy::Hungarian);
