@@ -209,7 +209,7 @@ fn write_outputs(
 
     let mut images = Vec::new();
     // Strategies in the order given on the command line.
-    let mut curves: Vec<(String, Vec<Vec<(f64, f64)>>)> = Vec::new();
+    let mut curves: Vec<plot::StrategyCurves> = Vec::new();
     for o in outputs {
         let name = &o.record.summary.strategy;
         let curve = o.record.coverage_curve.clone();

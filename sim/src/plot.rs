@@ -83,11 +83,15 @@ fn plot_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
     }
 }
 
+/// One strategy's coverage curves: its name and, per seed, `(sim seconds, coverage fraction)`
+/// samples.
+pub type StrategyCurves = (String, Vec<Vec<(f64, f64)>>);
+
 /// Coverage (fraction, 0–1) against sim time for every strategy (in the order given, colour i =
 /// [`palette`]`(i)`): the median over seeds as a line, min–max as a shaded band.
 pub fn coverage_plot(
     path: &Path,
-    curves: &[(String, Vec<Vec<(f64, f64)>>)],
+    curves: &[StrategyCurves],
     t_max: f64,
 ) -> Result<Drawn, ReportError> {
     match draw_coverage(path, curves, t_max, true) {
@@ -100,7 +104,7 @@ pub fn coverage_plot(
 
 fn draw_coverage(
     path: &Path,
-    curves: &[(String, Vec<Vec<(f64, f64)>>)],
+    curves: &[StrategyCurves],
     t_max: f64,
     text: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {

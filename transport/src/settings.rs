@@ -258,7 +258,10 @@ mod tests {
     #[test]
     fn refuses_non_loopback_unless_told() {
         let mut s = ZenohSettings::client("tcp/10.1.2.3:7447");
-        assert!(matches!(s.validate(), Err(SettingsError::NotLoopback { .. })));
+        assert!(matches!(
+            s.validate(),
+            Err(SettingsError::NotLoopback { .. })
+        ));
         s.loopback_only = false;
         s.validate().unwrap();
     }
@@ -267,7 +270,10 @@ mod tests {
     fn endpoint_parsing() {
         assert_eq!(endpoint_host("tcp/127.0.0.1:0"), Some("127.0.0.1"));
         assert_eq!(endpoint_host("tcp/[::1]:7447"), Some("::1"));
-        assert_eq!(endpoint_host("tcp/localhost:7447?prio=6-7"), Some("localhost"));
+        assert_eq!(
+            endpoint_host("tcp/localhost:7447?prio=6-7"),
+            Some("localhost")
+        );
         assert_eq!(endpoint_host("127.0.0.1:7447"), None);
         assert_eq!(endpoint_host("tcp/127.0.0.1"), None);
         assert!(is_loopback_host("::1"));
@@ -279,9 +285,14 @@ mod tests {
         let mut s = ZenohSettings::router("tcp/127.0.0.1:0");
         s.validate().unwrap();
         s.listen.clear();
-        assert!(matches!(s.validate(), Err(SettingsError::NoEndpoints { .. })));
-        let mut s = ZenohSettings::default();
-        s.lease_ms = 5;
+        assert!(matches!(
+            s.validate(),
+            Err(SettingsError::NoEndpoints { .. })
+        ));
+        let s = ZenohSettings {
+            lease_ms: 5,
+            ..ZenohSettings::default()
+        };
         assert!(matches!(s.validate(), Err(SettingsError::Lease(5))));
     }
 

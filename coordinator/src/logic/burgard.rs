@@ -30,7 +30,7 @@ pub fn assign(
     loop {
         let mut best: Option<(f64, usize, usize)> = None;
         for i in (0..n).filter(|&i| !done[i]) {
-            for j in 0..m {
+            for (j, &gain) in utility.iter().enumerate().take(m) {
                 let c = table.path(i, j);
                 if !c.is_finite() {
                     continue;
@@ -39,7 +39,7 @@ pub fn assign(
                     Some((bj, b)) if bj == j => b,
                     _ => 0.0,
                 };
-                let u = utility[j] + keep - alpha * c;
+                let u = gain + keep - alpha * c;
                 if best.is_none_or(|(bu, _, _)| u > bu) {
                     best = Some((u, i, j));
                 }

@@ -89,7 +89,7 @@ pub fn merge_targets<'a>(
                 && !t.path_cost.is_nan()
         })
         .collect();
-    reports.sort_by(|a, b| (a.robot, a.target.local_id).cmp(&(b.robot, b.target.local_id)));
+    reports.sort_by_key(|r| (r.robot, r.target.local_id));
     // Duplicate local ids within one robot's bid are a sender bug; keep the first.
     reports.dedup_by(|b, a| a.robot == b.robot && a.target.local_id == b.target.local_id);
 

@@ -121,7 +121,6 @@ pub struct Target {
 
 pub use crate::grid::CellRect;
 
-
 fn check_size(g: &GridGeometry) -> Result<(), FrontierError> {
     if g.len() > u32::MAX as usize {
         return Err(FrontierError::GridTooLarge {

@@ -136,7 +136,6 @@ impl TileKey {
     }
 }
 
-
 /// Everything that can go wrong in this module. Nothing is changed when an error is returned.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OccupancyError {

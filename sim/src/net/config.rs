@@ -136,10 +136,10 @@ impl LinkConfig {
                 }
             }
         }
-        if let Some(b) = self.bandwidth {
-            if !(b.is_finite() && b > 0.0) {
-                return Err(bad("bandwidth", "must be finite bytes/s > 0"));
-            }
+        if let Some(b) = self.bandwidth
+            && !(b.is_finite() && b > 0.0)
+        {
+            return Err(bad("bandwidth", "must be finite bytes/s > 0"));
         }
         Ok(())
     }

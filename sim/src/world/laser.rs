@@ -172,11 +172,11 @@ pub(crate) fn cast(
     let mut limit = range_max;
     let mut robot_hit = false;
     for d in discs {
-        if let Some(t) = ray_disc(sx, sy, dx, dy, d) {
-            if t < limit {
-                limit = t;
-                robot_hit = true;
-            }
+        if let Some(t) = ray_disc(sx, sy, dx, dy, d)
+            && t < limit
+        {
+            limit = t;
+            robot_hit = true;
         }
     }
     let geometry = blocked.geometry();

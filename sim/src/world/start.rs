@@ -66,11 +66,12 @@ fn component(blocked: &Blocked, r: f64, seed: (i64, i64)) -> (Vec<bool>, Vec<usi
         let (x, y) = g.coords(i);
         let (x, y) = (i64::from(x), i64::from(y));
         for (nx, ny) in [(x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)] {
-            if let Some(ni) = g.index(nx, ny) {
-                if !inside[ni] && legal(nx, ny) {
-                    inside[ni] = true;
-                    queue.push_back(ni);
-                }
+            if let Some(ni) = g.index(nx, ny)
+                && !inside[ni]
+                && legal(nx, ny)
+            {
+                inside[ni] = true;
+                queue.push_back(ni);
             }
         }
     }
@@ -108,10 +109,10 @@ pub(crate) fn reachable(
         let (x, y) = g.coords(i);
         for (dx, dy) in &offsets {
             let (nx, ny) = (i64::from(x) + dx, i64::from(y) + dy);
-            if let Some(ni) = g.index(nx, ny) {
-                if !blocked.at(nx, ny) {
-                    out[ni] = true;
-                }
+            if let Some(ni) = g.index(nx, ny)
+                && !blocked.at(nx, ny)
+            {
+                out[ni] = true;
             }
         }
     }

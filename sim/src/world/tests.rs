@@ -264,8 +264,8 @@ fn odometry_drift_grows_with_distance_and_matches_the_covariance() {
         let m = e.iter().map(|v| v[k]).sum::<f64>() / e.len() as f64;
         e.iter().map(|v| (v[k] - m) * (v[k] - m)).sum::<f64>() / (e.len() - 1) as f64
     };
-    for k in 0..3 {
-        let ratio = var(&long, k) / cov[k][k];
+    for (k, row) in cov.iter().enumerate() {
+        let ratio = var(&long, k) / row[k];
         assert!(
             (0.7..1.3).contains(&ratio),
             "axis {k}: empirical/predicted = {ratio}"
