@@ -16,14 +16,14 @@ fn repo_map(rel: &str) -> PathBuf {
 
 fn bench_into(dir: &std::path::Path, threads: usize) -> String {
     let cfg = BenchConfig {
-        // A 64×64 rooms map at 0.1 m: 6.4 m square, small enough for a fast test.
-        map: repo_map("maps/pibt2_movingai/map/room-64-64-8.map"),
-        resolution: Some(0.1),
+        // A real office map (384×384 at 0.05 m); 20 sim seconds keep the test fast.
+        map: repo_map("maps/turtlebot3/maps/map_office_raw.yaml"),
+        resolution: None,
         robots: 2,
         strategies: vec![Strategy::Hungarian, Strategy::Nearest],
         seeds: vec![3, 4],
         out: dir.to_owned(),
-        max_time: 15.0,
+        max_time: 20.0,
         threads,
         progress: false,
         command: "determinism test".to_owned(),
