@@ -29,7 +29,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use cairn_core::frontier::{self, FrontierConfig, FrontierMap, Target};
 use cairn_core::occupancy::{
-    ApplyOutcome, CellRect, CellThresholds, LOGODDS_SCALE, Mirror, MirrorRefresh, OccupancyError,
+    ApplyOutcome, CellRect, CellThresholds, FixedThresholds, Mirror, MirrorRefresh, OccupancyError,
     OccupancyMap, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey,
 };
 use cairn_core::{Cell, Grid, RobotId};
@@ -40,34 +40,23 @@ use super::{LaserScan, Pose2};
 /// Log-odds magnitude that known cells get in the gain mirror: H(p(16 nats)) ≈ 2e-6 bit.
 const SATURATED_L: f32 = 16.0;
 
-/// The default [`CellThresholds`] in fixed point, rounded as the occupancy module rounds them
-/// (for an integer `q`: `q < x ⇔ q < ⌈x⌉` and `q > x ⇔ q > ⌊x⌋`).
+/// The default [`CellThresholds`] in the occupancy map's fixed point, plus the gain mirror's
+/// saturation.
 #[derive(Debug, Clone, Copy)]
-struct Classifier {
-    free: i32,
-    occupied: i32,
-}
+struct Classifier(FixedThresholds);
 
 impl Classifier {
     fn new() -> Self {
-        let t = CellThresholds::default();
-        let logit = |p: f64| (p / (1.0 - p)).ln();
-        let scale = f64::from(LOGODDS_SCALE);
-        Self {
-            free: (logit(t.free_below) * scale).ceil() as i32,
-            occupied: (logit(t.occupied_above) * scale).floor() as i32,
-        }
+        Self(
+            CellThresholds::default()
+                .fixed()
+                .expect("the default thresholds are valid"),
+        )
     }
 
     #[inline]
     fn cell(&self, q: i32) -> Cell {
-        if q > self.occupied {
-            Cell::Occupied
-        } else if q < self.free {
-            Cell::Free
-        } else {
-            Cell::Unknown
-        }
+        self.0.classify(q)
     }
 
     #[inline]
@@ -276,7 +265,7 @@ mod tests {
     #[test]
     fn classification_matches_the_thresholds() {
         let c = Classifier::new();
-        let q = |l: f64| (l * f64::from(LOGODDS_SCALE)).round() as i32;
+        let q = |l: f64| (l * f64::from(cairn_core::occupancy::LOGODDS_SCALE)).round() as i32;
         assert_eq!(c.cell(0), Cell::Unknown);
         assert_eq!(c.cell(q(-0.405)), Cell::Free);
         assert_eq!(c.cell(q(0.847)), Cell::Occupied);

@@ -6,19 +6,8 @@ use super::{
     BitGrid, FrontierConfig, FrontierError, Target, Viewpoint, check_size, is_frontier_at,
 };
 use crate::grid::{Cell, Grid};
-use crate::planning::disc_offsets;
+use crate::planning::{MOVES, disc_offsets};
 use crate::raycast::traverse;
-
-const NEIGHBOURS_8: [(i64, i64); 8] = [
-    (1, 0),
-    (-1, 0),
-    (0, 1),
-    (0, -1),
-    (1, 1),
-    (-1, 1),
-    (1, -1),
-    (-1, -1),
-];
 
 /// Clusters frontier cells (ascending indices, as from [`super::find_frontier_cells`]) into
 /// targets, sorted by their smallest cell index and numbered in that order.
@@ -73,7 +62,7 @@ pub(super) fn cluster_bits(
     let mut pieces: Vec<Vec<u32>> = Vec::new();
     let neighbours = |i: u32| {
         let (x, y) = ((i as i64) % w, (i as i64) / w);
-        NEIGHBOURS_8.into_iter().filter_map(move |(dx, dy)| {
+        MOVES.into_iter().filter_map(move |(dx, dy)| {
             let (nx, ny) = (x + dx, y + dy);
             (nx >= 0 && ny >= 0 && nx < w && ny < h).then_some((ny * w + nx) as u32)
         })

@@ -34,8 +34,9 @@ impl Default for CellThresholds {
 }
 
 impl CellThresholds {
-    /// Checks `0 < free_below <= occupied_above < 1` and returns the fixed-point form.
-    fn fixed(&self) -> Result<FixedThresholds, OccupancyError> {
+    /// Checks `0 < free_below <= occupied_above < 1` and returns the fixed-point form, which
+    /// classifies the map's integer log-odds exactly as [`OccupancyMap::to_cells`] does.
+    pub fn fixed(&self) -> Result<FixedThresholds, OccupancyError> {
         let ok = |p: f64| p > 0.0 && p < 1.0;
         if !(ok(self.free_below) && ok(self.occupied_above))
             || self.free_below > self.occupied_above
@@ -54,15 +55,17 @@ impl CellThresholds {
     }
 }
 
+/// [`CellThresholds`] in the map's fixed-point log-odds units ([`LOGODDS_SCALE`] per nat).
 #[derive(Debug, Clone, Copy)]
-struct FixedThresholds {
+pub struct FixedThresholds {
     free: i32,
     occupied: i32,
 }
 
 impl FixedThresholds {
+    /// The ternary class of a fused fixed-point log-odds value.
     #[inline]
-    fn classify(&self, q: i32) -> Cell {
+    pub fn classify(&self, q: i32) -> Cell {
         if q > self.occupied {
             Cell::Occupied
         } else if q < self.free {

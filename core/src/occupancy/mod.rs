@@ -62,7 +62,9 @@ mod store;
 mod tests;
 
 pub use crate::fleet::RobotId;
-pub use export::{CellThresholds, EntropyReport, MAX_EXPORT_CELLS, Mirror, MirrorRefresh};
+pub use export::{
+    CellThresholds, EntropyReport, FixedThresholds, MAX_EXPORT_CELLS, Mirror, MirrorRefresh,
+};
 pub use merge::{ApplyOutcome, DigestEntry, TileDelta};
 pub use model::{LOGODDS_SCALE, Scan, SensorModel};
 pub use store::{MapLimits, OccupancyMap, ScanUpdate};
