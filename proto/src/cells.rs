@@ -1,4 +1,5 @@
-//! Tile cell encodings: int8 quantised log-odds, raw or run-length encoded.
+//! Tile cell encodings: int8 quantised log-odds or int16 fixed-point log-odds, each raw or
+//! run-length encoded.
 //!
 //! A cell's log-odds `l` travels as `q = round(l / logodds_scale)` clamped to `[-127, 127]`
 //! (−128 decodes but is never produced, so quantisation is symmetric); `q = 0` is unknown. Integers
@@ -32,8 +33,60 @@ pub fn dequantize(q: i8, scale: f32) -> f32 {
 pub fn encode_cells(cells: &[i8], encoding: CellEncoding) -> Vec<u8> {
     match encoding {
         CellEncoding::I8Rle => encode_rle(cells),
-        CellEncoding::I8 | CellEncoding::Unspecified => cells.iter().map(|&q| q as u8).collect(),
+        CellEncoding::I8 | CellEncoding::Unspecified | CellEncoding::I16 | CellEncoding::I16Rle => {
+            cells.iter().map(|&q| q as u8).collect()
+        }
     }
+}
+
+/// Picks the smaller of the raw and RLE int16 encodings (raw on a tie).
+pub fn encode_cells_i16_compact(cells: &[i16]) -> (CellEncoding, Vec<u8>) {
+    let mut rle = Vec::new();
+    let mut i = 0;
+    while i < cells.len() {
+        let v = cells[i];
+        let run = cells[i..]
+            .iter()
+            .take(MAX_RUN)
+            .take_while(|&&c| c == v)
+            .count();
+        rle.push(run as u8);
+        rle.extend_from_slice(&v.to_le_bytes());
+        i += run;
+    }
+    if rle.len() < 2 * cells.len() {
+        (CellEncoding::I16Rle, rle)
+    } else {
+        let raw = cells.iter().flat_map(|v| v.to_le_bytes()).collect();
+        (CellEncoding::I16, raw)
+    }
+}
+
+/// Expands `bytes` to `count` int16 cells, checking the layout first; int8 encodings widen.
+pub fn decode_cells_i16(
+    bytes: &[u8],
+    encoding: CellEncoding,
+    count: usize,
+) -> Result<Vec<i16>, ProtoError> {
+    check_cells(bytes, encoding, count)?;
+    Ok(match encoding {
+        CellEncoding::I16 => bytes
+            .chunks_exact(2)
+            .map(|b| i16::from_le_bytes([b[0], b[1]]))
+            .collect(),
+        CellEncoding::I16Rle => {
+            let mut cells = Vec::with_capacity(count);
+            for t in bytes.chunks_exact(3) {
+                let v = i16::from_le_bytes([t[1], t[2]]);
+                cells.extend(std::iter::repeat_n(v, usize::from(t[0])));
+            }
+            cells
+        }
+        _ => decode_cells(bytes, encoding, count)?
+            .into_iter()
+            .map(i16::from)
+            .collect(),
+    })
 }
 
 /// Picks the smaller of the raw and RLE encodings (raw on a tie).
@@ -80,6 +133,32 @@ pub(crate) fn check_cells(
                 });
             }
         }
+        CellEncoding::I16 => {
+            if bytes.len() != 2 * count {
+                return Err(ProtoError::Inconsistent {
+                    kind,
+                    field: "cells",
+                    detail: "raw int16 cells must be 2 * tile_size^2 bytes",
+                });
+            }
+        }
+        CellEncoding::I16Rle => {
+            if !bytes.len().is_multiple_of(3) {
+                return Err(ProtoError::Inconsistent {
+                    kind,
+                    field: "cells",
+                    detail: "int16 RLE cells must be (count, lo, hi) byte triples",
+                });
+            }
+            if bytes.len() > 2 * count {
+                return Err(ProtoError::Inconsistent {
+                    kind,
+                    field: "cells",
+                    detail: "int16 RLE cells must not be longer than raw int16 cells",
+                });
+            }
+            check_runs(bytes.chunks_exact(3).map(|t| t[0]), count)?;
+        }
         CellEncoding::I8Rle => {
             if !bytes.len().is_multiple_of(2) {
                 return Err(ProtoError::Inconsistent {
@@ -88,24 +167,7 @@ pub(crate) fn check_cells(
                     detail: "RLE cells must be (count, value) byte pairs",
                 });
             }
-            let mut total = 0usize;
-            for pair in bytes.chunks_exact(2) {
-                if pair[0] == 0 {
-                    return Err(ProtoError::Inconsistent {
-                        kind,
-                        field: "cells",
-                        detail: "RLE run of length 0",
-                    });
-                }
-                total += usize::from(pair[0]);
-            }
-            if total != count {
-                return Err(ProtoError::Inconsistent {
-                    kind,
-                    field: "cells",
-                    detail: "RLE runs must expand to tile_size^2 cells",
-                });
-            }
+            check_runs(bytes.chunks_exact(2).map(|p| p[0]), count)?;
         }
         CellEncoding::Unspecified => {
             return Err(ProtoError::MissingField {
@@ -117,7 +179,28 @@ pub(crate) fn check_cells(
     Ok(())
 }
 
-/// Expands `bytes` to `count` cells, checking the layout first.
+/// Checks RLE run lengths: none zero, summing to `count`.
+fn check_runs(runs: impl Iterator<Item = u8>, count: usize) -> Result<(), ProtoError> {
+    let bad = |detail| ProtoError::Inconsistent {
+        kind: MessageKind::TileDelta,
+        field: "cells",
+        detail,
+    };
+    let mut total = 0usize;
+    for run in runs {
+        if run == 0 {
+            return Err(bad("RLE run of length 0"));
+        }
+        total += usize::from(run);
+    }
+    if total != count {
+        return Err(bad("RLE runs must expand to tile_size^2 cells"));
+    }
+    Ok(())
+}
+
+/// Expands `bytes` to `count` cells, checking the layout first. int16 encodings are not int8
+/// cells: they are rejected as inconsistent here (use [`decode_cells_i16`]).
 pub fn decode_cells(
     bytes: &[u8],
     encoding: CellEncoding,
@@ -133,6 +216,13 @@ pub fn decode_cells(
             cells
         }
         CellEncoding::I8 | CellEncoding::Unspecified => bytes.iter().map(|&b| b as i8).collect(),
+        CellEncoding::I16 | CellEncoding::I16Rle => {
+            return Err(ProtoError::Inconsistent {
+                kind: MessageKind::TileDelta,
+                field: "cells",
+                detail: "int16 cells read as int8",
+            });
+        }
     })
 }
 
@@ -173,8 +263,38 @@ mod tests {
         assert_eq!(r(&[0; 4], CellEncoding::Unspecified, 4), Err(MissingField));
     }
 
+    #[test]
+    fn int16_layouts_are_checked() {
+        let r = |b: &[u8], e, n| decode_cells_i16(b, e, n).map_err(|e| e.reason());
+        use crate::RejectReason::Inconsistent;
+        assert_eq!(r(&[1, 2, 3], CellEncoding::I16, 2), Err(Inconsistent));
+        assert_eq!(r(&[2, 0, 1, 0], CellEncoding::I16Rle, 2), Err(Inconsistent));
+        assert_eq!(
+            r(&[0, 0, 1, 2, 0, 1], CellEncoding::I16Rle, 2),
+            Err(Inconsistent)
+        );
+        assert_eq!(
+            r(&[2, 0xff, 0x7f], CellEncoding::I16Rle, 2),
+            Ok(vec![i16::MAX; 2])
+        );
+        assert_eq!(r(&[2, 0xfe], CellEncoding::I8Rle, 2), Ok(vec![-2, -2]));
+        assert_eq!(
+            decode_cells(&[1, 0, 0], CellEncoding::I16Rle, 1).map_err(|e| e.reason()),
+            Err(Inconsistent)
+        );
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn int16_encodings_round_trip(
+            cells in prop::collection::vec(prop_oneof![Just(0i16), Just(-2040i16), any::<i16>()], 0..3000)
+        ) {
+            let (enc, bytes) = encode_cells_i16_compact(&cells);
+            prop_assert!(bytes.len() <= 2 * cells.len());
+            prop_assert_eq!(decode_cells_i16(&bytes, enc, cells.len()), Ok(cells));
+        }
+
         #[test]
         fn both_encodings_round_trip(
             cells in prop::collection::vec(prop_oneof![Just(0i8), Just(-40i8), any::<i8>()], 0..2000)

@@ -84,8 +84,11 @@ pub enum RobotTopic {
     Scan,
     /// `cmd_vel`: [`MessageKind::VelocityCommand`].
     CmdVel,
-    /// `pose`: [`MessageKind::PoseEstimate`].
+    /// `pose`: [`MessageKind::PoseEstimate`], the agent's own estimate, for peers and viewers.
     Pose,
+    /// `localization`: [`MessageKind::PoseEstimate`] from the robot's localisation system (or
+    /// cairn-sim) to its agent.
+    Localization,
     /// `status`: [`MessageKind::RobotStatus`].
     Status,
     /// `bid`: [`MessageKind::BidReport`].
@@ -103,11 +106,12 @@ pub enum RobotTopic {
 
 impl RobotTopic {
     /// Every topic, in a fixed order.
-    pub const ALL: [RobotTopic; 10] = [
+    pub const ALL: [RobotTopic; 11] = [
         RobotTopic::Odom,
         RobotTopic::Scan,
         RobotTopic::CmdVel,
         RobotTopic::Pose,
+        RobotTopic::Localization,
         RobotTopic::Status,
         RobotTopic::Bid,
         RobotTopic::Intent,
@@ -123,6 +127,7 @@ impl RobotTopic {
             RobotTopic::Scan => "scan",
             RobotTopic::CmdVel => "cmd_vel",
             RobotTopic::Pose => "pose",
+            RobotTopic::Localization => "localization",
             RobotTopic::Status => "status",
             RobotTopic::Bid => "bid",
             RobotTopic::Intent => "intent",
@@ -138,7 +143,7 @@ impl RobotTopic {
             RobotTopic::Odom => &[MessageKind::Odometry],
             RobotTopic::Scan => &[MessageKind::LaserScan],
             RobotTopic::CmdVel => &[MessageKind::VelocityCommand],
-            RobotTopic::Pose => &[MessageKind::PoseEstimate],
+            RobotTopic::Pose | RobotTopic::Localization => &[MessageKind::PoseEstimate],
             RobotTopic::Status => &[MessageKind::RobotStatus],
             RobotTopic::Bid => &[MessageKind::BidReport],
             RobotTopic::Intent => &[MessageKind::Intent],
@@ -509,6 +514,15 @@ pub const KEY_SPECS: &[KeySpec] = &[
         rate: "10 Hz",
         payloads: &[MessageKind::PoseEstimate],
         qos: qos(BestEffort, Congestion::Drop, Priority::InteractiveLow),
+    },
+    KeySpec {
+        pattern: "cairn/<fleet>/robot/<id>/localization",
+        shape: KeyShape::Robot(RobotTopic::Localization),
+        publisher: "robot's localisation system or cairn-sim",
+        subscribers: "that robot's cairn-agent",
+        rate: "5-20 Hz",
+        payloads: &[MessageKind::PoseEstimate],
+        qos: qos(BestEffort, Congestion::Drop, Priority::InteractiveHigh),
     },
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/status",

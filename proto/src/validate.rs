@@ -287,6 +287,20 @@ impl TileDelta {
         self.encoding = encoding as i32;
         self.cells = bytes;
     }
+
+    /// The cells as int16 values of `logodds_scale` log-odds each, decoded from any encoding
+    /// (int8 cells widen exactly).
+    pub fn cells_i16(&self) -> Result<Vec<i16>, ProtoError> {
+        let encoding = V(MessageKind::TileDelta).enumeration("encoding", self.encoding)?;
+        cells::decode_cells_i16(&self.cells, encoding, self.cell_count())
+    }
+
+    /// Stores int16 `cells` with the smaller of the raw and run-length int16 encodings.
+    pub fn set_cells_i16(&mut self, cells: &[i16]) {
+        let (encoding, bytes) = cells::encode_cells_i16_compact(cells);
+        self.encoding = encoding as i32;
+        self.cells = bytes;
+    }
 }
 
 impl WireMessage for Odometry {
@@ -657,6 +671,7 @@ impl WireMessage for GroundTruth {
             v.pose("robots[].pose", &r.pose)?;
             v.speeds(r.v, r.w)?;
         }
+        v.within("coverage", self.coverage, 0.0, 1.0)?;
         Ok(())
     }
 }

@@ -238,6 +238,8 @@ fn the_largest_assignment_and_ground_truth_fit() {
         header: header(),
         sim_time: MAX_STAMP,
         robots,
+        coverage: 1.0,
+        reachable_cells: u64::MAX,
     });
 }
 

@@ -396,9 +396,13 @@ pub fn ground_truth() -> impl Strategy<Value = GroundTruth> {
                     })
                     .collect::<Vec<_>>()
             });
-    (header(), 0.0..1e6f64, robots).prop_map(|(h, sim_time, robots)| GroundTruth {
-        header: Some(h),
-        sim_time,
-        robots,
-    })
+    (header(), 0.0..1e6f64, robots, 0.0..=1.0f64, any::<u64>()).prop_map(
+        |(h, sim_time, robots, coverage, reachable_cells)| GroundTruth {
+            header: Some(h),
+            sim_time,
+            robots,
+            coverage,
+            reachable_cells,
+        },
+    )
 }
