@@ -234,6 +234,14 @@ impl RejectCounter {
         *n = n.saturating_add(1);
     }
 
+    /// Counts `n` rejected inputs for `reason` (e.g. totals kept elsewhere).
+    pub fn add(&mut self, reason: RejectReason, n: u64) {
+        if n > 0 {
+            let c = self.counts.entry(reason).or_insert(0);
+            *c = c.saturating_add(n);
+        }
+    }
+
     /// Counts one rejected input by its error's reason.
     pub fn record_error(&mut self, error: &ProtoError) {
         self.record(error.reason());

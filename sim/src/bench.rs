@@ -196,7 +196,9 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
     write_outputs(cfg, &map, &outputs)
 }
 
-fn write_outputs(
+/// Writes report.json, report.md and the PNGs for `outputs` into `cfg.out` (also used by the
+/// live world, `cairn-sim world`, so the demo reports exactly like the bench).
+pub fn write_outputs(
     cfg: &BenchConfig,
     map: &Grid<Cell>,
     outputs: &[RunOutput],

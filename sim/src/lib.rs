@@ -2,6 +2,8 @@
 //! network, the lockstep benchmark runner and the demo.
 
 pub mod bench;
+pub mod demo;
+pub mod live;
 pub mod lockstep;
 pub mod mapcmd;
 pub mod net;

@@ -427,7 +427,58 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
         world.step(sc.dt, &cmds)?;
     }
 
-    let cov = world.coverage(&reachable)?;
+    let rounds = coordinator.as_ref().map_or(0, |c| c.stats().rounds);
+    record(
+        &world,
+        &sc.map,
+        &reachable,
+        &RunMeta {
+            strategy: sc.strategy.name().to_owned(),
+            seed: sc.seed,
+            rounds,
+            ended: ended.to_owned(),
+            end_time,
+            sample_interval: sc.sample_interval,
+        },
+    )
+}
+
+/// What [`record`] needs beyond the world: the run's labels and how it ended.
+#[derive(Debug, Clone)]
+pub struct RunMeta {
+    /// Strategy name for the report.
+    pub strategy: String,
+    /// Root seed.
+    pub seed: u64,
+    /// Coordinator rounds published.
+    pub rounds: u64,
+    /// Why the run ended (`"explored"`, `"max_time"`, …).
+    pub ended: String,
+    /// Sim seconds at the end.
+    pub end_time: f64,
+    /// Interval of the coverage curve, seconds.
+    pub sample_interval: f64,
+}
+
+/// A finished run's figures from the world's ground truth: coverage and t50/t90/t99 over the
+/// `reachable` cells, the coverage curve, distance, collisions, trajectories and the merged map.
+/// The lockstep runner and the live world (`cairn-sim world`) report through this one function.
+pub fn record(
+    world: &World,
+    map: &Grid<Cell>,
+    reachable: &Grid<bool>,
+    meta: &RunMeta,
+) -> Result<RunOutput, LockstepError> {
+    let n = world.robot_count();
+    let end_time = meta.end_time;
+    let reachable_idx: Vec<usize> = reachable
+        .data()
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| **r)
+        .map(|(i, _)| i)
+        .collect();
+    let cov = world.coverage(reachable)?;
     let mut times: Vec<f64> = {
         let seen = world.observations().first_seen();
         reachable_idx
@@ -438,11 +489,11 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
     };
     times.sort_by(f64::total_cmp);
     let total = reachable_idx.len().max(1) as f64;
-    let samples = (end_time / sc.sample_interval).floor() as usize;
+    let samples = (end_time / meta.sample_interval).floor() as usize;
     let mut curve = Vec::with_capacity(samples + 2);
     let mut at = 0usize;
     for s in 0..=samples {
-        let ts = s as f64 * sc.sample_interval;
+        let ts = s as f64 * meta.sample_interval;
         while at < times.len() && times[at] <= ts {
             at += 1;
         }
@@ -468,9 +519,8 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
     }
     let observers = world.observations().observers();
     let merged_map = Grid::from_vec(
-        *sc.map.geometry(),
-        sc.map
-            .data()
+        *map.geometry(),
+        map.data()
             .iter()
             .zip(observers)
             .map(|(c, &o)| if o > 0 { *c } else { Cell::Unknown })
@@ -478,8 +528,8 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
     )
     .ok_or_else(|| LockstepError::Scenario("observation grid does not match the map".into()))?;
     let summary = RunSummary {
-        strategy: sc.strategy.name().to_owned(),
-        seed: sc.seed,
+        strategy: meta.strategy.clone(),
+        seed: meta.seed,
         robots: n,
         t50: cov.t50,
         t90: cov.t90,
@@ -488,9 +538,9 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
         distance,
         overlap: cov.overlap,
         collisions,
-        rounds: coordinator.as_ref().map_or(0, |c| c.stats().rounds),
+        rounds: meta.rounds,
         sim_seconds: end_time,
-        ended: ended.to_owned(),
+        ended: meta.ended.clone(),
         wall_seconds: 0.0,
     };
     Ok(RunOutput {

@@ -27,6 +27,98 @@ enum Command {
     /// Writes DIR/report.json (one object per run), DIR/report.md (tables and plots),
     /// DIR/coverage.png and one DIR/map-<strategy>-seed<seed>.png per strategy.
     Bench(BenchArgs),
+    /// Serve N simulated robots over zenoh as real drivers would (odometry, laser scans,
+    /// localisation, ground truth; consumes velocity commands).
+    ///
+    /// Ends when the coverage reaches --end-coverage, at --max-time, or on SIGINT, and then
+    /// writes the report (as `bench` does) into --out if given.
+    World(WorldArgs),
+    /// Run the whole live system as separate processes on loopback: the coordinator, one agent
+    /// per robot and the world, with a progress bar; writes the report and every process's log
+    /// into --out. Exits 0 when every process ended cleanly and the coverage was reached.
+    ///
+    /// Needs cairn-agent and cairn-coordinator next to cairn-sim: `cargo build --release --bins`.
+    Demo(DemoArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct WorldArgs {
+    /// The world: a ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
+    #[arg(long)]
+    map: PathBuf,
+    /// Cell size in metres, for files that carry none (bare images, `.map`).
+    #[arg(long)]
+    resolution: Option<f64>,
+    /// Robots (ids 0..N).
+    #[arg(long, default_value_t = 4)]
+    robots: usize,
+    /// Root seed (start placement, odometry, laser and localisation noise).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// zenoh router to connect to.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+    connect: String,
+    /// Fleet name.
+    #[arg(long, default_value = "cairn")]
+    fleet: String,
+    /// Real-time factor: simulated seconds per wall-clock second.
+    #[arg(long, default_value_t = 1.0)]
+    rate: f64,
+    /// Time limit, sim seconds.
+    #[arg(long, default_value_t = 900.0)]
+    max_time: f64,
+    /// End the run when this fraction of the reachable free cells has been observed.
+    #[arg(long, default_value_t = 0.99)]
+    end_coverage: f64,
+    /// Write the report (report.json, report.md, PNGs) here at the end.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Strategy name to put in the report.
+    #[arg(long, default_value = "hungarian")]
+    label: String,
+}
+
+#[derive(Debug, clap::Args)]
+struct DemoArgs {
+    /// The world map.
+    #[arg(long, default_value = "maps/turtlebot3/maps/map_office_raw.yaml")]
+    map: PathBuf,
+    /// Cell size in metres, for files that carry none (bare images, `.map`).
+    #[arg(long)]
+    resolution: Option<f64>,
+    /// Robots.
+    #[arg(long, default_value_t = 4)]
+    robots: usize,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "cairn-demo")]
+    out: PathBuf,
+    /// Strategy: hungarian, burgard (coordinator rounds), nearest or utility (agents alone).
+    #[arg(long, default_value = "hungarian")]
+    strategy: String,
+    /// Root seed of the world.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Real-time factor of the world.
+    #[arg(long, default_value_t = 4.0)]
+    rate: f64,
+    /// Time limit, sim seconds.
+    #[arg(long, default_value_t = 400.0)]
+    max_time: f64,
+    /// The world ends the run at this coverage.
+    #[arg(long, default_value_t = 0.99)]
+    end_coverage: f64,
+    /// The demo succeeds at this coverage or more.
+    #[arg(long, default_value_t = 0.95)]
+    min_coverage: f64,
+    /// Wall-clock limit, seconds.
+    #[arg(long, default_value_t = 300.0)]
+    wall_limit: f64,
+    /// Folder with cairn-agent and cairn-coordinator (default: next to cairn-sim).
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -100,7 +192,87 @@ fn main() -> anyhow::Result<()> {
             } => cairn_sim::mapcmd::convert(&input, &output, resolution),
         },
         Command::Bench(args) => bench(args),
+        Command::World(args) => world(args),
+        Command::Demo(args) => demo(args),
     }
+}
+
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    Ok(tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?)
+}
+
+fn world(args: WorldArgs) -> anyhow::Result<()> {
+    cairn_transport::init_logging(false);
+    let cfg = cairn_sim::live::LiveConfig {
+        map: args.map,
+        resolution: args.resolution,
+        robots: args.robots,
+        seed: args.seed,
+        fleet: args.fleet,
+        zenoh: cairn_transport::ZenohSettings::client(args.connect),
+        rate: args.rate,
+        max_time: args.max_time,
+        end_coverage: args.end_coverage,
+        out: args.out,
+        label: args.label,
+        world: cairn_sim::world::WorldConfig::default(),
+    };
+    let outcome = runtime()?.block_on(cairn_sim::live::run(
+        cfg,
+        cairn_transport::shutdown_signal(),
+    ))?;
+    tracing::info!(?outcome, "world finished");
+    Ok(())
+}
+
+fn demo(args: DemoArgs) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    cairn_transport::init_logging(false);
+    let strategy = args
+        .strategy
+        .parse()
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .context("--strategy")?;
+    let out = args.out.clone();
+    let cfg = cairn_sim::demo::DemoConfig {
+        map: args.map,
+        resolution: args.resolution,
+        robots: args.robots,
+        out: args.out,
+        strategy,
+        seed: args.seed,
+        rate: args.rate,
+        max_time: args.max_time,
+        end_coverage: args.end_coverage,
+        min_coverage: args.min_coverage,
+        wall_limit: args.wall_limit,
+        bin_dir: args.bin_dir,
+        progress: !args.quiet,
+    };
+    let o = runtime()?.block_on(cairn_sim::demo::run(cfg))?;
+    let s = &o.summary;
+    let t = |v: Option<f64>| v.map_or("never".to_owned(), |v| format!("{v:.0} s"));
+    eprintln!(
+        "demo done in {:.0} s wall: coverage {:.1} %, t50 {}, t90 {}, t99 {}, {:.0} sim s, {} robots, {} rounds, {} collisions",
+        o.wall_seconds,
+        100.0 * s.coverage,
+        t(s.t50),
+        t(s.t90),
+        t(s.t99),
+        s.sim_seconds,
+        s.robots,
+        s.rounds,
+        s.collisions
+    );
+    eprintln!(
+        "report: {}/report.md, logs: {}/logs/",
+        out.display(),
+        out.display()
+    );
+    Ok(())
 }
 
 fn bench(args: BenchArgs) -> anyhow::Result<()> {

@@ -3,14 +3,18 @@
 //! Each binary still has exactly one transport module that talks to zenoh; this crate holds what
 //! those modules have in common: session settings that cannot scout the network
 //! ([`settings`]), bounded inboxes that hand samples from zenoh's callbacks to the decision loop
-//! without ever blocking zenoh ([`inbox`]), and counters for what was dropped or rejected
-//! ([`metrics`]).
+//! without ever blocking zenoh ([`inbox`]), counters for what was dropped or rejected
+//! ([`metrics`]), a typed, validating publish/subscribe view of a session ([`link`]), and the
+//! conversions between wire messages and `cairn-core` types ([`wire`]).
 
 pub mod inbox;
+pub mod link;
 pub mod metrics;
 pub mod settings;
+pub mod wire;
 
 pub use inbox::{Inbox, inbox};
+pub use link::{Link, LinkError, Presence, Received};
 pub use metrics::Counters;
 pub use settings::{Mode, SettingsError, ZenohSettings};
 
@@ -31,4 +35,45 @@ pub enum OpenError {
     /// zenoh failed to open the session (router unreachable, bad credentials, port in use, …).
     #[error("could not open the zenoh session: {0}")]
     Zenoh(String),
+}
+
+/// Resolves on SIGINT (Ctrl-C) or SIGTERM: the daemons' clean-shutdown trigger.
+pub async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(e) => {
+                tracing::warn!("cannot watch SIGTERM ({e}); only Ctrl-C stops this process");
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+    tracing::info!("shutdown requested");
+}
+
+/// Sets up `tracing` logs on stderr: `RUST_LOG` filters (default `info`); `json` selects JSON
+/// lines instead of human-readable ones.
+pub fn init_logging(json: bool) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_writer(std::io::stderr);
+    if json {
+        builder.json().init();
+    } else {
+        builder.init();
+    }
 }

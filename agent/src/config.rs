@@ -1,0 +1,153 @@
+//! The `cairn-agent` process configuration: a TOML file (annotated example:
+//! `deploy/agent.toml`), validated at start-up, with command-line flags overriding it.
+
+use std::path::Path;
+
+use cairn_transport::ZenohSettings;
+use serde::Deserialize;
+
+use crate::logic::AgentConfig;
+
+/// Why the configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML for this schema (unknown keys are errors).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("invalid agent configuration: {0}")]
+    Invalid(String),
+}
+
+/// Everything `cairn-agent` reads from its config file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AgentFile {
+    /// Fleet name: every key lives under `cairn/<fleet>/`.
+    pub fleet: String,
+    /// This robot's id (0..=65535); `--robot-id` overrides it.
+    pub robot_id: Option<u32>,
+    /// Decision ticks per second of the sensor clock, Hz.
+    pub control_rate: f64,
+    /// Seconds (sensor clock) between status messages.
+    pub status_period: f64,
+    /// Seconds after receipt until the driver stops if no newer command arrives (the
+    /// `VelocityCommand.timeout` the agent sends).
+    pub cmd_timeout: f64,
+    /// Seconds (sensor clock) between map digests sent to peers for anti-entropy.
+    pub digest_period: f64,
+    /// zenoh session: by default a client of the router on 127.0.0.1:7447, waiting for it.
+    pub zenoh: ZenohSettings,
+    /// The decision logic's tunables (the same struct the lockstep simulator uses).
+    pub agent: AgentConfig,
+}
+
+impl Default for AgentFile {
+    fn default() -> Self {
+        Self {
+            fleet: "cairn".to_owned(),
+            robot_id: None,
+            control_rate: 10.0,
+            status_period: 1.0,
+            cmd_timeout: 0.5,
+            digest_period: 2.0,
+            zenoh: ZenohSettings::default(),
+            agent: AgentConfig::default(),
+        }
+    }
+}
+
+impl AgentFile {
+    /// Reads and validates `path`.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates TOML text (`origin` names it in errors).
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: AgentFile = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.to_owned(),
+            message: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |s: String| Err(ConfigError::Invalid(s));
+        cairn_proto::keys::Fleet::new(&self.fleet)
+            .map_err(|e| ConfigError::Invalid(format!("fleet: {e}")))?;
+        if let Some(id) = self.robot_id
+            && id > cairn_proto::limits::MAX_ID
+        {
+            return bad(format!(
+                "robot_id {id} is above {}",
+                cairn_proto::limits::MAX_ID
+            ));
+        }
+        for (name, v, max) in [
+            ("control_rate", self.control_rate, 1000.0),
+            ("status_period", self.status_period, 3600.0),
+            (
+                "cmd_timeout",
+                self.cmd_timeout,
+                cairn_proto::limits::MAX_CMD_TIMEOUT,
+            ),
+            ("digest_period", self.digest_period, 3600.0),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= max) {
+                return bad(format!("{name} = {v} must be in (0, {max}]"));
+            }
+        }
+        self.zenoh
+            .validate()
+            .map_err(|e| ConfigError::Invalid(format!("zenoh: {e}")))?;
+        self.agent
+            .validate()
+            .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_example_parses() {
+        let text = include_str!("../../deploy/agent.toml");
+        let cfg = AgentFile::parse(text, "deploy/agent.toml").unwrap();
+        // The example says its values are the defaults: keep it true.
+        assert_eq!(cfg, AgentFile::default());
+    }
+
+    #[test]
+    fn mistakes_are_named() {
+        let e = AgentFile::parse("fleet = \"a b\"", "x").unwrap_err();
+        assert!(e.to_string().contains("fleet"), "{e}");
+        let e = AgentFile::parse("control_rate = -1.0", "x").unwrap_err();
+        assert!(e.to_string().contains("control_rate"), "{e}");
+        let e = AgentFile::parse("bogus = 1", "x").unwrap_err();
+        assert!(e.to_string().contains("bogus"), "{e}");
+        let e = AgentFile::parse("[zenoh]\nconnect = [\"tcp/10.0.0.1:7447\"]", "x").unwrap_err();
+        assert!(e.to_string().contains("loopback"), "{e}");
+    }
+}

@@ -1,0 +1,366 @@
+//! The agent's only contact with zenoh: subscriptions feeding the [`Node`], a publisher task
+//! draining its outputs, the map-pull queryable, and the liveliness token.
+//!
+//! The decision loop never awaits the network: inputs arrive through bounded inboxes filled by
+//! zenoh callbacks (full → dropped and counted), outputs leave through a bounded channel to a
+//! publisher task (full → dropped and counted; tiles lost this way are repaired by the digest
+//! and pull exchange).
+
+use std::future::Future;
+use std::time::Duration;
+
+use anyhow::Context;
+use cairn_proto::keys::{self, Fleet, RobotTopic};
+use cairn_proto::v1::{self, SenderKind};
+use cairn_proto::{MessageKind, WireMessage};
+use cairn_transport::{Counters, Inbox, Link, Received, inbox};
+use tokio::sync::mpsc;
+use zenoh::Wait;
+use zenoh::query::{ConsolidationMode, Query};
+
+use crate::config::AgentFile;
+use crate::logic::{Agent, AgentConfig};
+use crate::node::{Input, Node, NodeConfig, Output};
+
+/// Capacity of the sensor inbox (odometry, scans, localisation): a few control periods; older
+/// samples are worthless once newer ones queue up.
+const SENSOR_QUEUE: usize = 64;
+/// Capacity of the fleet inbox (tiles, assignments, intents, poses, digests).
+const FLEET_QUEUE: usize = 8192;
+/// Capacity of the outgoing queue.
+const OUT_QUEUE: usize = 4096;
+/// How long a pull waits for replies.
+const PULL_TIMEOUT: Duration = Duration::from_secs(2);
+
+fn incarnation() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_micros() as u64)
+        .max(1)
+}
+
+/// Runs the agent for robot `id` until `shutdown` resolves; then stops the robot and leaves.
+pub async fn run(
+    file: AgentFile,
+    id: u32,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<()> {
+    let fleet = Fleet::new(&file.fleet).context("fleet name")?;
+    let agent_cfg: AgentConfig = file.agent.clone();
+    let agent =
+        Agent::new(cairn_core::fleet::RobotId(id), agent_cfg).context("agent configuration")?;
+    let counters = Counters::default();
+    let mut node = Node::new(
+        agent,
+        NodeConfig {
+            control_rate: file.control_rate,
+            status_period: file.status_period,
+            cmd_timeout: file.cmd_timeout,
+            digest_period: file.digest_period,
+        },
+        counters.clone(),
+    );
+
+    tracing::info!(robot = id, fleet = fleet.as_str(), connect = ?file.zenoh.connect, "opening zenoh session");
+    let session = cairn_transport::open(&file.zenoh).await?;
+    let link = Link::new(
+        session,
+        counters.clone(),
+        SenderKind::Robot,
+        id,
+        incarnation(),
+    );
+
+    let (sensors_tx, mut sensors) = inbox::<Input>(SENSOR_QUEUE, "sensors", counters.clone());
+    let (fleet_tx, mut fleet_rx) = inbox::<Input>(FLEET_QUEUE, "fleet", counters.clone());
+    let own = |t| keys::robot(&fleet, id, t);
+    let all = |t| keys::all_robots(&fleet, t);
+    link.subscribe(
+        &own(RobotTopic::Odom),
+        sensors_tx.clone(),
+        |r: Received<v1::Odometry>| Input::Odometry(r.msg),
+    )
+    .await?;
+    link.subscribe(
+        &own(RobotTopic::Scan),
+        sensors_tx.clone(),
+        |r: Received<v1::LaserScan>| Input::Scan(r.msg),
+    )
+    .await?;
+    link.subscribe(
+        &own(RobotTopic::Localization),
+        sensors_tx,
+        |r: Received<v1::PoseEstimate>| Input::Localization(r.msg),
+    )
+    .await?;
+    link.subscribe(
+        &all(RobotTopic::MapTiles),
+        fleet_tx.clone(),
+        |r: Received<v1::TileDelta>| Input::Tile(r.msg),
+    )
+    .await?;
+    link.subscribe(
+        &keys::assignment(&fleet),
+        fleet_tx.clone(),
+        |r: Received<v1::Assignment>| Input::Assignment(r.msg),
+    )
+    .await?;
+    link.subscribe(
+        &all(RobotTopic::Intent),
+        fleet_tx.clone(),
+        |r: Received<v1::Intent>| Input::Intent(r.msg),
+    )
+    .await?;
+    link.subscribe(
+        &all(RobotTopic::Pose),
+        fleet_tx.clone(),
+        |r: Received<v1::PoseEstimate>| Input::PeerPose(r.msg),
+    )
+    .await?;
+    link.subscribe(
+        &all(RobotTopic::MapDigest),
+        fleet_tx.clone(),
+        |r: Received<v1::MapDigest>| Input::Digest(r.msg),
+    )
+    .await?;
+
+    // Pull requests from peers: validated in the callback, answered by the loop (it owns the map).
+    let (query_tx, mut queries) = inbox::<(Query, v1::TileRequest)>(256, "pull", counters.clone());
+    let pull_key = own(RobotTopic::MapPull);
+    {
+        let cb_link = link.clone();
+        let key = pull_key.clone();
+        link.session()
+            .declare_queryable(&pull_key)
+            .callback(move |query: Query| {
+                let bytes = query
+                    .payload()
+                    .map(|p| p.to_bytes().into_owned())
+                    .unwrap_or_default();
+                match cairn_proto::decode_at::<v1::TileRequest>(&key, &bytes) {
+                    Ok(req) => {
+                        query_tx.push((query, req.into_inner()));
+                    }
+                    Err(e) => {
+                        cb_link.reject(MessageKind::TileRequest, &key, e.reason(), &e.to_string())
+                    }
+                }
+            })
+            .background()
+            .await
+            .map_err(|e| anyhow::anyhow!("declaring the map/pull queryable: {e}"))?;
+    }
+    let _token = link.declare_token(&keys::robot_alive(&fleet, id)).await?;
+    tracing::info!(
+        robot = id,
+        "agent up: waiting for odometry, scans and localisation"
+    );
+
+    let (out_tx, out_rx) = mpsc::channel::<(f64, Output)>(OUT_QUEUE);
+    let publisher = tokio::spawn(publish_loop(
+        link.clone(),
+        fleet.clone(),
+        id,
+        out_rx,
+        fleet_tx.clone(),
+    ));
+    let send = |stamp: f64, msgs: Vec<Output>| {
+        for m in msgs {
+            if out_tx.try_send((stamp, m)).is_err() {
+                counters.incr("dropped.out.queue_full");
+            }
+        }
+    };
+
+    tokio::pin!(shutdown);
+    let mut report = tokio::time::interval(Duration::from_secs(10));
+    loop {
+        tokio::select! {
+            biased;
+            () = &mut shutdown => break,
+            Some(input) = fleet_rx.recv() => {
+                if let Some(pull) = node.handle(input) {
+                    send(node.clock().unwrap_or(0.0), vec![pull]);
+                }
+            }
+            Some((query, req)) = queries.recv() => {
+                let tiles = node.answer(&req);
+                let stamp = node.clock().unwrap_or(0.0);
+                let link = link.clone();
+                let key = pull_key.clone();
+                // Replying is a network operation: off the decision loop.
+                tokio::task::spawn_blocking(move || reply(&link, &key, &query, tiles, stamp));
+            }
+            Some(input) = sensors.recv() => {
+                node.handle(input);
+                if let Some((stamp, msgs)) = node.maybe_tick() {
+                    send(stamp, msgs);
+                }
+            }
+            _ = report.tick() => {
+                let s = node.agent().status();
+                tracing::info!(
+                    robot = id, phase = ?s.phase, mode = ?s.active, targets = s.targets,
+                    goal = ?s.goal, plans = s.plans, clock = ?node.clock(),
+                    counters = ?counters.snapshot(), "agent status"
+                );
+            }
+        }
+    }
+
+    tracing::info!(robot = id, "shutting down: stopping the robot");
+    let stop = v1::VelocityCommand {
+        header: None,
+        robot: id,
+        v: 0.0,
+        w: 0.0,
+        timeout: file.cmd_timeout,
+    };
+    let _ = out_tx
+        .send((node.clock().unwrap_or(0.0), Output::Cmd(stop)))
+        .await;
+    drop(out_tx);
+    let _ = tokio::time::timeout(Duration::from_secs(2), publisher).await;
+    drop(_token);
+    if let Err(e) = link.session().close().await {
+        tracing::warn!("closing the zenoh session: {e}");
+    }
+    tracing::info!(robot = id, counters = ?counters.snapshot(), "agent stopped");
+    Ok(())
+}
+
+fn reply(link: &Link, key: &str, query: &Query, tiles: Vec<v1::TileDelta>, stamp: f64) {
+    for mut t in tiles {
+        t.header = Some(link.header(key, stamp));
+        match cairn_proto::encode_checked(&t) {
+            Ok(bytes) => {
+                if let Err(e) = query
+                    .reply(key, bytes)
+                    .encoding(MessageKind::TileDelta.content_type())
+                    .wait()
+                {
+                    tracing::debug!("map/pull reply failed: {e}");
+                    return;
+                }
+                link.counters().incr("sent.pull_reply");
+            }
+            Err(e) => tracing::warn!("not replying with an invalid tile: {e}"),
+        }
+    }
+}
+
+async fn publish_loop(
+    link: Link,
+    fleet: Fleet,
+    id: u32,
+    mut rx: mpsc::Receiver<(f64, Output)>,
+    fleet_tx: Inbox<Input>,
+) {
+    let key = |t| keys::robot(&fleet, id, t);
+    let (cmd, tiles, bid, intent, pose, status, digest) = (
+        key(RobotTopic::CmdVel),
+        key(RobotTopic::MapTiles),
+        key(RobotTopic::Bid),
+        key(RobotTopic::Intent),
+        key(RobotTopic::Pose),
+        key(RobotTopic::Status),
+        key(RobotTopic::MapDigest),
+    );
+    while let Some((stamp, out)) = rx.recv().await {
+        let r = match out {
+            Output::Cmd(mut m) => put(&link, &cmd, stamp, &mut m).await,
+            Output::Tile(mut m) => put(&link, &tiles, stamp, &mut m).await,
+            Output::Bid(mut m) => put(&link, &bid, stamp, &mut m).await,
+            Output::Intent(mut m) => put(&link, &intent, stamp, &mut m).await,
+            Output::Pose(mut m) => put(&link, &pose, stamp, &mut m).await,
+            Output::Status(mut m) => put(&link, &status, stamp, &mut m).await,
+            Output::Digest(mut m) => put(&link, &digest, stamp, &mut m).await,
+            Output::Pull {
+                holder,
+                mut request,
+            } => {
+                let key = keys::robot(&fleet, holder, RobotTopic::MapPull);
+                request.header = Some(link.header(&key, stamp));
+                tokio::spawn(pull(link.clone(), key, request, fleet_tx.clone()));
+                Ok(())
+            }
+        };
+        if let Err(e) = r {
+            tracing::warn!("publish failed: {e}");
+        }
+    }
+}
+
+async fn put<M: WireMessage + HasHeader>(
+    link: &Link,
+    key: &str,
+    stamp: f64,
+    msg: &mut M,
+) -> Result<(), cairn_transport::LinkError> {
+    msg.set_header(link.header(key, stamp));
+    link.put(key, msg).await
+}
+
+/// Sends a pull request and feeds the replies to the loop as tiles.
+async fn pull(link: Link, key: String, request: v1::TileRequest, fleet_tx: Inbox<Input>) {
+    let bytes = match cairn_proto::encode_checked(&request) {
+        Ok(b) => b,
+        Err(e) => {
+            tracing::warn!("not sending an invalid pull request: {e}");
+            return;
+        }
+    };
+    link.counters().incr("sent.pull");
+    let replies = match link
+        .session()
+        .get(&key)
+        .payload(bytes)
+        .encoding(MessageKind::TileRequest.content_type())
+        // Every reply carries the same key: without this, zenoh would keep only one.
+        .consolidation(ConsolidationMode::None)
+        .timeout(PULL_TIMEOUT)
+        .await
+    {
+        Ok(r) => r,
+        Err(e) => {
+            tracing::debug!("pull from {key} failed: {e}");
+            return;
+        }
+    };
+    while let Ok(reply) = replies.recv_async().await {
+        let Ok(sample) = reply.result() else { continue };
+        let rkey = sample.key_expr().as_str().to_owned();
+        match cairn_proto::decode_at::<v1::TileDelta>(&rkey, &sample.payload().to_bytes()) {
+            Ok(t) => {
+                link.counters().incr("received.pull_reply");
+                fleet_tx.push(Input::Tile(t.into_inner()));
+            }
+            Err(e) => link.reject(MessageKind::TileDelta, &rkey, e.reason(), &e.to_string()),
+        }
+    }
+}
+
+/// Messages whose header the publisher fills in.
+trait HasHeader {
+    fn set_header(&mut self, h: v1::Header);
+}
+
+macro_rules! has_header {
+    ($($t:ty),*) => {$(
+        impl HasHeader for $t {
+            fn set_header(&mut self, h: v1::Header) {
+                self.header = Some(h);
+            }
+        }
+    )*};
+}
+
+has_header!(
+    v1::VelocityCommand,
+    v1::TileDelta,
+    v1::BidReport,
+    v1::Intent,
+    v1::PoseEstimate,
+    v1::RobotStatus,
+    v1::MapDigest
+);

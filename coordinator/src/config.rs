@@ -1,0 +1,202 @@
+//! The `cairn-coordinator run` configuration: a TOML file (annotated example:
+//! `deploy/coordinator.toml`), validated at start-up, with flags overriding it.
+
+use std::path::{Path, PathBuf};
+
+use cairn_transport::ZenohSettings;
+use serde::Deserialize;
+
+use crate::logic::CoordinatorConfig;
+
+/// Why the configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Not valid TOML for this schema (unknown keys are errors).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A value is out of range.
+    #[error("invalid coordinator configuration: {0}")]
+    Invalid(String),
+}
+
+/// Which clock the coordinator's rounds and bid ages run on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Clock {
+    /// UNIX time: robots' drivers stamp their data with it.
+    #[default]
+    System,
+    /// The simulator's time from `cairn/<fleet>/sim/truth` (like ROS's `use_sim_time`): rounds
+    /// wait until the first ground-truth message arrives.
+    Sim,
+}
+
+/// Everything `cairn-coordinator run` reads from its config file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CoordinatorFile {
+    /// Fleet name: every key lives under `cairn/<fleet>/`.
+    pub fleet: String,
+    /// This coordinator's id (its liveliness token is `cairn/<fleet>/alive/coord/<id>`).
+    pub id: u32,
+    /// Clock source.
+    pub clock: Clock,
+    /// How often the loop looks at its inputs and asks the logic whether a round is due, Hz of
+    /// wall time.
+    pub tick_rate: f64,
+    /// File remembering the last epoch, so a restart always uses a strictly higher one even if
+    /// the system clock stepped back. Optional: without it the epoch is the start time in ms.
+    pub epoch_file: Option<PathBuf>,
+    /// zenoh session: by default an embedded router listening on 127.0.0.1:7447.
+    pub zenoh: ZenohSettings,
+    /// The assignment logic (the same struct the lockstep simulator uses).
+    pub logic: CoordinatorConfig,
+}
+
+impl Default for CoordinatorFile {
+    fn default() -> Self {
+        Self {
+            fleet: "cairn".to_owned(),
+            id: 0,
+            clock: Clock::System,
+            tick_rate: 20.0,
+            epoch_file: None,
+            zenoh: ZenohSettings {
+                wait_for_router: false,
+                ..ZenohSettings::router("tcp/127.0.0.1:7447")
+            },
+            // The agents' defaults (deploy/agent.toml: alpha, sensor.ig_range): the coordinator's
+            // costs and the agents' own utilities must weigh paths and gains the same way.
+            logic: CoordinatorConfig {
+                alpha: 5.0,
+                sensor_range: 6.0,
+                ..CoordinatorConfig::default()
+            },
+        }
+    }
+}
+
+impl CoordinatorFile {
+    /// Reads and validates `path`.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates TOML text (`origin` names it in errors).
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: CoordinatorFile = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.to_owned(),
+            message: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        cairn_proto::keys::Fleet::new(&self.fleet)
+            .map_err(|e| ConfigError::Invalid(format!("fleet: {e}")))?;
+        if self.id > cairn_proto::limits::MAX_ID {
+            return Err(ConfigError::Invalid(format!(
+                "id {} is above {}",
+                self.id,
+                cairn_proto::limits::MAX_ID
+            )));
+        }
+        if !(self.tick_rate.is_finite() && self.tick_rate > 0.0 && self.tick_rate <= 1000.0) {
+            return Err(ConfigError::Invalid(format!(
+                "tick_rate = {} must be in (0, 1000] Hz",
+                self.tick_rate
+            )));
+        }
+        self.zenoh
+            .validate()
+            .map_err(|e| ConfigError::Invalid(format!("zenoh: {e}")))?;
+        self.logic
+            .validate()
+            .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        Ok(())
+    }
+}
+
+/// The epoch for a new run: strictly above the one remembered in `file` (if any) and at least
+/// `now_ms`, written back to `file` before it is used.
+pub fn next_epoch(file: Option<&Path>, now_ms: u64) -> Result<u64, ConfigError> {
+    let Some(path) = file else {
+        return Ok(now_ms.max(1));
+    };
+    let stored = match std::fs::read_to_string(path) {
+        Ok(s) => s
+            .trim()
+            .parse::<u64>()
+            .map_err(|e| ConfigError::Invalid(format!("epoch file {}: {e}", path.display())))?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => 0,
+        Err(source) => {
+            return Err(ConfigError::Read {
+                path: path.display().to_string(),
+                source,
+            });
+        }
+    };
+    let epoch = now_ms.max(stored.saturating_add(1)).max(1);
+    std::fs::write(path, format!("{epoch}\n")).map_err(|source| ConfigError::Read {
+        path: path.display().to_string(),
+        source,
+    })?;
+    Ok(epoch)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_example_parses_to_the_defaults() {
+        let text = include_str!("../../deploy/coordinator.toml");
+        let cfg = CoordinatorFile::parse(text, "deploy/coordinator.toml").unwrap();
+        assert_eq!(cfg, CoordinatorFile::default());
+    }
+
+    #[test]
+    fn mistakes_are_named() {
+        let e = CoordinatorFile::parse("tick_rate = 0.0", "x").unwrap_err();
+        assert!(e.to_string().contains("tick_rate"), "{e}");
+        let e = CoordinatorFile::parse("[logic]\nround_period = -1.0", "x").unwrap_err();
+        assert!(e.to_string().contains("round_period"), "{e}");
+        let e = CoordinatorFile::parse("clock = \"sundial\"", "x").unwrap_err();
+        assert!(e.to_string().contains("sundial"), "{e}");
+    }
+
+    #[test]
+    fn epochs_only_go_up() {
+        let dir = std::env::temp_dir().join(format!("cairn-epoch-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("epoch");
+        let _ = std::fs::remove_file(&f);
+        assert_eq!(next_epoch(Some(&f), 1000).unwrap(), 1000);
+        // The clock stepped back: still strictly higher.
+        assert_eq!(next_epoch(Some(&f), 10).unwrap(), 1001);
+        assert_eq!(next_epoch(Some(&f), 5000).unwrap(), 5000);
+        std::fs::write(&f, "garbage").unwrap();
+        assert!(next_epoch(Some(&f), 1).is_err());
+        assert_eq!(next_epoch(None, 0).unwrap(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

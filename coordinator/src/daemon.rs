@@ -1,0 +1,183 @@
+//! `cairn-coordinator run`: the coordinator state machine on a zenoh session. The only module
+//! of this crate that talks to zenoh.
+//!
+//! Inputs: bids on `cairn/<fleet>/robot/*/bid` (validated by the transport: wrong keys, spoofed
+//! ids, NaN, oversized payloads are rejected and counted), the robot roster from liveliness
+//! tokens on `cairn/<fleet>/alive/robot/*`, and with `clock = "sim"` the simulator's time.
+//! Output: assignments on `cairn/<fleet>/coord/assignment`. The loop wakes `tick_rate` times per
+//! second, hands everything queued to the logic, and publishes a round when the logic says one is
+//! due; publishing happens in a separate task, so a slow network never delays a round.
+
+use std::collections::BTreeSet;
+use std::future::Future;
+use std::time::Duration;
+
+use anyhow::Context;
+use cairn_core::fleet::RobotId;
+use cairn_proto::keys::{self, Fleet, RobotTopic};
+use cairn_proto::v1::{self, SenderKind};
+use cairn_transport::{Counters, Link, Presence, Received, inbox, wire};
+use tokio::sync::mpsc;
+
+use crate::config::{Clock, CoordinatorFile, next_epoch};
+use crate::logic::Coordinator;
+
+#[derive(Debug)]
+enum Input {
+    Bid(v1::BidReport),
+    Time(f64),
+}
+
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// Runs the coordinator until `shutdown` resolves.
+pub async fn run(file: CoordinatorFile, shutdown: impl Future<Output = ()>) -> anyhow::Result<()> {
+    let fleet = Fleet::new(&file.fleet).context("fleet name")?;
+    let epoch = next_epoch(file.epoch_file.as_deref(), (unix_now() * 1000.0) as u64)?;
+    let mut coord = Coordinator::new(epoch, file.logic.clone()).context("coordinator logic")?;
+    let counters = Counters::default();
+
+    tracing::info!(
+        fleet = fleet.as_str(), epoch, mode = ?file.zenoh.mode, listen = ?file.zenoh.listen,
+        connect = ?file.zenoh.connect, strategy = file.logic.strategy.name(), clock = ?file.clock,
+        "coordinator starting"
+    );
+    let session = cairn_transport::open(&file.zenoh).await?;
+    let link = Link::new(
+        session,
+        counters.clone(),
+        SenderKind::Coordinator,
+        file.id,
+        epoch,
+    );
+
+    let (in_tx, mut inputs) = inbox::<Input>(8192, "bids", counters.clone());
+    link.subscribe(
+        &keys::all_robots(&fleet, RobotTopic::Bid),
+        in_tx.clone(),
+        |r: Received<v1::BidReport>| Input::Bid(r.msg),
+    )
+    .await?;
+    if file.clock == Clock::Sim {
+        link.subscribe(
+            &keys::sim_truth(&fleet),
+            in_tx,
+            |r: Received<v1::GroundTruth>| Input::Time(r.msg.sim_time),
+        )
+        .await?;
+    }
+    let (presence_tx, mut presence) = inbox::<Presence>(4096, "presence", counters.clone());
+    link.watch_liveliness(&keys::all_robots_alive(&fleet), presence_tx)
+        .await?;
+    let _token = link
+        .declare_token(&keys::coordinator_alive(&fleet, file.id))
+        .await?;
+    tracing::info!(epoch, "coordinator up");
+
+    let (out_tx, mut out_rx) = mpsc::channel::<v1::Assignment>(64);
+    let publisher = {
+        let link = link.clone();
+        let key = keys::assignment(&fleet);
+        tokio::spawn(async move {
+            while let Some(mut a) = out_rx.recv().await {
+                a.header = Some(link.header(&key, a.header.as_ref().map_or(0.0, |h| h.stamp)));
+                if let Err(e) = link.put(&key, &a).await {
+                    tracing::warn!("publishing the assignment failed: {e}");
+                }
+            }
+        })
+    };
+
+    let mut sim_time: Option<f64> = None;
+    let start = unix_now();
+    let mut released: BTreeSet<RobotId> = BTreeSet::new();
+    let mut period = tokio::time::interval(Duration::from_secs_f64(1.0 / file.tick_rate));
+    period.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut report = tokio::time::interval(Duration::from_secs(10));
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            biased;
+            () = &mut shutdown => break,
+            _ = period.tick() => {}
+            _ = report.tick() => {
+                tracing::info!(
+                    round = coord.round(), robots_up = ?coord.robots_up(), stats = ?coord.stats(),
+                    counters = ?counters.snapshot(), "coordinator status"
+                );
+                continue;
+            }
+        }
+        // Time first, so presence and bids are stamped with the newest clock.
+        let mut bids = Vec::new();
+        while let Ok(i) = inputs.try_recv() {
+            match i {
+                Input::Time(t) => {
+                    if sim_time.is_none_or(|s| t > s) {
+                        sim_time = Some(t);
+                    }
+                }
+                Input::Bid(b) => bids.push(b),
+            }
+        }
+        let now = match file.clock {
+            Clock::System => unix_now(),
+            Clock::Sim => match sim_time {
+                Some(t) => t,
+                None => {
+                    // No time yet: keep the roster, hold bids until the clock starts.
+                    continue;
+                }
+            },
+        };
+        while let Ok(p) = presence.try_recv() {
+            let Ok(id) = keys::parse(&p.key).map(|k| k.robot()) else {
+                counters.incr("rejected.liveliness_key");
+                continue;
+            };
+            let Some(id) = id else { continue };
+            let robot = RobotId(id);
+            if p.alive {
+                tracing::info!(%robot, "robot up");
+                released.remove(&robot);
+                coord.on_robot_up(now, robot);
+            } else {
+                tracing::warn!(%robot, "robot lost (liveliness token gone): releasing its target");
+                released.insert(robot);
+                coord.on_robot_down(now, robot);
+            }
+        }
+        for b in bids {
+            coord.on_bid(now, wire::bid_from_wire(&b));
+        }
+        if let Some(a) = coord.tick(now) {
+            let rel: Vec<RobotId> = released.iter().copied().collect();
+            let header = v1::Header::new(SenderKind::Coordinator, file.id, 0, now);
+            let msg = wire::assignment_to_wire(&a, header, file.id, &rel);
+            tracing::debug!(
+                round = a.round,
+                entries = a.entries.len(),
+                unassigned = a.unassigned.len(),
+                "round"
+            );
+            if out_tx.try_send(msg).is_err() {
+                counters.incr("dropped.assignment.queue_full");
+            }
+        }
+    }
+    tracing::info!(
+        rounds = coord.stats().rounds, uptime_s = unix_now() - start,
+        counters = ?counters.snapshot(), "coordinator shutting down"
+    );
+    drop(out_tx);
+    let _ = tokio::time::timeout(Duration::from_secs(2), publisher).await;
+    drop(_token);
+    if let Err(e) = link.session().close().await {
+        tracing::warn!("closing the zenoh session: {e}");
+    }
+    Ok(())
+}

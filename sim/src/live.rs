@@ -1,0 +1,381 @@
+//! `cairn-sim world`: N simulated robots served over zenoh exactly as real drivers would serve
+//! them. The only module of `cairn-sim` besides the demo launcher that talks to zenoh.
+//!
+//! Per robot, under `cairn/<fleet>/robot/<id>/`: publishes `odom` (every step, 20 Hz of sim
+//! time), `scan` and `localization` (truth plus noise, as from a localisation system; 10 Hz),
+//! and consumes `cmd_vel` with a deadman: a command older than its `timeout` (sim seconds) stops
+//! the robot. Publishes `cairn/<fleet>/sim/truth` (true poses, sim time, coverage) at 10 Hz. Sim
+//! time advances `rate` times faster than wall time (as far as the machine keeps up; the achieved
+//! factor is logged). Stamps are sim seconds.
+//!
+//! The run ends when the coverage of the reachable free space reaches `end_coverage`, at
+//! `max_time` sim seconds, or on SIGINT/SIGTERM; then the report (`report.json`, `report.md`, PNGs,
+//! the same as `cairn-sim bench` writes) goes to `out`.
+
+use std::future::Future;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use cairn_proto::keys::{self, Fleet, RobotTopic};
+use cairn_proto::v1::{self, SenderKind};
+use cairn_transport::{Counters, Link, Received, ZenohSettings, inbox};
+
+use crate::lockstep::{self, RunMeta};
+use crate::rng;
+use crate::world::{self, World, WorldConfig};
+
+/// Settings of a live world.
+#[derive(Debug, Clone)]
+pub struct LiveConfig {
+    /// Map file.
+    pub map: PathBuf,
+    /// Cell size for files without one.
+    pub resolution: Option<f64>,
+    /// Robots (ids 0..robots).
+    pub robots: usize,
+    /// Root seed (start placement, odometry, laser and pose noise).
+    pub seed: u64,
+    /// Fleet name.
+    pub fleet: String,
+    /// zenoh session (a client of the coordinator's router by default).
+    pub zenoh: ZenohSettings,
+    /// Real-time factor: sim seconds per wall second.
+    pub rate: f64,
+    /// Time limit, sim seconds.
+    pub max_time: f64,
+    /// Coverage at which the run counts as explored and ends.
+    pub end_coverage: f64,
+    /// Where to write the report (none: no report).
+    pub out: Option<PathBuf>,
+    /// Strategy label for the report.
+    pub label: String,
+    /// World settings (robots and seed are overridden).
+    pub world: WorldConfig,
+}
+
+/// Simulation step, seconds.
+const DT: f64 = 0.05;
+/// Command timeout when a command says 0 (the driver's default), sim seconds.
+const DEFAULT_CMD_TIMEOUT: f64 = 0.5;
+
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    cmd: world::VelocityCommand,
+    /// Sim time until which the command holds.
+    until: f64,
+}
+
+/// How a live run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveOutcome {
+    /// `"explored"`, `"max_time"` or `"stopped"`.
+    pub ended: String,
+    /// Final coverage.
+    pub coverage: f64,
+    /// Sim seconds.
+    pub sim_seconds: f64,
+    /// Achieved real-time factor.
+    pub rate: f64,
+}
+
+fn scan_to_wire(robot: u32, s: &world::LaserScan) -> v1::LaserScan {
+    v1::LaserScan {
+        header: None,
+        robot,
+        angle_min: s.angle_min,
+        angle_increment: s.angle_increment,
+        range_min: 0.0,
+        range_max: s.range_max,
+        ranges: s
+            .ranges
+            .iter()
+            .map(|&r| {
+                if r.is_finite() && r > s.range_max as f32 {
+                    f32::INFINITY
+                } else {
+                    r.max(0.0)
+                }
+            })
+            .collect(),
+        sensor_offset: None,
+    }
+}
+
+fn pose_to_wire(p: world::Pose2) -> v1::Pose2D {
+    v1::Pose2D {
+        x: p.x,
+        y: p.y,
+        yaw: p.yaw.sin().atan2(p.yaw.cos()),
+    }
+}
+
+fn cov(m: [[f64; 3]; 3]) -> v1::Covariance3 {
+    v1::Covariance3 {
+        m: m.iter().flatten().copied().collect(),
+    }
+}
+
+async fn put<M: cairn_proto::WireMessage>(link: &Link, key: &str, msg: &M) {
+    if let Err(e) = link.put(key, msg).await {
+        tracing::warn!("publishing on {key}: {e}");
+    }
+}
+
+/// Runs the world until it ends (see the module docs) or `shutdown` resolves.
+pub async fn run(
+    cfg: LiveConfig,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<LiveOutcome> {
+    anyhow::ensure!(cfg.robots >= 1, "--robots must be at least 1");
+    anyhow::ensure!(
+        cfg.rate.is_finite() && cfg.rate > 0.0 && cfg.rate <= 1000.0,
+        "--rate must be in (0, 1000]"
+    );
+    anyhow::ensure!(
+        cfg.max_time.is_finite() && cfg.max_time > 0.0,
+        "--max-time must be > 0"
+    );
+    let fleet = Fleet::new(&cfg.fleet).context("fleet name")?;
+    let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
+        .with_context(|| format!("loading {}", cfg.map.display()))?;
+    let map = loaded.grid;
+    let world_cfg = WorldConfig {
+        robots: cfg.robots,
+        seed: cfg.seed,
+        ..cfg.world.clone()
+    };
+    let mut world = World::new(map.clone(), world_cfg)?;
+    let start = world.true_pose(0)?.position();
+    let reachable = world.reachable_free_cells(start)?;
+    let n = cfg.robots;
+    let mut laser_rng: Vec<_> = (0..n)
+        .map(|i| rng::stream(cfg.seed, rng::PURPOSE_LASER, i as u64))
+        .collect();
+    let mut pose_rng: Vec<_> = (0..n)
+        .map(|i| rng::stream(cfg.seed, rng::PURPOSE_POSE, i as u64))
+        .collect();
+
+    let counters = Counters::default();
+    tracing::info!(map = %cfg.map.display(), robots = n, rate = cfg.rate, connect = ?cfg.zenoh.connect, "world starting");
+    let session = cairn_transport::open(&cfg.zenoh).await?;
+    let incarnation = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_micros() as u64);
+    let link = Link::new(
+        session,
+        counters.clone(),
+        SenderKind::Simulator,
+        0,
+        incarnation,
+    );
+    let (cmd_tx, mut cmds_rx) = inbox::<v1::VelocityCommand>(4096, "cmd_vel", counters.clone());
+    link.subscribe(
+        &keys::all_robots(&fleet, RobotTopic::CmdVel),
+        cmd_tx,
+        |r: Received<v1::VelocityCommand>| r.msg,
+    )
+    .await?;
+    // The world is also the run's evaluator: it counts the coordinator's rounds for the report.
+    let (round_tx, mut rounds_rx) = inbox::<(u64, u64)>(1024, "assignment", counters.clone());
+    link.subscribe(
+        &keys::assignment(&fleet),
+        round_tx,
+        |r: Received<v1::Assignment>| (r.msg.epoch, r.msg.round),
+    )
+    .await?;
+    let mut rounds = std::collections::BTreeSet::new();
+    let key = |i: usize, t| keys::robot(&fleet, i as u32, t);
+    let odom_keys: Vec<String> = (0..n).map(|i| key(i, RobotTopic::Odom)).collect();
+    let scan_keys: Vec<String> = (0..n).map(|i| key(i, RobotTopic::Scan)).collect();
+    let loc_keys: Vec<String> = (0..n).map(|i| key(i, RobotTopic::Localization)).collect();
+    let truth_key = keys::sim_truth(&fleet);
+
+    let mut held: Vec<Option<Held>> = vec![None; n];
+    let mut coverage = 0.0;
+    let wall_start = Instant::now();
+    let step_wall = Duration::from_secs_f64(DT / cfg.rate);
+    let mut ticker = tokio::time::interval(step_wall);
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut ended = "max_time";
+    let last_step = (cfg.max_time / DT).ceil() as u64;
+    let check_every = (1.0 / DT).round() as u64;
+    tokio::pin!(shutdown);
+    let mut k: u64 = 0;
+    loop {
+        tokio::select! {
+            biased;
+            () = &mut shutdown => { ended = "stopped"; break; }
+            _ = ticker.tick() => {}
+        }
+        let t = k as f64 * DT;
+        while let Ok(r) = rounds_rx.try_recv() {
+            rounds.insert(r);
+        }
+        while let Ok(c) = cmds_rx.try_recv() {
+            let i = c.robot as usize;
+            if i >= n {
+                // A well-formed command for a robot this world does not have.
+                link.reject(
+                    cairn_proto::MessageKind::VelocityCommand,
+                    "cmd_vel",
+                    cairn_proto::RejectReason::OutOfRange,
+                    "unknown robot",
+                );
+                continue;
+            }
+            let timeout = if c.timeout > 0.0 {
+                c.timeout
+            } else {
+                DEFAULT_CMD_TIMEOUT
+            };
+            held[i] = Some(Held {
+                cmd: world::VelocityCommand::new(c.v, c.w),
+                until: t + timeout,
+            });
+        }
+        let cmds: Vec<world::VelocityCommand> = held
+            .iter()
+            .map(|h| match h {
+                Some(h) if h.until >= t => h.cmd,
+                _ => world::VelocityCommand::new(0.0, 0.0),
+            })
+            .collect();
+        // Sensors at t.
+        for i in 0..n {
+            let s = world.state(i)?;
+            let o = world.odometry(i)?;
+            let mut odom = v1::Odometry {
+                header: Some(link.header(&odom_keys[i], t)),
+                robot: i as u32,
+                pose: Some(pose_to_wire(o.pose)),
+                v: s.velocity.v,
+                w: s.velocity.w,
+                covariance: Some(cov(o.covariance)),
+            };
+            if odom
+                .covariance
+                .as_ref()
+                .is_some_and(|c| c.m.iter().any(|v| !v.is_finite()))
+            {
+                odom.covariance = None;
+            }
+            put(&link, &odom_keys[i], &odom).await;
+        }
+        if k % 2 == 0 {
+            for i in 0..n {
+                let p = world.pose_estimate(i, &mut pose_rng[i])?;
+                let sig = world.config().pose_noise;
+                let loc = v1::PoseEstimate {
+                    header: Some(link.header(&loc_keys[i], t)),
+                    robot: i as u32,
+                    pose: Some(pose_to_wire(p)),
+                    covariance: Some(cov([
+                        [sig.sigma_xy.powi(2).max(1e-9), 0.0, 0.0],
+                        [0.0, sig.sigma_xy.powi(2).max(1e-9), 0.0],
+                        [0.0, 0.0, sig.sigma_yaw.powi(2).max(1e-9)],
+                    ])),
+                };
+                put(&link, &loc_keys[i], &loc).await;
+                let scan = world.scan(i, &mut laser_rng[i])?;
+                let mut msg = scan_to_wire(i as u32, &scan);
+                msg.header = Some(link.header(&scan_keys[i], t));
+                put(&link, &scan_keys[i], &msg).await;
+            }
+        }
+        if k % check_every == 0 {
+            coverage = world.coverage(&reachable)?.fraction;
+        }
+        if k % 2 == 0 {
+            let robots = (0..n)
+                .map(|i| {
+                    let s = world.state(i)?;
+                    Ok(v1::RobotTruth {
+                        robot: i as u32,
+                        pose: Some(pose_to_wire(s.true_pose)),
+                        v: s.velocity.v,
+                        w: s.velocity.w,
+                        alive: true,
+                    })
+                })
+                .collect::<Result<Vec<_>, world::WorldError>>()?;
+            let truth = v1::GroundTruth {
+                header: Some(link.header(&truth_key, t)),
+                sim_time: t,
+                robots,
+                coverage: coverage.clamp(0.0, 1.0),
+                reachable_cells: reachable.data().iter().filter(|r| **r).count() as u64,
+            };
+            put(&link, &truth_key, &truth).await;
+        }
+        if coverage >= cfg.end_coverage {
+            ended = "explored";
+            break;
+        }
+        if k >= last_step {
+            break;
+        }
+        world.step(DT, &cmds)?;
+        k += 1;
+        if k % (check_every * 10) == 0 {
+            let wall = wall_start.elapsed().as_secs_f64();
+            tracing::info!(
+                sim_time = t, coverage, rate = t / wall.max(1e-9),
+                counters = ?counters.snapshot(), "world status"
+            );
+        }
+    }
+    let sim_seconds = k as f64 * DT;
+    let wall = wall_start.elapsed().as_secs_f64();
+    let coverage = world.coverage(&reachable)?.fraction;
+    tracing::info!(
+        ended,
+        sim_seconds,
+        coverage,
+        rate = sim_seconds / wall.max(1e-9),
+        "world done"
+    );
+    if let Some(out) = &cfg.out {
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let mut rec = lockstep::record(
+            &world,
+            &map,
+            &reachable,
+            &RunMeta {
+                strategy: cfg.label.clone(),
+                seed: cfg.seed,
+                rounds: rounds.len() as u64,
+                ended: ended.to_owned(),
+                end_time: sim_seconds,
+                sample_interval: 1.0,
+            },
+        )?;
+        rec.record.summary.wall_seconds = wall;
+        let bench_cfg = crate::bench::BenchConfig {
+            map: cfg.map.clone(),
+            resolution: cfg.resolution,
+            robots: n,
+            strategies: vec![
+                cfg.label
+                    .parse()
+                    .unwrap_or(cairn_coordinator::logic::Strategy::Hungarian),
+            ],
+            seeds: vec![cfg.seed],
+            out: out.clone(),
+            max_time: cfg.max_time,
+            threads: 1,
+            progress: false,
+            command: std::env::args().collect::<Vec<_>>().join(" "),
+        };
+        crate::bench::write_outputs(&bench_cfg, &map, std::slice::from_ref(&rec))?;
+    }
+    if let Err(e) = link.session().close().await {
+        tracing::warn!("closing the zenoh session: {e}");
+    }
+    Ok(LiveOutcome {
+        ended: ended.to_owned(),
+        coverage,
+        sim_seconds,
+        rate: sim_seconds / wall.max(1e-9),
+    })
+}

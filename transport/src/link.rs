@@ -1,0 +1,298 @@
+//! [`Link`]: one process's typed view of its zenoh session.
+//!
+//! Publishing: every message gets a header (protocol version, sender, a sequence number per key,
+//! the process's incarnation, a stamp), is validated and size-checked before it leaves
+//! ([`cairn_proto::encode_checked`]), and goes out with the QoS the contract gives its key
+//! ([`cairn_proto::keys::KEY_SPECS`]). Subscribing: callbacks decode with
+//! [`cairn_proto::decode_at`] (so a message on the wrong key, a spoofed robot id, NaN, an
+//! oversized or malformed payload never reaches the decision loop), count each rejection as
+//! `rejected.<reason>` and `rejected.<kind>.<reason>`, and hand what passed to an [`Inbox`]
+//! without blocking zenoh.
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+use cairn_proto::keys::{self, Congestion, Priority, Qos};
+use cairn_proto::v1::{Header, SenderKind};
+use cairn_proto::{MessageKind, ProtoError, RejectReason, WireMessage};
+use zenoh::Wait;
+use zenoh::sample::SampleKind;
+
+use crate::{Counters, Inbox};
+
+/// Why a publish or a declaration failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// The message would be rejected by every receiver; it was not sent.
+    #[error("refusing to publish an invalid {kind} on {key}: {source}")]
+    Invalid {
+        /// What it was.
+        kind: MessageKind,
+        /// Where it was going.
+        key: String,
+        /// Why receivers would reject it.
+        source: ProtoError,
+    },
+    /// zenoh refused (session closed, bad key expression, …).
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+/// A validated message and the key it arrived on.
+#[derive(Debug, Clone)]
+pub struct Received<M> {
+    /// The key expression of the sample.
+    pub key: String,
+    /// The message, already validated against the key.
+    pub msg: M,
+}
+
+/// A liveliness token appearing or disappearing.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Presence {
+    /// The token's key, e.g. `cairn/<fleet>/alive/robot/3`.
+    pub key: String,
+    /// `true` when the token appeared (or was there when we subscribed), `false` when it left.
+    pub alive: bool,
+}
+
+/// The QoS of the contract's key `key` (the defaults of a sensor stream if the key is not one).
+pub fn qos_of(key: &str) -> Qos {
+    let shape = keys::parse(key).ok().map(|k| {
+        keys::KEY_SPECS
+            .iter()
+            .find(|s| {
+                keys::parse(&s.shape.build(k.fleet(), k.robot().unwrap_or(0))) == Ok(k.clone())
+            })
+            .and_then(|s| s.qos)
+    });
+    shape.flatten().unwrap_or(Qos {
+        reliability: keys::Reliability::BestEffort,
+        congestion: Congestion::Drop,
+        priority: Priority::Data,
+    })
+}
+
+fn zenoh_congestion(c: Congestion) -> zenoh::qos::CongestionControl {
+    match c {
+        Congestion::Drop => zenoh::qos::CongestionControl::Drop,
+        Congestion::Block => zenoh::qos::CongestionControl::Block,
+    }
+}
+
+fn zenoh_priority(p: Priority) -> zenoh::qos::Priority {
+    use zenoh::qos::Priority as Z;
+    match p {
+        Priority::RealTime => Z::RealTime,
+        Priority::InteractiveHigh => Z::InteractiveHigh,
+        Priority::InteractiveLow => Z::InteractiveLow,
+        Priority::DataHigh => Z::DataHigh,
+        Priority::Data => Z::Data,
+        Priority::DataLow => Z::DataLow,
+        Priority::Background => Z::Background,
+    }
+}
+
+/// A process's session plus its identity on the wire. Cheap to clone.
+#[derive(Clone)]
+pub struct Link {
+    session: zenoh::Session,
+    counters: Counters,
+    sender: SenderKind,
+    id: u32,
+    incarnation: u64,
+    seq: Arc<Mutex<BTreeMap<String, u64>>>,
+}
+
+impl std::fmt::Debug for Link {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Link")
+            .field("sender", &self.sender)
+            .field("id", &self.id)
+            .field("incarnation", &self.incarnation)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Link {
+    /// Wraps an open session. `incarnation` tells this run of the process from earlier ones
+    /// (e.g. start time in microseconds).
+    pub fn new(
+        session: zenoh::Session,
+        counters: Counters,
+        sender: SenderKind,
+        id: u32,
+        incarnation: u64,
+    ) -> Self {
+        Self {
+            session,
+            counters,
+            sender,
+            id,
+            incarnation,
+            seq: Arc::default(),
+        }
+    }
+
+    /// The session.
+    pub fn session(&self) -> &zenoh::Session {
+        &self.session
+    }
+
+    /// The counters (sent, rejected, dropped).
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// The next header for a message on `key` stamped `stamp` seconds.
+    pub fn header(&self, key: &str, stamp: f64) -> Header {
+        let seq = {
+            let mut seqs = self.seq.lock().unwrap_or_else(|p| p.into_inner());
+            let s = seqs.entry(key.to_owned()).or_insert(0);
+            *s += 1;
+            *s
+        };
+        Header::new(self.sender, self.id, seq, stamp.max(0.0)).with_incarnation(self.incarnation)
+    }
+
+    fn encode<M: WireMessage>(&self, key: &str, msg: &M) -> Result<Vec<u8>, LinkError> {
+        cairn_proto::encode_checked(msg).map_err(|source| {
+            self.counters.incr(&format!("refused.{}", M::KIND.name()));
+            LinkError::Invalid {
+                kind: M::KIND,
+                key: key.to_owned(),
+                source,
+            }
+        })
+    }
+
+    /// Validates and publishes `msg` on `key` with the key's QoS.
+    pub async fn put<M: WireMessage>(&self, key: &str, msg: &M) -> Result<(), LinkError> {
+        let bytes = self.encode(key, msg)?;
+        let qos = qos_of(key);
+        let n = bytes.len() as u64;
+        self.session
+            .put(key, bytes)
+            .encoding(M::KIND.content_type())
+            .congestion_control(zenoh_congestion(qos.congestion))
+            .priority(zenoh_priority(qos.priority))
+            .await
+            .map_err(|e| LinkError::Zenoh(e.to_string()))?;
+        self.counters.incr(&format!("sent.{}", M::KIND.name()));
+        self.counters
+            .add(&format!("sent_bytes.{}", M::KIND.name()), n);
+        Ok(())
+    }
+
+    /// Counts and logs a rejected input. The first rejection of each kind and reason is a
+    /// warning; later ones are debug lines (the counters keep the totals).
+    pub fn reject(&self, kind: MessageKind, key: &str, reason: RejectReason, detail: &str) {
+        let name = format!("rejected.{}.{}", kind.name(), reason.as_str());
+        let first = self.counters.get(&name) == 0;
+        self.counters.incr(&name);
+        self.counters.incr(&format!("rejected.{}", reason.as_str()));
+        if first {
+            tracing::warn!(%kind, key, reason = reason.as_str(), detail, "rejected input");
+        } else {
+            tracing::debug!(%kind, key, reason = reason.as_str(), detail, "rejected input");
+        }
+    }
+
+    /// Subscribes to `key_expr`; every sample is decoded as `M` against its own key, and what
+    /// passes goes to `inbox` as `wrap(received)`. The subscription lives as long as the session.
+    pub async fn subscribe<M, T>(
+        &self,
+        key_expr: &str,
+        inbox: Inbox<T>,
+        wrap: fn(Received<M>) -> T,
+    ) -> Result<(), LinkError>
+    where
+        M: WireMessage + Send + 'static,
+        T: Send + 'static,
+    {
+        let link = self.clone();
+        self.session
+            .declare_subscriber(key_expr)
+            .callback(move |sample| {
+                let key = sample.key_expr().as_str().to_owned();
+                let bytes = sample.payload().to_bytes();
+                match cairn_proto::decode_at::<M>(&key, &bytes) {
+                    Ok(msg) => {
+                        link.counters.incr(&format!("received.{}", M::KIND.name()));
+                        inbox.push(wrap(Received {
+                            key,
+                            msg: msg.into_inner(),
+                        }));
+                    }
+                    Err(e) => link.reject(M::KIND, &key, e.reason(), &e.to_string()),
+                }
+            })
+            .background()
+            .await
+            .map_err(|e| LinkError::Zenoh(e.to_string()))
+    }
+
+    /// Declares this process's liveliness token on `key`; it lives as long as the session.
+    pub async fn declare_token(
+        &self,
+        key: &str,
+    ) -> Result<zenoh::liveliness::LivelinessToken, LinkError> {
+        self.session
+            .liveliness()
+            .declare_token(key)
+            .await
+            .map_err(|e| LinkError::Zenoh(e.to_string()))
+    }
+
+    /// Watches liveliness tokens matching `key_expr`, starting with the ones already there.
+    pub async fn watch_liveliness(
+        &self,
+        key_expr: &str,
+        inbox: Inbox<Presence>,
+    ) -> Result<(), LinkError> {
+        self.session
+            .liveliness()
+            .declare_subscriber(key_expr)
+            .history(true)
+            .callback(move |sample| {
+                inbox.push(Presence {
+                    key: sample.key_expr().as_str().to_owned(),
+                    alive: sample.kind() == SampleKind::Put,
+                });
+            })
+            .background()
+            .await
+            .map_err(|e| LinkError::Zenoh(e.to_string()))
+    }
+
+    /// Publishes from inside a zenoh callback (synchronous, never awaits).
+    pub fn put_blocking<M: WireMessage>(&self, key: &str, msg: &M) -> Result<(), LinkError> {
+        let bytes = self.encode(key, msg)?;
+        let qos = qos_of(key);
+        self.session
+            .put(key, bytes)
+            .encoding(M::KIND.content_type())
+            .congestion_control(zenoh_congestion(qos.congestion))
+            .priority(zenoh_priority(qos.priority))
+            .wait()
+            .map_err(|e| LinkError::Zenoh(e.to_string()))?;
+        self.counters.incr(&format!("sent.{}", M::KIND.name()));
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn qos_follows_the_key_table() {
+        let a = qos_of("cairn/f/coord/assignment");
+        assert_eq!(a.congestion, Congestion::Block);
+        let s = qos_of("cairn/f/robot/3/scan");
+        assert_eq!(s.congestion, Congestion::Drop);
+        assert_eq!(s.priority, Priority::DataHigh);
+        let c = qos_of("cairn/f/robot/12/cmd_vel");
+        assert_eq!(c.priority, Priority::RealTime);
+    }
+}
