@@ -100,6 +100,9 @@ pub struct Node {
     stats: NodeStats,
     counters: Counters,
     offset_warned: bool,
+    /// Versions of the own layer's tiles as last published: the digest advertises these, not
+    /// the map's newer unpublished versions, so peers do not pull what is about to be sent.
+    published: std::collections::BTreeMap<TileKey, u64>,
 }
 
 impl Node {
@@ -119,6 +122,7 @@ impl Node {
             stats: NodeStats::default(),
             counters,
             offset_warned: false,
+            published: std::collections::BTreeMap::new(),
         }
     }
 
@@ -344,6 +348,7 @@ impl Node {
                 v1::Header::default(),
                 res,
             )));
+            self.published.insert(d.tile, d.version);
             self.stats.tiles_sent += 1;
         }
         let epoch = out.status.assignment.map_or(0, |(e, _)| e);
@@ -396,14 +401,22 @@ impl Node {
         msgs
     }
 
-    /// The digest of every (layer, tile, version) held, sorted as the contract requires.
+    /// The digest of every (layer, tile, version) held, sorted as the contract requires. The
+    /// own layer appears at its published versions.
     pub fn digest(&self) -> v1::MapDigest {
+        let me = self.agent.id();
         let mut tiles: Vec<v1::TileVersion> = self
             .agent
             .map()
             .occupancy()
             .digest()
             .into_iter()
+            .filter_map(|mut e| {
+                if e.robot == me {
+                    e.version = *self.published.get(&e.tile)?;
+                }
+                Some(e)
+            })
             .map(|e| v1::TileVersion {
                 layer: e.robot.0,
                 tile_x: e.tile.x,
@@ -471,5 +484,119 @@ fn wire_pose(p: Pose2) -> v1::Pose2D {
         x: p.x,
         y: p.y,
         yaw,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logic::AgentConfig;
+    use cairn_core::occupancy::{TILE_CELLS, TileDelta};
+    use cairn_proto::v1::SenderKind;
+
+    fn node(id: u32) -> (Node, Counters) {
+        let counters = Counters::default();
+        let agent = Agent::new(RobotId(id), AgentConfig::default()).unwrap();
+        let cfg = NodeConfig {
+            control_rate: 10.0,
+            status_period: 1.0,
+            cmd_timeout: 0.5,
+            digest_period: 2.0,
+        };
+        (Node::new(agent, cfg, counters.clone()), counters)
+    }
+
+    fn header(t: f64) -> Option<v1::Header> {
+        Some(v1::Header::new(SenderKind::Simulator, 0, 1, t))
+    }
+
+    fn feed(n: &mut Node, t: f64) -> Option<(f64, Vec<Output>)> {
+        let id = n.id().0;
+        let pose = Some(v1::Pose2D {
+            x: 1.0,
+            y: 1.0,
+            yaw: 0.0,
+        });
+        n.handle(Input::Localization(v1::PoseEstimate {
+            header: header(t),
+            robot: id,
+            pose,
+            covariance: None,
+        }));
+        n.handle(Input::Scan(v1::LaserScan {
+            header: header(t),
+            robot: id,
+            angle_min: -1.5,
+            angle_increment: 0.01,
+            range_min: 0.0,
+            range_max: 8.0,
+            ranges: vec![3.0; 300],
+            sensor_offset: None,
+        }));
+        n.maybe_tick()
+    }
+
+    #[test]
+    fn ticks_follow_the_sensor_clock() {
+        let (mut n, _) = node(0);
+        let mut ticks = Vec::new();
+        for k in 0..40 {
+            // 20 Hz sensor stamps: the agent ticks at 10 Hz of that clock.
+            if let Some((t, out)) = feed(&mut n, k as f64 * 0.05) {
+                assert!(out.iter().any(|o| matches!(o, Output::Cmd(_))));
+                ticks.push(t);
+            }
+        }
+        assert_eq!(ticks.len(), 20, "{ticks:?}");
+        let (_, first) = feed(&mut node(0).0, 0.0).unwrap();
+        assert!(first.iter().any(|o| matches!(o, Output::Status(_))));
+        assert!(first.iter().any(|o| matches!(o, Output::Digest(_))));
+    }
+
+    #[test]
+    fn peer_tiles_merge_and_are_offered_and_pulled() {
+        let (mut a, counters) = node(0);
+        let (mut b, _) = node(1);
+        // b maps something and publishes its tiles.
+        let mut tiles = Vec::new();
+        for k in 0..12 {
+            if let Some((_, out)) = feed(&mut b, k as f64 * 0.1) {
+                tiles.extend(out.into_iter().filter_map(|o| match o {
+                    Output::Tile(t) => Some(t),
+                    _ => None,
+                }));
+            }
+        }
+        assert!(!tiles.is_empty());
+        // a missed them: b's digest makes a ask for exactly what b published.
+        let digest = b.digest();
+        assert!(!digest.tiles.is_empty());
+        let Some(Output::Pull { holder, request }) = a.handle(Input::Digest(digest.clone())) else {
+            panic!("no pull for a digest with unseen tiles");
+        };
+        assert_eq!(holder, 1);
+        let replies = b.answer(&request);
+        assert_eq!(replies.len(), request.wanted.len());
+        for t in replies {
+            a.handle(Input::Tile(t));
+        }
+        assert!(a.stats().tiles_merged > 0);
+        assert!(
+            a.handle(Input::Digest(digest)).is_none(),
+            "nothing left to pull"
+        );
+        // A tile of a different grid is refused and counted.
+        let foreign = wire::tile_to_wire(
+            &TileDelta {
+                robot: RobotId(2),
+                tile: TileKey { x: 0, y: 0 },
+                version: 1,
+                cells: vec![0; TILE_CELLS].into_boxed_slice(),
+            },
+            v1::Header::default(),
+            0.1,
+        );
+        a.handle(Input::Tile(foreign));
+        assert_eq!(counters.get("rejected.inconsistent"), 1);
     }
 }

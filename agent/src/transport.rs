@@ -24,7 +24,7 @@ use crate::node::{Input, Node, NodeConfig, Output};
 
 /// Capacity of the sensor inbox (odometry, scans, localisation): a few control periods; older
 /// samples are worthless once newer ones queue up.
-const SENSOR_QUEUE: usize = 64;
+const SENSOR_QUEUE: usize = 256;
 /// Capacity of the fleet inbox (tiles, assignments, intents, poses, digests).
 const FLEET_QUEUE: usize = 8192;
 /// Capacity of the outgoing queue.
@@ -234,6 +234,7 @@ fn reply(link: &Link, key: &str, query: &Query, tiles: Vec<v1::TileDelta>, stamp
         t.header = Some(link.header(key, stamp));
         match cairn_proto::encode_checked(&t) {
             Ok(bytes) => {
+                let n = bytes.len() as u64;
                 if let Err(e) = query
                     .reply(key, bytes)
                     .encoding(MessageKind::TileDelta.content_type())
@@ -243,6 +244,7 @@ fn reply(link: &Link, key: &str, query: &Query, tiles: Vec<v1::TileDelta>, stamp
                     return;
                 }
                 link.counters().incr("sent.pull_reply");
+                link.counters().add("sent_bytes.pull_reply", n);
             }
             Err(e) => tracing::warn!("not replying with an invalid tile: {e}"),
         }

@@ -143,12 +143,12 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         Some(d) => d.clone(),
         None => exe.parent().map(Path::to_path_buf).unwrap_or_default(),
     };
-    let coordinator_bin = find_bin(&bin_dir, "cairn-coordinator")?;
-    let agent_bin = find_bin(&bin_dir, "cairn-agent")?;
     // Load the map once here, so a broken file fails before anything starts.
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
         .with_context(|| format!("loading {}", cfg.map.display()))?;
     let resolution = loaded.grid.resolution();
+    let coordinator_bin = find_bin(&bin_dir, "cairn-coordinator")?;
+    let agent_bin = find_bin(&bin_dir, "cairn-agent")?;
     let logs = cfg.out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     let _ = std::fs::remove_file(cfg.out.join("report.json"));

@@ -242,11 +242,11 @@ pub async fn run(
             })
             .collect();
         // Sensors at t.
-        for i in 0..n {
+        for (i, odom_key) in odom_keys.iter().enumerate() {
             let s = world.state(i)?;
             let o = world.odometry(i)?;
             let mut odom = v1::Odometry {
-                header: Some(link.header(&odom_keys[i], t)),
+                header: Some(link.header(odom_key, t)),
                 robot: i as u32,
                 pose: Some(pose_to_wire(o.pose)),
                 v: s.velocity.v,
@@ -260,9 +260,9 @@ pub async fn run(
             {
                 odom.covariance = None;
             }
-            put(&link, &odom_keys[i], &odom).await;
+            put(&link, odom_key, &odom).await;
         }
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             for i in 0..n {
                 let p = world.pose_estimate(i, &mut pose_rng[i])?;
                 let sig = world.config().pose_noise;
@@ -283,10 +283,10 @@ pub async fn run(
                 put(&link, &scan_keys[i], &msg).await;
             }
         }
-        if k % check_every == 0 {
+        if k.is_multiple_of(check_every) {
             coverage = world.coverage(&reachable)?.fraction;
         }
-        if k % 2 == 0 {
+        if k.is_multiple_of(2) {
             let robots = (0..n)
                 .map(|i| {
                     let s = world.state(i)?;
@@ -317,7 +317,7 @@ pub async fn run(
         }
         world.step(DT, &cmds)?;
         k += 1;
-        if k % (check_every * 10) == 0 {
+        if k.is_multiple_of(check_every * 10) {
             let wall = wall_start.elapsed().as_secs_f64();
             tracing::info!(
                 sim_time = t, coverage, rate = t / wall.max(1e-9),

@@ -213,7 +213,7 @@ pub fn tile_to_wire(d: &TileDelta, header: v1::Header, resolution: f64) -> v1::T
 /// occupancy map then checks the clamping range when it applies the delta.
 pub fn tile_from_wire(t: &v1::TileDelta, resolution: f64) -> Result<TileDelta, WireError> {
     let want = tile_geometry(resolution);
-    let got = t.geometry.clone().unwrap_or_default();
+    let got = t.geometry.unwrap_or_default();
     let same_grid = got.tile_size == want.tile_size
         && (got.resolution - want.resolution).abs() <= 1e-9 * want.resolution
         && got.origin_x == want.origin_x

@@ -1,0 +1,47 @@
+//! The `cairn-sim` binary's command line: help, and mistakes reported before anything starts.
+#![allow(clippy::unwrap_used)]
+
+use std::process::Command;
+
+fn sim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cairn-sim"))
+}
+
+#[test]
+fn help_lists_the_subcommands() {
+    let out = sim().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for sub in ["map", "bench", "world", "demo"] {
+        assert!(text.contains(sub), "{sub} missing from --help:\n{text}");
+    }
+}
+
+#[test]
+fn a_broken_map_is_named_and_nothing_starts() {
+    let dir = std::env::temp_dir().join(format!("cairn-sim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("broken.yaml");
+    std::fs::write(&bad, "image: nowhere.pgm\nresolution: banana\n").unwrap();
+    let out = sim()
+        .args(["demo", "--quiet", "--map"])
+        .arg(&bad)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--bin-dir")
+        .arg(
+            std::path::Path::new(env!("CARGO_BIN_EXE_cairn-sim"))
+                .parent()
+                .unwrap(),
+        )
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.yaml"), "{err}");
+    let out = sim().args(["world", "--map"]).arg(&bad).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.yaml"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,105 @@
+//! End to end: the real binaries as separate processes over zenoh on loopback.
+//!
+//! `cairn-sim demo` starts the coordinator (embedded router on a free port), three agents and
+//! the world on a small shipped map; the fleet must reach 95 % coverage within the time limits,
+//! and every process must exit cleanly after the demo's SIGINT. The binaries are the ones cargo
+//! built next to this test (`cargo test --workspace` builds every package's binaries).
+#![allow(clippy::unwrap_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn bin_dir() -> PathBuf {
+    // target/<profile>/deps/e2e-<hash> -> target/<profile>
+    let exe = std::env::current_exe().unwrap();
+    exe.parent().and_then(|d| d.parent()).unwrap().to_path_buf()
+}
+
+fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+#[test]
+fn three_robots_explore_a_small_map_over_zenoh() {
+    let bins = bin_dir();
+    for b in ["cairn-sim", "cairn-agent", "cairn-coordinator"] {
+        assert!(
+            bins.join(b).is_file(),
+            "{} missing: run the tests with `cargo test --workspace`, which builds every binary",
+            bins.join(b).display()
+        );
+    }
+    let out = std::env::temp_dir().join(format!("cairn-e2e-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let started = Instant::now();
+    let mut child = Command::new(bins.join("cairn-sim"))
+        .current_dir(workspace())
+        .args([
+            "demo",
+            "--map",
+            "maps/navigation2/nav2_bringup/maps/tb3_sandbox.yaml",
+            "--robots",
+            "3",
+            "--rate",
+            "1",
+            "--max-time",
+            "200",
+            "--min-coverage",
+            "0.95",
+            "--wall-limit",
+            "300",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .arg("--bin-dir")
+        .arg(&bins)
+        .spawn()
+        .unwrap();
+    // The demo enforces its own wall limit; this is the test's last resort.
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if started.elapsed() > Duration::from_secs(360) {
+            let _ = child.kill();
+            panic!("cairn-sim demo did not finish within 360 s");
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let logs = out.join("logs");
+    let log_of =
+        |name: &str| std::fs::read_to_string(logs.join(format!("{name}.log"))).unwrap_or_default();
+    assert!(
+        status.success(),
+        "demo failed ({status}); world log tail:\n{}",
+        log_of("world")
+            .lines()
+            .rev()
+            .take(20)
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let run = &report[0];
+    let coverage = run["coverage"].as_f64().unwrap();
+    assert!(coverage >= 0.95, "coverage {coverage}");
+    assert_eq!(run["robots"].as_u64(), Some(3));
+    assert!(
+        run["rounds"].as_u64().unwrap() > 0,
+        "the coordinator published no round"
+    );
+    for name in ["coordinator", "agent-0", "agent-1", "agent-2", "world"] {
+        let log = log_of(name);
+        assert!(!log.is_empty(), "no log for {name}");
+        assert!(!log.contains("panicked"), "{name} panicked:\n{log}");
+    }
+    assert!(
+        log_of("agent-1").contains("agent stopped"),
+        "agent-1 did not shut down cleanly"
+    );
+    assert!(out.join("report.md").is_file() && out.join("coverage.png").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+}
