@@ -36,10 +36,9 @@ pub(crate) fn jv_init(
         if wins[i] == 1 {
             let j1 = eng.col4row[i];
             let row = &c[i * n..(i + 1) * n];
-            // Minimum over the other columns: hide j1 behind a -inf dual for one vector sweep.
-            let keep = std::mem::replace(&mut eng.v[j1], f64::NEG_INFINITY);
-            let (min, _) = kernels::min_reduced(row, &eng.v);
-            eng.v[j1] = keep;
+            // j1 is at the row minimum (0 after column reduction), so the minimum over the other
+            // columns is the runner-up.
+            let (_, _, min) = kernels::min2_reduced(row, &eng.v);
             if min.is_finite() {
                 eng.v[j1] -= min;
             }
@@ -131,14 +130,23 @@ fn arr_pass(
         }
         *budget -= 1;
         let row = &c[i * n..(i + 1) * n];
-        let (u1, mut j1, u2, j2) = two_smallest(row, &mut eng.v);
+        let (u1, mut j1, u2) = kernels::min2_reduced(row, &eng.v);
+        if j1 == NONE {
+            // No finite cost in the row (cannot happen without forbidden pairs): leave it to the
+            // exact phase.
+            next_free.push(i);
+            continue;
+        }
         let mut i0 = cols.row4col[j1];
         let lowered = u1 < u2;
         if lowered {
             eng.v[j1] -= u2 - u1;
-        } else if i0 != NONE && j2 != NONE {
-            j1 = j2;
-            i0 = cols.row4col[j2];
+        } else if i0 != NONE {
+            let j2 = first_other_at(row, &eng.v, j1, u2);
+            if j2 != NONE {
+                j1 = j2;
+                i0 = cols.row4col[j2];
+            }
         }
         if i0 != NONE {
             eng.col4row[i0] = NONE;
@@ -157,15 +165,11 @@ fn arr_pass(
     *free_rows = next_free;
 }
 
-/// Two smallest values of `c[j] - v[j]` at distinct columns, `(u1, j1, u2, j2)` with the first
-/// column on ties, as two vector sweeps (the second with `j1` hidden behind a `-inf` dual).
-fn two_smallest(c: &[f64], v: &mut [f64]) -> (f64, usize, f64, usize) {
-    let (u1, j1) = kernels::min_reduced(c, v);
-    if j1 == NONE {
-        return kernels::two_smallest(c, v);
-    }
-    let keep = std::mem::replace(&mut v[j1], f64::NEG_INFINITY);
-    let (u2, j2) = kernels::min_reduced(c, v);
-    v[j1] = keep;
-    (u1, j1, u2, j2)
+/// First column other than `skip` where `c[j] - v[j] == target` (`NONE` if there is none).
+fn first_other_at(c: &[f64], v: &[f64], skip: usize, target: f64) -> usize {
+    c.iter()
+        .zip(v)
+        .enumerate()
+        .position(|(j, (&cj, &vj))| j != skip && cj - vj == target)
+        .unwrap_or(NONE)
 }
