@@ -32,18 +32,39 @@ pub(crate) trait Columns {
     fn place(&mut self, row: usize, from: usize, to: usize);
     /// Removes `row` from column `col`.
     fn remove(&mut self, row: usize, col: usize);
+    /// The lowest-index column with room whose label `d[j]` equals `mu`, when that is cheap to
+    /// find (`NONE` otherwise). Ending a search there instead of settling a full column tied at
+    /// the same label saves a row sweep per tie, which integer costs have many of.
+    fn room_at(&mut self, _d: &[f64], _mu: f64) -> usize {
+        NONE
+    }
 }
 
 /// Every column takes at most one row.
 #[derive(Debug, Default, Clone)]
 pub(crate) struct UnitColumns {
     pub(crate) row4col: Vec<usize>,
+    /// Columns that were free when last checked: a superset of the free columns, pruned when
+    /// scanned. Valid after [`UnitColumns::rebuild_free`].
+    free: Vec<usize>,
+    /// Exact number of free columns.
+    nfree: usize,
 }
 
 impl UnitColumns {
     pub(crate) fn reset(&mut self, cols: usize) {
         self.row4col.clear();
         self.row4col.resize(cols, NONE);
+        self.rebuild_free();
+    }
+
+    /// Recomputes the free-column list after `row4col` was edited directly.
+    pub(crate) fn rebuild_free(&mut self) {
+        self.free.clear();
+        let row4col = &self.row4col;
+        self.free
+            .extend((0..row4col.len()).filter(|&j| row4col[j] == NONE));
+        self.nfree = self.free.len();
     }
 }
 
@@ -60,11 +81,35 @@ impl Columns for UnitColumns {
     fn place(&mut self, row: usize, _from: usize, to: usize) {
         // `from` gets its new row in the next step of the path walk (or is the row's own old
         // column when the walk ends), so it needs no update here.
+        if self.row4col[to] == NONE {
+            self.nfree -= 1;
+        }
         self.row4col[to] = row;
     }
     #[inline]
     fn remove(&mut self, _row: usize, col: usize) {
+        if self.row4col[col] != NONE {
+            self.nfree += 1;
+            self.free.push(col);
+        }
         self.row4col[col] = NONE;
+    }
+    fn room_at(&mut self, d: &[f64], mu: f64) -> usize {
+        // With many free columns searches are short and the list long: not worth a scan.
+        if self.nfree == 0 || self.nfree.saturating_mul(8) > self.row4col.len() {
+            return NONE;
+        }
+        if self.free.len() > 2 * self.nfree {
+            let row4col = &self.row4col;
+            self.free.retain(|&j| row4col[j] == NONE);
+        }
+        let mut best = NONE;
+        for &j in &self.free {
+            if d[j] == mu && j < best && self.row4col[j] == NONE {
+                best = j;
+            }
+        }
+        best
     }
 }
 
@@ -184,12 +229,16 @@ impl Engine {
             if mu == f64::INFINITY {
                 break NONE;
             }
-            // The first column at the minimum label: if it has room the search ends, else it is
-            // settled. (A tied column with room is then found on the next round, still at `mu`,
-            // so no scan for ties is needed.)
+            // The first column at the minimum label: if it has room, or another column tied at
+            // `mu` has, the search ends; else it is settled. (Where `room_at` does not look, a
+            // tied column with room is found on a later round, still at `mu`.)
             let first = jmin;
             if cols.has_room(first) {
                 break first;
+            }
+            let tied = cols.room_at(&self.d, mu);
+            if tied != NONE {
+                break tied;
             }
             let j = first;
             self.settled.push((j, mu));

@@ -148,6 +148,7 @@ impl Solver {
         *warm_shape = Some((rows, cols));
 
         if warm_ok {
+            unit.rebuild_free();
             eng.size_buffers(k);
             for i in 0..n {
                 if eng.col4row[i] == NONE {
@@ -159,6 +160,7 @@ impl Solver {
             unit.reset(k);
             if n == k && !m.has_forbidden {
                 init::jv_init(c, n, eng, unit, free_rows, scratch_a, scratch_b);
+                unit.rebuild_free();
                 for &i in free_rows.iter() {
                     let _: Outcome = eng.augment(c, k, unit, i);
                 }
