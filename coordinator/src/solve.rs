@@ -16,7 +16,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use cairn_core::assign::{self, CostMatrix, MAX_ABS_COST};
+use cairn_core::assign::{Assignment, CostMatrix, MAX_ABS_COST, Solver};
 
 /// Largest integer magnitude solved exactly through the f64 solver, divided by the number of
 /// pairs: every dual and reduced cost is a sum of at most a few matched costs, so keeping
@@ -81,13 +81,47 @@ fn parse(path: &Path, bytes: &[u8]) -> anyhow::Result<LapMat> {
         b.copy_from_slice(c);
         b
     });
+    let n = (bytes.len() - 32) / 8;
     let values = match dtype {
-        1 => Values::F64(body.map(f64::from_le_bytes).collect()),
-        2 => Values::I64(body.map(i64::from_le_bytes).collect()),
+        1 => Values::F64(huge_vec(n, body.map(f64::from_le_bytes))),
+        2 => Values::I64(huge_vec(n, body.map(i64::from_le_bytes))),
         d => bail!("{name}: unknown dtype {d} (1 = f64, 2 = i64)"),
     };
     Ok(LapMat { rows, cols, values })
 }
+
+/// Collects `n` values into a vector whose memory the kernel is asked to back with transparent
+/// huge pages before it is first touched (numpy does the same for its large arrays, which the
+/// Python solvers in the harness get). A solve streams the whole matrix from memory at least once;
+/// with 4 KiB pages a 32 MB matrix costs thousands of TLB misses per sweep.
+fn huge_vec<T>(n: usize, values: impl Iterator<Item = T>) -> Vec<T> {
+    let mut v = Vec::with_capacity(n);
+    advise_huge_pages(v.spare_capacity_mut());
+    v.extend(values);
+    v
+}
+
+/// `madvise(MADV_HUGEPAGE)` on the 2 MiB-aligned part of `buf`; a hint, so failure is ignored.
+#[cfg(target_os = "linux")]
+fn advise_huge_pages<T>(buf: &mut [T]) {
+    const HUGE: usize = 2 << 20;
+    const MADV_HUGEPAGE: i32 = 14;
+    unsafe extern "C" {
+        fn madvise(addr: *mut std::ffi::c_void, len: usize, advice: i32) -> i32;
+    }
+    let start = buf.as_mut_ptr() as usize;
+    let end = start + std::mem::size_of_val(buf);
+    let (lo, hi) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+    if hi > lo {
+        // SAFETY: [lo, hi) lies inside `buf`, memory this process owns; MADV_HUGEPAGE only
+        // changes how the kernel backs it, never its contents.
+        let _ = unsafe { madvise(lo as *mut std::ffi::c_void, hi - lo, MADV_HUGEPAGE) };
+    }
+}
+
+/// Huge-page hints are Linux-only.
+#[cfg(not(target_os = "linux"))]
+fn advise_huge_pages<T>(_buf: &mut [T]) {}
 
 /// Process CPU time in milliseconds (all threads), from `CLOCK_PROCESS_CPUTIME_ID`; `NaN` where
 /// unavailable.
@@ -138,7 +172,7 @@ pub fn run(file: &Path, reps: u32) -> anyhow::Result<()> {
                 writeln!(out, "skip i64 costs too large to solve exactly in f64")?;
                 return Ok(());
             }
-            let f: Vec<f64> = v.iter().map(|&x| x as f64).collect();
+            let f = huge_vec(v.len(), v.iter().map(|&x| x as f64));
             (CostMatrix::new(lap.rows, lap.cols, f), Some(v))
         }
     };
@@ -150,9 +184,15 @@ pub fn run(file: &Path, reps: u32) -> anyhow::Result<()> {
         }
     };
 
+    // One solver for all repetitions, as the coordinator keeps one across rounds: after the first
+    // solve its buffers are reused (each solve is still cold: `solve_into` ignores earlier state).
+    let mut solver = Solver::new();
+    let mut a = Assignment::default();
     for _ in 0..reps {
         let (t0, c0) = (Instant::now(), process_cpu_ms());
-        let a = assign::solve(&matrix).with_context(|| format!("solving {}", file.display()))?;
+        solver
+            .solve_into(&matrix, &mut a)
+            .with_context(|| format!("solving {}", file.display()))?;
         let (cpu, ms) = (process_cpu_ms() - c0, t0.elapsed().as_secs_f64() * 1e3);
         let cost = match &ints {
             Some(v) => {
