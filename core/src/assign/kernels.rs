@@ -7,29 +7,46 @@
 //! as compare-and-branch scalar code), and the intrinsics made the square solves 2-3x faster. The
 //! portable bodies are the reference and the fallback; both give bit-identical results (tested).
 
-/// Defines `pub(crate) fn $name` that runs `avx2::$name` when the CPU has AVX2 (checked once per
-/// call; the check is a cached atomic load) and the portable `$body` otherwise.
+/// Defines `pub(crate) fn $name` that runs `avx512::$name` when the CPU has AVX-512F (for the
+/// kernels marked `avx512`), else `avx2::$name` when it has AVX2, else the portable `$body`. The
+/// checks are cached atomic loads.
 macro_rules! dispatch {
-    ($(#[$doc:meta])* $name:ident, $body:ident, ($($arg:ident: $ty:ty),*) -> $ret:ty) => {
+    (avx512; $($rest:tt)*) => { dispatch!(@def true; $($rest)*); };
+    ($(#[$doc:meta])* $name:ident, $($rest:tt)*) => {
+        dispatch!(@def false; $(#[$doc])* $name, $($rest)*);
+    };
+    (@def $wide:tt; $(#[$doc:meta])* $name:ident, $body:ident, ($($arg:ident: $ty:ty),*) -> $ret:ty) => {
         $(#[$doc])*
         #[inline]
         pub(crate) fn $name($($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked on the line above.
-                return unsafe { avx2::$name($($arg),*) };
+            {
+                dispatch!(@wide $wide; $name, ($($arg),*));
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU supports AVX2, checked on the line above.
+                    return unsafe { avx2::$name($($arg),*) };
+                }
             }
             $body($($arg),*)
         }
     };
+    (@wide true; $name:ident, ($($arg:ident),*)) => {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F, checked on the line above.
+            return unsafe { avx512::$name($($arg),*) };
+        }
+    };
+    (@wide false; $name:ident, ($($arg:ident),*)) => {};
 }
 
 dispatch!(
+    avx512;
     /// Minimum of `c[j] - v[j]` and the first column reaching it (`usize::MAX` when the slice is
     /// empty or every value is `+inf`).
     min_reduced, min_reduced_body, (c: &[f64], v: &[f64]) -> (f64, usize)
 );
 dispatch!(
+    avx512;
     /// The two smallest values of `c[j] - v[j]` over distinct columns and the first column of the
     /// smallest: `(u1, j1, u2)` with `u1 <= u2` (`j1 == usize::MAX` when every value is `+inf`;
     /// `u2 == +inf` when there is no second column).
@@ -41,6 +58,7 @@ dispatch!(
     (c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], row: usize) -> ()
 );
 dispatch!(
+    avx512;
     /// Relaxes every column through `row`: `d[j] = min(d[j], h + (c[j] - v[j]))`, recording `row`
     /// as the predecessor where it improves. Returns the minimum label over all columns and the
     /// first column holding it (`usize::MAX` when all are `+inf`).
@@ -50,6 +68,8 @@ dispatch!(
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 
 /// "No column", as in the engine.
 const NONE: usize = usize::MAX;
@@ -274,12 +294,41 @@ mod tests {
         assert_eq!(min2_reduced(&[inf; 9], &[0.0; 9]), (inf, NONE, inf));
     }
 
+    /// The AVX2 kernels against the portable bodies directly: on a CPU with AVX-512 the dispatched
+    /// functions never reach them.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_kernels_equal_portable_bodies() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        for n in [0usize, 3, 8, 17, 64, 101] {
+            let c: Vec<f64> = (0..n).map(|j| ((j * 37) % 11) as f64 * 0.25).collect();
+            let v: Vec<f64> = (0..n).map(|j| ((j * 5) % 7) as f64 * 0.5).collect();
+            // SAFETY: AVX2 support is checked above.
+            unsafe {
+                assert_eq!(avx2::min_reduced(&c, &v), min_reduced_body(&c, &v));
+                assert_eq!(avx2::min2_reduced(&c, &v), min2_reduced_body(&c, &v));
+                let (mut d1, mut p1) = (vec![0.0; n], vec![0; n]);
+                let (mut d2, mut p2) = (vec![0.0; n], vec![0; n]);
+                avx2::init_labels(&c, &v, &mut d1, &mut p1, 3);
+                init_labels_body(&c, &v, &mut d2, &mut p2, 3);
+                assert_eq!((&d1, &p1), (&d2, &p2));
+                let c2: Vec<f64> = (0..n).map(|j| ((j * 13) % 9) as f64 * 0.5).collect();
+                let r1 = avx2::relax(&c2, &v, &mut d1, &mut p1, 0.75, 8);
+                let r2 = relax_body(&c2, &v, &mut d2, &mut p2, 0.75, 8);
+                assert_eq!((r1, &d1, &p1), (r2, &d2, &p2));
+            }
+        }
+    }
+
     #[test]
     fn vector_kernels_equal_portable_bodies() {
         for n in [0usize, 3, 8, 17, 64, 101] {
             let c: Vec<f64> = (0..n).map(|j| ((j * 37) % 11) as f64 * 0.25).collect();
             let v: Vec<f64> = (0..n).map(|j| ((j * 5) % 7) as f64 * 0.5).collect();
             assert_eq!(min_reduced(&c, &v), min_reduced_body(&c, &v));
+            assert_eq!(min2_reduced(&c, &v), min2_reduced_body(&c, &v));
             let (mut d1, mut p1) = (vec![0.0; n], vec![0; n]);
             let (mut d2, mut p2) = (vec![0.0; n], vec![0; n]);
             init_labels(&c, &v, &mut d1, &mut p1, 3);
