@@ -8,7 +8,13 @@ use std::arch::x86_64::{
     _mm512_setr_pd, _mm512_setzero_pd, _mm512_storeu_pd, _mm512_sub_pd,
 };
 
+use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+
 use super::NONE;
+
+/// How far ahead in the cost row the sweeps prefetch, in elements: the rows of a large matrix
+/// come from L3 or memory, and the hardware prefetcher alone left the sweeps waiting on them.
+const PREFETCH: usize = 256;
 
 /// Elements per loop iteration: two 8-lane vectors.
 const STEP: usize = 16;
@@ -63,8 +69,9 @@ pub(super) fn min_reduced(c: &[f64], v: &[f64]) -> (f64, usize) {
     while j + STEP <= n {
         for u in 0..2 {
             let o = j + 8 * u;
-            // SAFETY: o + 8 <= n and both slices have n elements.
+            // SAFETY: o + 8 <= n and both slices have n elements; a prefetch never faults.
             let x = unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(c.as_ptr().wrapping_add(o + PREFETCH).cast());
                 _mm512_sub_pd(
                     _mm512_loadu_pd(c.as_ptr().add(o)),
                     _mm512_loadu_pd(v.as_ptr().add(o)),
@@ -100,8 +107,9 @@ pub(super) fn min2_reduced(c: &[f64], v: &[f64]) -> (f64, usize, f64) {
     while j + STEP <= n {
         for u in 0..2 {
             let o = j + 8 * u;
-            // SAFETY: o + 8 <= n and both slices have n elements.
+            // SAFETY: o + 8 <= n and both slices have n elements; a prefetch never faults.
             let x = unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(c.as_ptr().wrapping_add(o + PREFETCH).cast());
                 _mm512_sub_pd(
                     _mm512_loadu_pd(c.as_ptr().add(o)),
                     _mm512_loadu_pd(v.as_ptr().add(o)),
@@ -178,7 +186,9 @@ pub(super) fn relax(
         for u in 0..2 {
             let o = j + 8 * u;
             // SAFETY: o + 8 <= n and all four slices have n elements; usize is 64 bits here.
+            // A prefetch is only a hint and never faults, so its address may run past the row.
             unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(c.as_ptr().wrapping_add(o + PREFETCH).cast());
                 let x = _mm512_add_pd(
                     hv,
                     _mm512_sub_pd(
