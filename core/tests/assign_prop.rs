@@ -178,3 +178,34 @@ proptest! {
         prop_assert_eq!(a.total_cost, common::reference_total(r, c, &costs));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Round-to-round warm starts on wide matrices: small changes (which the repair re-tightens
+    /// by raising duals), large ones (which drop matches) and new forbidden pairs.
+    #[test]
+    fn warm_start_on_wide_matrices_equals_cold(
+        (r, c, data, _ints) in wide_matrix(),
+        bumps in proptest::collection::vec((any::<prop::sample::Index>(), -3i32..4), 1..40),
+    ) {
+        let first: Vec<f64> = data.iter().map(|x| (x * 20.0).round()).collect();
+        let mut solver = Solver::new();
+        solver.solve_warm(&CostMatrix::new(r, c, first.clone()).unwrap()).unwrap();
+        let mut next = first;
+        for (ix, bump) in bumps {
+            let k = ix.index(next.len());
+            next[k] = if bump == 3 { f64::INFINITY } else { (next[k] + f64::from(bump)).max(0.0) };
+        }
+        let m = CostMatrix::new(r, c, next.clone()).unwrap();
+        let warm = solver.solve_warm(&m).unwrap();
+        let cold = solve(&m).unwrap();
+        prop_assert_eq!(warm.assigned(), cold.assigned());
+        prop_assert_eq!(warm.total_cost, cold.total_cost);
+        let big: Vec<f64> = next.iter().map(|&x| if x.is_finite() { x } else { BIG }).collect();
+        let missing = (r.min(c) - warm.assigned()) as f64;
+        prop_assert_eq!(warm.total_cost + missing * BIG, common::reference_total(r, c, &big));
+        // And once more from the state this warm solve left.
+        prop_assert_eq!(solver.solve_warm(&m).unwrap().total_cost, cold.total_cost);
+    }
+}

@@ -3,8 +3,8 @@
 use super::engine::{CapColumns, Engine, NONE, Outcome, UnitColumns};
 use super::{AssignError, Assignment, CostMatrix, init, kernels};
 
-/// Passes of the warm-start repair before giving up and starting cold.
-const WARM_PASSES: usize = 4;
+/// Row sweeps the warm-start repair may spend per row before giving up and starting cold.
+const WARM_SWEEPS_PER_ROW: usize = 3;
 
 /// A reusable assignment solver.
 ///
@@ -21,6 +21,8 @@ pub struct Solver {
     free_rows: Vec<usize>,
     scratch_a: Vec<usize>,
     scratch_b: Vec<usize>,
+    /// Rows waiting in the warm-start repair's queue.
+    queued: Vec<bool>,
     /// Shape `(rows, cols)` of the last unit-capacity solve, whose state is kept for warm starts.
     warm_shape: Option<(usize, usize)>,
 }
@@ -130,6 +132,7 @@ impl Solver {
             free_rows,
             scratch_a,
             scratch_b,
+            queued,
             warm_shape,
             ..
         } = self;
@@ -144,7 +147,7 @@ impl Solver {
             && eng.col4row.len() == n
             && eng.v.len() == k
             && unit.row4col.len() == k
-            && warm_repair(c, n, k, m.has_forbidden, eng, unit);
+            && warm_repair(c, n, k, m.has_forbidden, eng, unit, scratch_b, queued);
         *warm_shape = Some((rows, cols));
 
         if warm_ok {
@@ -189,10 +192,18 @@ impl Solver {
     }
 }
 
-/// Turns the previous solve's state into a valid starting point for matrix `c`: keeps a row's
-/// match only where it is still tight under the kept duals; where some columns may stay free at
-/// the end (rectangular, or forbidden pairs), every free column gets the largest dual so that
-/// leaving it free stays optimal. Returns false when that does not settle quickly.
+/// Turns the previous solve's state into a valid starting point for matrix `c`: every kept match
+/// is tight (its row's minimum reduced cost) under the kept duals, and where some columns may stay
+/// free at the end (rectangular, or forbidden pairs) every free column carries the largest dual,
+/// so that leaving it free stays optimal. Returns false when that does not settle quickly.
+///
+/// Square matrices without forbidden pairs just drop the matches that are no longer tight (their
+/// columns need no common dual). Otherwise a match that went slack is re-tightened by raising its
+/// column's dual (costs changed a little, so a little), as long as that stays below the free
+/// columns' dual; only if it cannot is the row dropped and its column raised to the free level.
+/// Raising a column makes it cheaper for the other rows, so those it now undercuts are checked
+/// again (one column read, not a row sweep, decides which).
+#[allow(clippy::too_many_arguments)]
 fn warm_repair(
     c: &[f64],
     n: usize,
@@ -200,43 +211,82 @@ fn warm_repair(
     has_forbidden: bool,
     eng: &mut Engine,
     unit: &mut UnitColumns,
+    queue: &mut Vec<usize>,
+    queued: &mut Vec<bool>,
 ) -> bool {
-    let may_leave_free = n != k || has_forbidden;
     if eng.v.iter().any(|x| !x.is_finite()) {
         return false;
     }
-    let top = eng.v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if may_leave_free {
-        for (vj, &r) in eng.v.iter_mut().zip(&unit.row4col) {
-            if r == NONE {
-                *vj = top;
-            }
-        }
-    }
-    for _ in 0..WARM_PASSES {
-        let mut changed = false;
+    if n == k && !has_forbidden {
         for i in 0..n {
             let j = eng.col4row[i];
             if j == NONE {
                 continue;
             }
             let row = &c[i * k..(i + 1) * k];
-            let u = row[j] - eng.v[j];
             let (min, _) = kernels::min_reduced(row, &eng.v);
-            if !row[j].is_finite() || min < u {
+            if row[j] - eng.v[j] > min {
                 eng.col4row[i] = NONE;
                 unit.row4col[j] = NONE;
-                if may_leave_free {
-                    eng.v[j] = top;
-                }
-                changed = true;
             }
         }
-        if !changed || !may_leave_free {
-            return true;
+        return true;
+    }
+    let top = eng.v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    for (vj, &r) in eng.v.iter_mut().zip(&unit.row4col) {
+        if r == NONE {
+            *vj = top;
         }
     }
-    false
+    queue.clear();
+    queue.extend((0..n).filter(|&i| eng.col4row[i] != NONE));
+    queued.clear();
+    queued.resize(n, false);
+    for &i in queue.iter() {
+        queued[i] = true;
+    }
+    let mut budget = WARM_SWEEPS_PER_ROW.saturating_mul(n);
+    let mut head = 0;
+    while head < queue.len() {
+        let i = queue[head];
+        head += 1;
+        queued[i] = false;
+        let j = eng.col4row[i];
+        if j == NONE {
+            continue;
+        }
+        if budget == 0 {
+            return false;
+        }
+        budget -= 1;
+        let row = &c[i * k..(i + 1) * k];
+        let (min, _) = kernels::min_reduced(row, &eng.v);
+        if row[j].is_finite() && row[j] - eng.v[j] <= min {
+            continue;
+        }
+        // Re-tighten by raising v[j] to make row[j] - v[j] the minimum, if that is exact and
+        // stays at or below the free columns' dual; else drop the match.
+        let raised = row[j] - min;
+        if row[j].is_finite() && min.is_finite() && row[j] - raised <= min && raised <= top {
+            eng.v[j] = raised;
+        } else {
+            eng.col4row[i] = NONE;
+            unit.row4col[j] = NONE;
+            eng.v[j] = top;
+        }
+        // Column j got cheaper: queue the kept rows it now undercuts.
+        for l in 0..n {
+            let jl = eng.col4row[l];
+            if l == i || jl == NONE || queued[l] {
+                continue;
+            }
+            if c[l * k + j] - eng.v[j] < c[l * k + jl] - eng.v[jl] {
+                queued[l] = true;
+                queue.push(l);
+            }
+        }
+    }
+    true
 }
 
 /// Writes the result for a matrix given the target of each robot (`NONE` if left out).
