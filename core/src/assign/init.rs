@@ -75,13 +75,13 @@ fn column_reduction(
     arg.resize(n, 0);
     v.clear();
     v.extend_from_slice(&c[..n]);
+    // Each row is a relaxation with zero duals and zero offset: `v[j] = min(v[j], c[i][j])`,
+    // `arg[j] = i` where strictly smaller, which is the vector kernel's exact job (`0 + (c - 0)`
+    // is `c`, up to the sign of a zero, which no comparison sees).
+    let zeros = vec![0.0; n];
     for i in 1..n {
         let row = &c[i * n..(i + 1) * n];
-        for ((vj, aj), &cj) in v.iter_mut().zip(arg.iter_mut()).zip(row) {
-            let better = cj < *vj;
-            *vj = if better { cj } else { *vj };
-            *aj = if better { i } else { *aj };
-        }
+        let _ = kernels::relax(row, &zeros, v, arg, 0.0, i);
     }
     eng.col4row.clear();
     eng.col4row.resize(n, NONE);
