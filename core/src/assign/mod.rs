@@ -13,9 +13,14 @@
 //!   ties go to the lowest column index reached first).
 //!
 //! Method: shortest augmenting paths (Dijkstra over columns on dense arrays, in the manner of
-//! Jonker–Volgenant and Crouse's rectangular variant), with the Jonker–Volgenant initialisation on
-//! square matrices. [`Solver`] keeps its buffers and column duals between calls;
-//! [`Solver::solve_warm`] starts from the previous round's duals and matching.
+//! Jonker–Volgenant and Crouse's rectangular variant), with the Jonker–Volgenant initialisation
+//! (column reduction, reduction transfer, augmenting row reduction on a budget) on square
+//! matrices. Every step is a contiguous sweep of one cost row against the column arrays, run as
+//! AVX-512 or AVX2 vector code where the CPU has it (bit-identical to the portable code). A search
+//! ends at a free column tied with the minimum label instead of settling the tie first (integer
+//! costs have many ties). [`Solver`] keeps its buffers and column duals between calls;
+//! [`Solver::solve_warm`] starts from the previous round's duals and matching, re-tightening
+//! matches that went slack by raising their column's dual.
 //!
 //! Exactness: the result is optimal up to floating-point rounding of the reduced costs; on
 //! integer-valued costs (|c| small enough that every sum stays below 2^53) every operation is
