@@ -203,6 +203,7 @@ impl Solver {
 /// columns' dual; only if it cannot is the row dropped and its column raised to the free level.
 /// Raising a column makes it cheaper for the other rows, so those it now undercuts are checked
 /// again (one column read, not a row sweep, decides which).
+// The arguments are disjoint borrows of the solver's fields, split so each can be borrowed mutably.
 #[allow(clippy::too_many_arguments)]
 fn warm_repair(
     c: &[f64],
