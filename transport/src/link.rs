@@ -213,6 +213,8 @@ impl Link {
         let link = self.clone();
         self.session
             .declare_subscriber(key_expr)
+            // A process never needs its own publications (an agent's own tiles, poses, intents).
+            .allowed_origin(zenoh::sample::Locality::Remote)
             .callback(move |sample| {
                 let key = sample.key_expr().as_str().to_owned();
                 let bytes = sample.payload().to_bytes();

@@ -53,24 +53,36 @@ pub fn build_table(
     let m = targets.len();
     let mut path_cost = Vec::with_capacity(bids.len() * m);
     for bid in bids {
-        // The robot's own finite reports, for estimating the ones it did not make.
+        // The robot's own finite reports, for estimating the ones it did not make; kept as
+        // flat coordinate arrays so the nearest-report search below is a tight loop over
+        // squared distances (this table is the round's hot spot: robots × targets × reports).
         let own: Vec<&cairn_core::fleet::BidTarget> = targets
             .iter()
             .filter_map(|t| t.report_of(bid.robot))
             .filter(|t| t.path_cost.is_finite())
             .collect();
+        let ox: Vec<f64> = own.iter().map(|r| r.centroid[0]).collect();
+        let oy: Vec<f64> = own.iter().map(|r| r.centroid[1]).collect();
         for t in targets {
             let c = match t.report_of(bid.robot) {
                 Some(r) => r.path_cost,
                 None => match unreported {
                     UnreportedCost::Forbidden => f64::INFINITY,
-                    UnreportedCost::ViaNearestOwn => own
-                        .iter()
-                        .map(|r| (dist(r.centroid, t.centroid), r))
-                        .min_by(|a, b| a.0.total_cmp(&b.0))
-                        .map_or(f64::INFINITY, |(_, r)| {
+                    UnreportedCost::ViaNearestOwn => {
+                        let [tx, ty] = t.centroid;
+                        let mut best = (f64::INFINITY, usize::MAX);
+                        for (k, (x, y)) in ox.iter().zip(&oy).enumerate() {
+                            let (dx, dy) = (x - tx, y - ty);
+                            let d2 = dx * dx + dy * dy;
+                            // Strictly smaller: the first of equally near reports wins.
+                            if d2 < best.0 {
+                                best = (d2, k);
+                            }
+                        }
+                        own.get(best.1).map_or(f64::INFINITY, |r| {
                             r.path_cost + dist(r.viewpoint, t.viewpoint)
-                        }),
+                        })
+                    }
                 },
             };
             // Negative path costs are nonsense from a sender; treat them as free travel rather

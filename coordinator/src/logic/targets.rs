@@ -55,9 +55,12 @@ impl MergedTarget {
     }
 }
 
-/// Euclidean distance between two points, metres.
+/// Euclidean distance between two points, metres. A plain square root, not `hypot`: inputs
+/// are validated coordinates (|x| <= 1e6), so nothing overflows, and libm's `hypot` was most of a
+/// 100-robot round's time.
 pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    (dx * dx + dy * dy).sqrt()
 }
 
 /// Merges the targets of `bids` (any order) into clusters; see the module docs for the rule.
