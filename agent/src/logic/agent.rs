@@ -347,8 +347,10 @@ impl Agent {
                 match mine {
                     Assigned::Target(e) => {
                         // A repeat of the same target in a later round keeps the path.
+                        // (The viewpoint of a frontier being explored creeps as it shrinks.)
                         let same = self.goal.as_ref().is_some_and(|g| {
-                            g.assigned.is_some() && dist(g.viewpoint, e.viewpoint) < 1e-6
+                            g.assigned.is_some()
+                                && dist(g.viewpoint, e.viewpoint) < self.cfg.motion.goal_tolerance
                         });
                         if !same {
                             self.set_goal(Goal {
@@ -659,14 +661,11 @@ impl Agent {
         let Some(plan) = self.plan.as_ref() else {
             return;
         };
-        let marks: Vec<[f64; 2]> = self.blocked.iter().map(|m| m.at).collect();
         let path = targets::path_to(plan, goal.viewpoint, &self.cfg).or_else(|| {
-            // Peers block the way on this cycle's field (a corridor too narrow to pass): plan
-            // through them; the yield rule and the safety envelope sort out the meeting.
+            // Peers block the way (a corridor too narrow to pass): plan through them; the
+            // yield rule and the safety envelope sort out the meeting.
             (peer_count > 0)
-                .then(|| {
-                    targets::path_ignoring_peers(&self.map, pose, goal.viewpoint, &marks, &self.cfg)
-                })
+                .then(|| targets::path_through_peers(plan, goal.viewpoint, &self.cfg))
                 .flatten()
         });
         match path {
@@ -716,7 +715,12 @@ impl Agent {
             .iter()
             .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor)
             .collect();
-        best.sort_by(|a, b| b.utility.total_cmp(&a.utility).then(a.id.cmp(&b.id)));
+        // The cheapest targets: the coordinator weighs gains against path costs in metres, where
+        // a far target cannot win against a near one by more than the gain weight, so the
+        // near ones are the ones it needs exact costs for. (Ranking by `IG − α·cost` would
+        // fill the bid with the largest frontiers anywhere on the map, gains in bits being
+        // orders of magnitude above α·cost, and leave the near ones to estimates.)
+        best.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.id.cmp(&b.id)));
         best.truncate(self.cfg.bid_targets);
         Some(Bid {
             robot: self.id,

@@ -52,7 +52,8 @@ pub struct AgentConfig {
     pub alpha: f64,
     /// Targets whose expected information gain is below this are treated as explored, bits.
     pub ig_floor: f64,
-    /// Frontier clusters smaller than this are ignored, cells.
+    /// Frontier clusters smaller than this are ignored, cells (capped at the cells across the
+    /// robot's diameter, so a frontier in a door the robot fits through always counts).
     pub min_frontier_cells: usize,
     /// Frontier clusters are split into pieces of at most this many cells.
     pub max_frontier_cells: usize,

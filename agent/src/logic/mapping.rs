@@ -82,6 +82,14 @@ pub struct MapState {
     /// Changed region (mirror cells) since the frontier set was last updated.
     frontier_dirty: Option<CellRect>,
     queued: BTreeSet<TileKey>,
+    /// Tiles whose class changed in the current refresh (scratch).
+    changed: Vec<TileKey>,
+    /// See [`MapState::generation`].
+    generation: u64,
+    /// The generation at which each tile last changed class.
+    tile_generation: BTreeMap<TileKey, u64>,
+    /// The generation of the last mirror rebuild.
+    rebuilt_at: u64,
     last_sent: BTreeMap<TileKey, f64>,
     /// Scans the occupancy map refused (bad header or beyond its limits).
     pub rejected_scans: u64,
@@ -107,6 +115,10 @@ impl MapState {
             frontier: None,
             frontier_dirty: None,
             queued: BTreeSet::new(),
+            changed: Vec::new(),
+            generation: 0,
+            tile_generation: BTreeMap::new(),
+            rebuilt_at: 0,
             last_sent: BTreeMap::new(),
             rejected_scans: 0,
             mirror_errors: 0,
@@ -135,13 +147,33 @@ impl MapState {
     }
 
     /// Inserts a scan taken at `pose` into the own layer and refreshes the mirrors.
+    ///
+    /// A range is the distance to an obstacle's surface, and on a grid the surface is the edge
+    /// of the occupied cell, so a reading ends on a cell boundary and the noise decides on
+    /// which side: half the time the free cell in front of the wall would be marked occupied.
+    /// Readings are therefore moved half a cell into the obstacle. At 5 cm cells the error was a
+    /// wall 5 cm too thick; at 0.5 m (Moving AI maps) it closed every one-cell door.
     pub fn insert_scan(&mut self, pose: Pose2, scan: &LaserScan) {
+        let into_surface = (0.5 * self.map.resolution()) as f32;
+        let max = scan.range_max as f32;
+        let ranges = scan
+            .ranges
+            .iter()
+            .map(|&r| {
+                if r.is_finite() && r > 0.0 && r < max {
+                    r + into_surface
+                } else {
+                    r
+                }
+            })
+            .collect();
         let s = Scan {
             angle_min: scan.angle_min,
             angle_increment: scan.angle_increment,
             range_min: 0.0,
+            // Unchanged: a no-return reading (at `range_max`) must stay one.
             range_max: scan.range_max,
-            ranges: scan.ranges.clone(),
+            ranges,
         };
         match self
             .map
@@ -188,22 +220,53 @@ impl MapState {
     }
 
     /// Refreshes the mirrors over `dirty` (map cells), growing them first if needed.
+    ///
+    /// A scan's dirty region is its whole bounding box, but most of it is re-observed without
+    /// any cell changing class; only the tiles whose ternary class actually changed are passed
+    /// on to the gain mirror (a function of the class), the frontier set, and the change
+    /// generations that cached information gains are checked against.
     fn refresh(&mut self, dirty: CellRect) {
         let class = self.class;
-        let r = self
-            .map
-            .refresh_mirror(&mut self.cells, dirty, |q| class.cell(q));
+        self.changed.clear();
+        let r = self.map.refresh_mirror_tracked(
+            &mut self.cells,
+            dirty,
+            |q| class.cell(q),
+            &mut self.changed,
+        );
         let l = self.map.refresh_logodds(&mut self.logodds, dirty);
-        let g = self
-            .map
-            .refresh_mirror(&mut self.gain, dirty, |q| class.gain(q));
+        let g = match r {
+            Ok(MirrorRefresh::Updated(_)) => {
+                let mut res = Ok(MirrorRefresh::Unchanged);
+                for key in &self.changed {
+                    let rect = key.rect().intersection(&dirty);
+                    res = res.and(
+                        self.map
+                            .refresh_mirror(&mut self.gain, rect, |q| class.gain(q)),
+                    );
+                }
+                res
+            }
+            _ => self
+                .map
+                .refresh_mirror(&mut self.gain, dirty, |q| class.gain(q)),
+        };
         if l.is_err() || g.is_err() {
             self.mirror_errors += 1;
         }
         match r {
             Ok(MirrorRefresh::Unchanged) => {}
-            Ok(MirrorRefresh::Updated(rect)) => {
+            Ok(MirrorRefresh::Updated(_)) => {
+                if self.changed.is_empty() {
+                    return;
+                }
+                self.generation += 1;
                 let w = self.cells.rect();
+                let mut rect = CellRect::default();
+                for key in &self.changed {
+                    self.tile_generation.insert(*key, self.generation);
+                    rect = rect.union(&key.rect().intersection(&dirty));
+                }
                 let local = CellRect {
                     x0: rect.x0 - w.x0,
                     y0: rect.y0 - w.y0,
@@ -219,9 +282,39 @@ impl MapState {
                 // The window moved: every mirror cell is renumbered; rebuild the frontier set.
                 self.frontier = None;
                 self.frontier_dirty = None;
+                self.generation += 1;
+                self.rebuilt_at = self.generation;
             }
             Err(_) => self.mirror_errors += 1,
         }
+    }
+
+    /// A counter that grows whenever some cell of the ternary mirror changes class (0 before
+    /// any change). See [`MapState::changed_since`].
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Whether some cell within `radius` metres (a square, tile-granular) of the world point
+    /// `at` may have changed class after generation `generation`: conservative (a whole tile
+    /// counts as changed, and a mirror rebuild as a change everywhere), so a value derived from
+    /// that neighbourhood at `generation` is still exact when this returns `false`.
+    pub fn changed_since(&self, at: [f64; 2], radius: f64, generation: u64) -> bool {
+        if self.rebuilt_at > generation {
+            return true;
+        }
+        let r = self.map.resolution();
+        let o = self.map.origin();
+        let cell = |v: f64, o: f64| ((v - o) / r).floor() as i64;
+        let rect = CellRect {
+            x0: cell(at[0] - radius, o[0]),
+            y0: cell(at[1] - radius, o[1]),
+            x1: cell(at[0] + radius, o[0]) + 1,
+            y1: cell(at[1] + radius, o[1]) + 1,
+        };
+        TileKey::covering(&rect)
+            .iter()
+            .any(|k| self.tile_generation.get(k).is_some_and(|&g| g > generation))
     }
 
     /// Frontier targets on the ternary mirror, after bringing the frontier set up to date.

@@ -8,6 +8,8 @@
 //! from the field, utility `IG − α·cost`. Planning uses [`UnknownPolicy::Blocked`]: paths run
 //! through known free space only and end on the known/unknown border.
 
+use std::collections::BTreeMap;
+
 use cairn_core::frontier::FrontierConfig;
 use cairn_core::ig::{self, IgScratch, SensorSpec};
 use cairn_core::planning::{CostField, Traversability, UnknownPolicy, astar, inflate, smooth_path};
@@ -40,18 +42,28 @@ pub struct Scored {
 /// The products of one planning cycle.
 #[derive(Debug)]
 pub struct PlanCycle {
-    /// Traversability the field was computed on (with peers and blocked spots stamped).
+    /// Traversability the field was computed on (blocked spots stamped; peers not).
     pub trav: Traversability,
-    /// Cost field from the robot's (nearest traversable) cell.
+    /// Cost field from the robot's (nearest traversable) cell, on `trav`: what targets are
+    /// scored with.
     pub field: CostField,
+    /// `trav` with nearby peers stamped as obstacles (`None` when no peer is near): what the
+    /// path to the goal is planned on.
+    pub peer_trav: Option<Traversability>,
     /// Every target, in snapshot order.
     pub scored: Vec<Scored>,
 }
 
-/// Reusable buffers for planning.
+/// Reusable buffers for planning, and the information gains of earlier cycles.
+///
+/// A viewpoint's gain depends only on the gain mirror within the simulated sensor's range, so
+/// it is reused as long as no cell there changed class ([`MapState::changed_since`]); the
+/// result is exactly what recomputing would give. Entries not looked up in a cycle are dropped.
 #[derive(Debug, Default)]
 pub struct Planner {
     scratch: IgScratch,
+    ig_cache: BTreeMap<(i64, i64), (f64, u64)>,
+    ig_used: BTreeMap<(i64, i64), (f64, u64)>,
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -59,9 +71,16 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// The frontier settings derived from the agent's configuration.
+///
+/// `min_frontier_cells` is capped at the cells across the robot's diameter: a frontier is
+/// always at least as wide as the gap it is seen through, and a gap the robot fits through must
+/// never be filtered out as noise. (On coarse maps, e.g. Moving AI grids at 0.5 m, a door is one
+/// cell wide; with a fixed three-cell minimum every door was dropped and the robots found no
+/// targets at all.)
 pub fn frontier_config(cfg: &AgentConfig) -> FrontierConfig {
+    let door_cells = ((2.0 * cfg.robot_radius / cfg.resolution).floor() as usize).max(1);
     FrontierConfig {
-        min_cluster_cells: cfg.min_frontier_cells as u32,
+        min_cluster_cells: cfg.min_frontier_cells.min(door_cells) as u32,
         max_target_cells: cfg.max_frontier_cells as u32,
         robot_radius_m: cfg.robot_radius + cfg.inflation_margin,
         viewpoint_search_m: cfg.motion.viewpoint_search_radius,
@@ -173,16 +192,24 @@ impl Planner {
         let targets = map.frontier_targets(&frontier_config(cfg))?;
         let cells = map.cells()?;
         let radius = cfg.robot_radius + cfg.inflation_margin;
-        let trav = if avoid.is_empty() {
+        let (peer_pts, marks) = avoid.split_at(peers.min(avoid.len()));
+        // Targets are scored on the map without peers: a peer standing in a door or corridor
+        // is gone by the time the robot gets there, and treating it as a wall made everything
+        // behind it unreachable (in small rooms with several robots, every target). Only the
+        // path actually followed now avoids them (`peer_trav`).
+        let trav = if marks.is_empty() {
             inflate(cells, radius, UnknownPolicy::Blocked).ok()?
         } else {
-            let (peer_pts, marks) = avoid.split_at(peers.min(avoid.len()));
+            inflate(&stamp(cells, marks, 0.0), radius, UnknownPolicy::Blocked).ok()?
+        };
+        let peer_trav = if peer_pts.is_empty() {
+            None
+        } else {
             // A path must pass a peer with the envelope's margin to spare, or the envelope
             // stops the robot beside it; one extra cell absorbs the grid's rounding.
             let peer_stamp = cfg.avoid.peer_radius + cfg.avoid.safety_margin + cfg.resolution;
-            let stamped = stamp(cells, peer_pts, peer_stamp);
-            let stamped = stamp(&stamped, marks, 0.0);
-            inflate(&stamped, radius, UnknownPolicy::Blocked).ok()?
+            let stamped = stamp(&stamp(cells, peer_pts, peer_stamp), marks, 0.0);
+            inflate(&stamped, radius, UnknownPolicy::Blocked).ok()
         };
         let g = *cells.geometry();
         let here = g.world_to_cell(pose.x, pose.y);
@@ -192,7 +219,11 @@ impl Planner {
         let start = nearest_traversable(&trav, here, reach)?;
         let field = CostField::compute(&trav, start).ok()?;
         let spec = sensor_spec(cfg);
+        let generation = map.generation();
+        // The beams end at `max_range`; a cell of slack for where they start and stop.
+        let reach = spec.max_range + 2.0 * g.resolution;
         let logodds = map.gain()?;
+        self.ig_used.clear();
         let mut scored = Vec::with_capacity(targets.len());
         for t in &targets {
             let Some(vp) = t.viewpoint else {
@@ -203,13 +234,26 @@ impl Planner {
                 None => (vp.world, f64::INFINITY),
             };
             let ig = if cost.is_finite() {
-                ig::information_gain(
-                    logodds,
-                    [viewpoint[0], viewpoint[1], 0.0],
-                    &spec,
-                    &mut self.scratch,
-                )
-                .unwrap_or(0.0)
+                let key = g.world_to_cell(viewpoint[0], viewpoint[1]);
+                let cached = self
+                    .ig_cache
+                    .get(&key)
+                    .or_else(|| self.ig_used.get(&key))
+                    .copied()
+                    .filter(|&(_, at)| !map.changed_since(viewpoint, reach, at));
+                let ig = match cached {
+                    Some((ig, _)) => ig,
+                    None => ig::information_gain(
+                        logodds,
+                        [viewpoint[0], viewpoint[1], 0.0],
+                        &spec,
+                        &mut self.scratch,
+                    )
+                    .unwrap_or(0.0),
+                };
+                let at = cached.map_or(generation, |(_, at)| at);
+                self.ig_used.insert(key, (ig, at));
+                ig
             } else {
                 0.0
             };
@@ -223,9 +267,11 @@ impl Planner {
                 utility: ig::utility(ig, cost, cfg.alpha),
             });
         }
+        std::mem::swap(&mut self.ig_cache, &mut self.ig_used);
         Some(PlanCycle {
             trav,
             field,
+            peer_trav,
             scored,
         })
     }
@@ -251,8 +297,30 @@ impl Planner {
 }
 
 /// A smoothed path (world metres) from the robot to the reachable cell nearest `goal` within
-/// `motion.viewpoint_search_radius`; `None` when there is none.
+/// `motion.viewpoint_search_radius`, around nearby peers when there are any; `None` when there
+/// is none (with peers: none that avoids them).
 pub fn path_to(plan: &PlanCycle, goal: [f64; 2], cfg: &AgentConfig) -> Option<Vec<[f64; 2]>> {
+    let (cell, _) = reachable_near(&plan.field, goal, cfg.motion.viewpoint_search_radius)?;
+    let g = plan.field.geometry();
+    let (trav, path) = match &plan.peer_trav {
+        None => (&plan.trav, plan.field.path_to(cell)?),
+        Some(pt) => {
+            let start = nearest_traversable(pt, plan.field.start(), 2)?;
+            let k = (cfg.motion.viewpoint_search_radius / g.resolution).ceil() as i64;
+            let target = nearest_traversable(pt, cell, k)?;
+            (pt, astar(pt, start, target).ok()??)
+        }
+    };
+    let smooth = smooth_path(trav, &path.cells);
+    Some(smooth.iter().map(|&(x, y)| g.cell_center(x, y)).collect())
+}
+
+/// [`path_to`] through peers: the path on the cycle's field, which does not know them.
+pub fn path_through_peers(
+    plan: &PlanCycle,
+    goal: [f64; 2],
+    cfg: &AgentConfig,
+) -> Option<Vec<[f64; 2]>> {
     let (cell, _) = reachable_near(&plan.field, goal, cfg.motion.viewpoint_search_radius)?;
     let path = plan.field.path_to(cell)?;
     let smooth = smooth_path(&plan.trav, &path.cells);

@@ -149,8 +149,12 @@ fn assignments_follow_epoch_and_round_and_fallback_returns() {
     let bid = out.bid.expect("bids at once");
     assert!(!bid.targets.is_empty(), "sees frontiers from the start");
     assert!(bid.targets.len() <= agent.config().bid_targets);
-    // Best utility first.
-    assert!(bid.targets.windows(2).all(|w| w[0].utility >= w[1].utility));
+    // Cheapest first (the coordinator needs exact costs for the near targets).
+    assert!(
+        bid.targets
+            .windows(2)
+            .all(|w| w[0].path_cost <= w[1].path_cost)
+    );
     let vp_a = bid.targets[0].viewpoint;
     let vp_b = bid.targets[bid.targets.len() - 1].viewpoint;
 

@@ -14,18 +14,20 @@
 //!    estimated or forbidden ([`UnreportedCost`]).
 //! 4. The strategy decides:
 //!    - [`Strategy::Hungarian`]: exact minimum-cost assignment (`cairn_core::assign`) of the matrix
-//!      `cost_ij = path_ij − IG_j / α` (metres; this is `−utility / α` with the seed-000 utility
-//!      `IG − α·cost`), or with [`CostModel::PathCost`] `path_ij − ε·IG_j` (path cost, IG only
-//!      breaking near-ties). When robots outnumber targets, every target gets capacity
+//!      `cost_ij = path_ij − β·IG_j / max_k IG_k` (metres; [`CostModel::NormalizedGain`], the
+//!      seed-000 utility with the gain normalised so it cannot swamp the path cost), or
+//!      `path_ij − IG_j / α` ([`CostModel::Utility`], raw bits per metre), or `path_ij − ε·IG_j`
+//!      ([`CostModel::PathCost`], IG only breaking near-ties). When robots outnumber targets, every target gets capacity
 //!      `⌈robots / targets⌉` (seed 000's target duplication, done with capacities instead of
 //!      copied columns).
-//!    - [`Strategy::Burgard`]: greedy sequential assignment with utility discounting ([`burgard`]).
+//!    - [`Strategy::Burgard`]: greedy sequential assignment with utility discounting ([`burgard`]),
+//!      on the same normalised gains (utility `β·IG_j/max IG − path_ij`, metres).
 //!    - [`Strategy::Nearest`] / [`Strategy::Utility`]: uncoordinated; the agents decide alone and
 //!      `tick` never returns a round.
 //!
 //!    Both coordinated strategies give a robot a bonus of [`CoordinatorConfig::keep_bonus`]
-//!    metres for the target it was assigned last round, so two nearly equal options do not make
-//!    it oscillate between rounds.
+//!    metres for the target it was assigned last round (a switching cost), so two nearly equal
+//!    options do not make it oscillate between rounds.
 //!
 //! # When rounds happen
 //! Every [`CoordinatorConfig::round_period`] seconds, and early (but not more often than
@@ -114,8 +116,15 @@ impl std::fmt::Display for Strategy {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CostModel {
-    /// `path − IG/α` metres: minus the seed-000 utility, scaled to metres.
+    /// `path − β·IG/IG_max` metres, β = [`CoordinatorConfig::gain_weight`]: the seed-000
+    /// utility with the gain normalised by the round's largest gain, so the most informative
+    /// target is worth a detour of β metres and no more. Raw gains are counts of unknown cells
+    /// (thousands of bits at 5 cm cells, and they scale with 1/resolution²), so with `Utility`
+    /// the gain term swamps every path cost and the assignment chases the largest frontier
+    /// wherever it is, flipping whenever gains shift.
     #[default]
+    NormalizedGain,
+    /// `path − IG/α` metres: minus the seed-000 utility, scaled to metres.
     Utility,
     /// `path − 1e-6·IG` metres: shortest total travel; IG only breaks near-ties.
     PathCost,
@@ -166,8 +175,14 @@ pub struct CoordinatorConfig {
     pub sensor_range: f64,
     /// A robot within this many metres of its assigned viewpoint has reached it. Default 0.5.
     pub reach_radius: f64,
-    /// Cost bonus for keeping last round's target, metres. Default 1.0.
+    /// Cost bonus for keeping last round's target (a switching cost), metres. Default 3.0:
+    /// rounds come every couple of seconds while path costs and gains drift by about a metre
+    /// per round, so a smaller bonus lets near-ties flip robots back and forth between targets
+    /// that lie in opposite directions (the robot then explores nothing).
     pub keep_bonus: f64,
+    /// β of [`CostModel::NormalizedGain`] (and of Burgard's utility): what the round's most
+    /// informative target is worth, metres of path. Default 6.0 (one sensor range).
+    pub gain_weight: f64,
     /// Cap on merged targets per round (largest gains kept). Default 256.
     pub max_targets: usize,
     /// Cost of targets a robot did not report.
@@ -178,7 +193,7 @@ impl Default for CoordinatorConfig {
     fn default() -> Self {
         Self {
             strategy: Strategy::Hungarian,
-            cost_model: CostModel::Utility,
+            cost_model: CostModel::NormalizedGain,
             round_period: 2.0,
             min_round_interval: 0.3,
             bid_staleness: 5.0,
@@ -186,7 +201,8 @@ impl Default for CoordinatorConfig {
             alpha: 20.0,
             sensor_range: 8.0,
             reach_radius: 0.5,
-            keep_bonus: 1.0,
+            keep_bonus: 3.0,
+            gain_weight: 6.0,
             max_targets: 256,
             unreported: UnreportedCost::ViaNearestOwn,
         }
@@ -216,6 +232,7 @@ impl CoordinatorConfig {
             ("merge_radius", self.merge_radius),
             ("reach_radius", self.reach_radius),
             ("keep_bonus", self.keep_bonus),
+            ("gain_weight", self.gain_weight),
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
@@ -474,7 +491,8 @@ impl Coordinator {
         let cfg = &self.config;
         let targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
         let table = build_table(bids, &targets, cfg.unreported);
-        // The column of each robot's previous target, if it is still in the set.
+        // The column of each robot's previous target, if it is still in the set. A frontier
+        // shrinks and shifts as it is explored, so the match allows twice the merge radius.
         let keep: Vec<Option<usize>> = bids
             .iter()
             .map(|b| {
@@ -482,7 +500,7 @@ impl Coordinator {
                 targets
                     .iter()
                     .map(|t| (dist(t.centroid, prev.centroid), t.id as usize))
-                    .filter(|(d, _)| *d <= cfg.merge_radius)
+                    .filter(|(d, _)| *d <= 2.0 * cfg.merge_radius)
                     .min_by(|a, b| a.0.total_cmp(&b.0))
                     .map(|(_, j)| j)
             })
@@ -493,6 +511,7 @@ impl Coordinator {
             match cfg.strategy {
                 Strategy::Hungarian => {
                     let ig_scale = match cfg.cost_model {
+                        CostModel::NormalizedGain => cfg.gain_weight / max_gain(&table),
                         CostModel::Utility => 1.0 / cfg.alpha,
                         CostModel::PathCost => 1e-6,
                     };
@@ -519,10 +538,23 @@ impl Coordinator {
         let cfg = &self.config;
         let bonus: Vec<Option<(usize, f64)>> = keep
             .iter()
-            .map(|k| k.map(|j| (j, cfg.alpha * cfg.keep_bonus)))
+            .map(|k| k.map(|j| (j, cfg.keep_bonus)))
             .collect();
-        burgard::assign(table, targets, cfg.alpha, cfg.sensor_range, &bonus)
+        // Utilities in metres, like the Hungarian costs: the best target is worth
+        // `gain_weight` metres of path before discounting.
+        let scale = cfg.gain_weight / max_gain(table);
+        let mut scaled = table.clone();
+        for g in &mut scaled.gains {
+            *g *= scale;
+        }
+        burgard::assign(&scaled, targets, 1.0, cfg.sensor_range, &bonus)
     }
+}
+
+/// The round's largest information gain, bits (1 when there is none, so scaling by it is safe).
+fn max_gain(table: &RoundTable) -> f64 {
+    let m = table.gains.iter().copied().fold(0.0, f64::max);
+    if m > 0.0 { m } else { 1.0 }
 }
 
 struct Decision {

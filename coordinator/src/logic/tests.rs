@@ -158,14 +158,15 @@ fn stale_bids_and_lost_robots_release_targets() {
             [0.0, 0.0],
             vec![
                 target(0, [1.0, 0.0], 5.0, 1.5),
-                target(1, [9.0, 0.0], 5.0, 3.0),
+                target(1, [9.0, 0.0], 5.0, 6.0),
             ],
         ),
     );
     let a = c.tick(0.0).unwrap();
     assert_eq!(a.entries[0].target_id, 0);
     assert_eq!(a.entries[1].target_id, 1);
-    // Robot 0 dies: robot 1 takes the near target in the next round.
+    // Robot 0 dies: robot 1 takes the near target in the next round (it saves 4.5 m, more than
+    // the 3 m switching cost).
     c.on_robot_down(0.5, RobotId(0));
     let a = c.tick(0.5).unwrap();
     assert_eq!(a.entries.len(), 1);
@@ -217,10 +218,11 @@ fn uncoordinated_strategies_never_round() {
 #[test]
 fn burgard_strategy_assigns_everyone() {
     let mut c = coordinator(Strategy::Burgard);
-    two_by_two(&mut c, 0.0, [[1.0, 2.0], [3.0, 10.0]]);
+    two_by_two(&mut c, 0.0, [[1.0, 2.0], [3.0, 4.0]]);
     let a = c.tick(0.0).unwrap();
     assert_eq!(a.entries.len(), 2);
-    // Greedy: robot 0 takes target 0 first (best utility), robot 1 the discounted rest.
+    // Greedy: robot 0 takes target 0 first (best utility 6 − 1), which discounts target 0 to
+    // nothing; robot 1 then prefers target 1 (6 − 4) over the shared one (0 − 3).
     assert_eq!(a.entries[0].target_id, 0);
     assert_eq!(a.entries[1].target_id, 1);
 }
@@ -276,4 +278,52 @@ fn same_inputs_same_rounds_whatever_the_bid_order() {
         b.on_bid(0.0, x.clone());
     }
     assert_eq!(a.tick(0.0), b.tick(0.0));
+}
+
+#[test]
+fn normalized_gain_does_not_let_a_far_large_frontier_swamp_the_path_cost() {
+    // Target 0: 2 m away, 1000 bits; target 1: 20 m away, 3000 bits. Raw bits per metre make
+    // the far one look 80 m cheaper; normalised, the near one wins (2 − 2 < 20 − 6).
+    let targets = vec![
+        target(0, [2.0, 0.0], 1000.0, 2.0),
+        target(1, [20.0, 0.0], 3000.0, 20.0),
+    ];
+    let mut c = coordinator(Strategy::Hungarian);
+    c.on_bid(0.0, bid(0, 0.0, [0.0, 0.0], targets.clone()));
+    assert_eq!(c.tick(0.0).unwrap().entries[0].target_id, 0);
+    let mut raw = Coordinator::new(
+        1,
+        CoordinatorConfig {
+            cost_model: CostModel::Utility,
+            ..CoordinatorConfig::default()
+        },
+    )
+    .unwrap();
+    raw.on_bid(0.0, bid(0, 0.0, [0.0, 0.0], targets));
+    assert_eq!(raw.tick(0.0).unwrap().entries[0].target_id, 1);
+}
+
+#[test]
+fn a_robot_keeps_its_target_on_near_ties_and_switches_for_a_clear_gain() {
+    let mut c = coordinator(Strategy::Hungarian);
+    let round = |c: &mut Coordinator, t: f64, costs: [f64; 2]| {
+        c.on_bid(
+            t,
+            bid(
+                0,
+                t,
+                [0.0, 0.0],
+                vec![
+                    target(0, [5.0, 0.0], 100.0, costs[0]),
+                    target(1, [-5.0, 0.0], 100.0, costs[1]),
+                ],
+            ),
+        );
+        c.tick(t).unwrap().entries[0].target_id
+    };
+    assert_eq!(round(&mut c, 0.0, [2.0, 3.0]), 0);
+    // Target 1 became 0.5 m cheaper: not worth turning around for.
+    assert_eq!(round(&mut c, 2.0, [3.0, 2.5]), 0);
+    // Now 6 m cheaper: switch.
+    assert_eq!(round(&mut c, 4.0, [8.0, 2.0]), 1);
 }

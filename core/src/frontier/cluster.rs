@@ -1,6 +1,7 @@
 //! Clustering frontier cells into targets, splitting large clusters and choosing viewpoints.
 
-use std::collections::VecDeque;
+use std::cmp::{Ordering, Reverse};
+use std::collections::{BinaryHeap, VecDeque};
 
 use super::{
     BitGrid, FrontierConfig, FrontierError, Target, Viewpoint, check_size, is_frontier_at,
@@ -126,18 +127,70 @@ pub(super) fn cluster_bits(
     }
     pieces.sort_unstable_by_key(|p| p[0]);
     let clearance = disc_offsets(config.robot_radius_m, g.resolution);
+    // Neighbouring targets search overlapping discs for viewpoints: each cell's clearance is
+    // decided once per call.
+    let mut clear = ClearanceMemo {
+        known: vec![0; g.len()],
+        offsets: &clearance,
+    };
     let mut targets = Vec::with_capacity(pieces.len());
     for (id, cells) in pieces.into_iter().enumerate() {
-        targets.push(make_target(grid, id as u32, cells, &clearance, config));
+        targets.push(make_target(grid, id as u32, cells, &mut clear, config));
     }
     Ok(targets)
+}
+
+/// Whether a cell is free with no occupied cell within the robot's disc, remembered per cell
+/// (0 = not decided yet, 1 = clear, 2 = not clear).
+struct ClearanceMemo<'a> {
+    known: Vec<u8>,
+    offsets: &'a [(i64, i64)],
+}
+
+impl ClearanceMemo<'_> {
+    fn is_clear(&mut self, grid: &Grid<Cell>, x: i64, y: i64) -> bool {
+        let Some(i) = grid.geometry().index(x, y) else {
+            return false;
+        };
+        match self.known[i] {
+            1 => true,
+            2 => false,
+            _ => {
+                let clear = grid.get(x, y) == Some(&Cell::Free)
+                    && self
+                        .offsets
+                        .iter()
+                        .all(|&(dx, dy)| grid.get(x + dx, y + dy) != Some(&Cell::Occupied));
+                self.known[i] = if clear { 1 } else { 2 };
+                clear
+            }
+        }
+    }
+}
+
+/// A viewpoint candidate ordered by squared distance to the centroid, then by cell index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate(f64, u32);
+
+impl Eq for Candidate {}
+
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Candidate {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
+    }
 }
 
 fn make_target(
     grid: &Grid<Cell>,
     id: u32,
     cells: Vec<u32>,
-    clearance: &[(i64, i64)],
+    clear: &mut ClearanceMemo<'_>,
     config: &FrontierConfig,
 ) -> Target {
     let g = grid.geometry();
@@ -174,39 +227,40 @@ fn make_target(
         })
         .collect();
     by_distance.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let has_clearance = |x: i64, y: i64| {
-        grid.get(x, y) == Some(&Cell::Free)
-            && clearance
-                .iter()
-                .all(|&(dx, dy)| grid.get(x + dx, y + dy) != Some(&Cell::Occupied))
-    };
     let mut chosen = by_distance
         .iter()
         .map(|&(_, c)| xy(c))
-        .find(|&(x, y)| has_clearance(x, y));
+        .find(|&(x, y)| clear.is_clear(grid, x, y));
     if chosen.is_none() {
         let anchor = xy(by_distance[0].1);
         let r = config.viewpoint_search_m / g.resolution;
         let ri = r.ceil() as i64;
         let (ccx, ccy) = (cx.floor() as i64, cy.floor() as i64);
+        // Only free cells can qualify; a heap yields them nearest first without sorting the
+        // whole disc (the first few usually qualify).
         let mut candidates = Vec::new();
         for y in (ccy - ri).max(0)..=(ccy + ri).min(g.height as i64 - 1) {
             for x in (ccx - ri).max(0)..=(ccx + ri).min(w - 1) {
                 let d = d2(x, y);
-                if d <= r * r {
-                    candidates.push((d, (y * w + x) as u32));
+                if d <= r * r && grid.get(x, y) == Some(&Cell::Free) {
+                    candidates.push(Reverse(Candidate(d, (y * w + x) as u32)));
                 }
             }
         }
-        candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        chosen = candidates.iter().map(|&(_, c)| xy(c)).find(|&(x, y)| {
-            has_clearance(x, y)
+        let mut heap = BinaryHeap::from(candidates);
+        while let Some(Reverse(Candidate(_, c))) = heap.pop() {
+            let (x, y) = xy(c);
+            if clear.is_clear(grid, x, y)
                 && traverse(
                     [x as f64 + 0.5, y as f64 + 0.5],
                     [anchor.0 as f64 + 0.5, anchor.1 as f64 + 0.5],
                     |tx, ty| grid.get(tx, ty) == Some(&Cell::Free),
                 )
-        });
+            {
+                chosen = Some((x, y));
+                break;
+            }
+        }
     }
     Target {
         id,

@@ -292,6 +292,63 @@ impl OccupancyMap {
         Ok(MirrorRefresh::Reallocated(rect))
     }
 
+    /// [`OccupancyMap::refresh_mirror`] that also appends to `changed` every tile in which some
+    /// mirror value actually changed (in tile order; nothing is appended when the mirror was
+    /// reallocated, which the caller must treat as "everything may have changed"). Lets callers
+    /// keep derived data (frontiers, cached information gains) for the many cells a scan
+    /// re-observes without changing their class.
+    pub fn refresh_mirror_tracked<T: Copy + PartialEq>(
+        &self,
+        mirror: &mut Mirror<T>,
+        dirty: CellRect,
+        f: impl Fn(i32) -> T,
+        changed: &mut Vec<TileKey>,
+    ) -> Result<MirrorRefresh, OccupancyError> {
+        if dirty.is_empty() {
+            return Ok(MirrorRefresh::Unchanged);
+        }
+        if let Some(grid) = mirror
+            .grid
+            .as_mut()
+            .filter(|_| mirror.rect.contains_rect(&dirty))
+        {
+            let frame = mirror.rect;
+            let out = grid.data_mut();
+            let width = frame.width() as usize;
+            let unknown = f(0);
+            for key in TileKey::covering(&dirty) {
+                let part = key.rect().intersection(&dirty);
+                let tile = self.fused.get(&key);
+                let mut any = false;
+                for y in part.y0..part.y1 {
+                    let row = (y - frame.y0) as usize * width;
+                    let dst = &mut out
+                        [row + (part.x0 - frame.x0) as usize..row + (part.x1 - frame.x0) as usize];
+                    match tile {
+                        Some(t) => {
+                            let src = cell_index(part.x0, y);
+                            let n = dst.len();
+                            for (d, &s) in dst.iter_mut().zip(&t.sum[src..src + n]) {
+                                let v = f(self.clamp(s));
+                                any |= *d != v;
+                                *d = v;
+                            }
+                        }
+                        None => {
+                            any |= dst.iter().any(|d| *d != unknown);
+                            dst.fill(unknown);
+                        }
+                    }
+                }
+                if any {
+                    changed.push(key);
+                }
+            }
+            return Ok(MirrorRefresh::Updated(dirty));
+        }
+        self.refresh_mirror(mirror, dirty, f)
+    }
+
     /// [`OccupancyMap::refresh_mirror`] for a ternary mirror.
     pub fn refresh_cells(
         &self,

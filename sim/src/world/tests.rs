@@ -489,6 +489,53 @@ fn a_full_scan_covers_a_small_room() {
 }
 
 #[test]
+fn overlap_counts_cells_seen_by_more_than_one_robot() {
+    // Two 2 m rooms joined by nothing: robot 0 in the left one, robot 1 in the right one. Each
+    // sees only its own room, so no observed cell has two observers.
+    let mut map = room(80, 40, 0.05);
+    for y in 0..40 {
+        set(&mut map, 40, y, Cell::Occupied);
+    }
+    let config = WorldConfig {
+        robots: 2,
+        start: fixed(&[[1.0, 1.0, 0.0], [3.0, 1.0, 0.0]]),
+        laser: noiseless_laser(),
+        ..WorldConfig::default()
+    };
+    let mut w = ok(World::new(map.clone(), config));
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    ok(w.scan(0, &mut rng));
+    ok(w.scan(1, &mut rng));
+    // The mask: both rooms' free cells.
+    let Some(both) = Grid::from_vec(
+        *map.geometry(),
+        map.data().iter().map(|c| *c == Cell::Free).collect(),
+    ) else {
+        panic!("mask geometry");
+    };
+    let c = ok(w.coverage(&both));
+    assert!(c.fraction > 0.9, "coverage {}", c.fraction);
+    assert_eq!(c.overlap, 0.0);
+    // Same two robots side by side in one room: nearly every cell is seen by both.
+    let config = WorldConfig {
+        robots: 2,
+        start: fixed(&[[1.0, 1.0, 0.0], [1.0, 1.5, 0.0]]),
+        laser: noiseless_laser(),
+        ..WorldConfig::default()
+    };
+    let mut w = ok(World::new(map, config));
+    ok(w.scan(0, &mut rng));
+    ok(w.scan(1, &mut rng));
+    let c = ok(w.coverage(&both));
+    assert!(c.overlap > 0.9 && c.overlap <= 1.0, "overlap {}", c.overlap);
+    assert_eq!(c.per_robot.len(), 2);
+    // Overlap is shared / observed: with both robots seeing the whole left room, it is the
+    // share of the observed cells the second robot saw too.
+    let shared = c.per_robot[0] + c.per_robot[1] - c.observed;
+    assert!((c.overlap - shared as f64 / c.observed as f64).abs() < 1e-12);
+}
+
+#[test]
 fn reachable_stops_at_doors_narrower_than_the_robot() {
     // Two 2 m rooms split by a wall at x = 2.0 with a 0.3 m door: too narrow for a 0.4 m robot.
     let mut map = room(80, 40, 0.05);
