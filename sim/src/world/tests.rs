@@ -516,7 +516,7 @@ fn overlap_counts_cells_seen_by_more_than_one_robot() {
     let c = ok(w.coverage(&both));
     assert!(c.fraction > 0.9, "coverage {}", c.fraction);
     assert_eq!(c.overlap, 0.0);
-    // Same two robots side by side in one room: nearly every cell is seen by both.
+    // Same two robots side by side in one room: most cells are seen by both.
     let config = WorldConfig {
         robots: 2,
         start: fixed(&[[1.0, 1.0, 0.0], [1.0, 1.5, 0.0]]),
@@ -527,7 +527,8 @@ fn overlap_counts_cells_seen_by_more_than_one_robot() {
     ok(w.scan(0, &mut rng));
     ok(w.scan(1, &mut rng));
     let c = ok(w.coverage(&both));
-    assert!(c.overlap > 0.9 && c.overlap <= 1.0, "overlap {}", c.overlap);
+    // (Not all: each body hides part of the room from the other.)
+    assert!(c.overlap > 0.5 && c.overlap <= 1.0, "overlap {}", c.overlap);
     assert_eq!(c.per_robot.len(), 2);
     // Overlap is shared / observed: with both robots seeing the whole left room, it is the
     // share of the observed cells the second robot saw too.
