@@ -166,9 +166,9 @@ async fn main() {
     for round in 1..=rounds as u64 {
         let now = round as f64 * 10.0;
         heard.store(0, Ordering::SeqCst);
-        for r in 0..robots {
+        for (r, key) in bid_keys.iter().enumerate() {
             let b = bid(r as u32, per as u32, round, now, 7);
-            fleet_link.put(&bid_keys[r], &b).await.unwrap();
+            fleet_link.put(key, &b).await.unwrap();
         }
         // Coordinator loop: take the round's bids as they arrive.
         let mut got = 0;
