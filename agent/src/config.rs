@@ -8,29 +8,7 @@ use serde::Deserialize;
 
 use crate::logic::AgentConfig;
 
-/// Why the configuration was refused.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
-    Read {
-        /// The file.
-        path: String,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// The file is not valid TOML for this schema (unknown keys are errors).
-    #[error("{path}: {message}")]
-    Parse {
-        /// The file.
-        path: String,
-        /// The parser's message, with line and column.
-        message: String,
-    },
-    /// A value is out of range.
-    #[error("invalid agent configuration: {0}")]
-    Invalid(String),
-}
+pub use cairn_transport::config::ConfigError;
 
 /// Everything `cairn-agent` reads from its config file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -73,19 +51,14 @@ impl Default for AgentFile {
 impl AgentFile {
     /// Reads and validates `path`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.display().to_string(),
-            source,
-        })?;
-        Self::parse(&text, &path.display().to_string())
+        let cfg: AgentFile = cairn_transport::config::load_toml(path)?;
+        cfg.validate()?;
+        Ok(cfg)
     }
 
     /// Parses and validates TOML text (`origin` names it in errors).
     pub fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: AgentFile = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: origin.to_owned(),
-            message: e.to_string(),
-        })?;
+        let cfg: AgentFile = cairn_transport::config::parse_toml(text, origin)?;
         cfg.validate()?;
         Ok(cfg)
     }

@@ -4,9 +4,10 @@
 //! those modules have in common: session settings that cannot scout the network
 //! ([`settings`]), bounded inboxes that hand samples from zenoh's callbacks to the decision loop
 //! without ever blocking zenoh ([`inbox`]), counters for what was dropped or rejected
-//! ([`metrics`]), a typed, validating publish/subscribe view of a session ([`link`]), and the
+//! ([`metrics`]), config-file loading ([`config`]), a typed, validating publish/subscribe view of a session ([`link`]), and the
 //! conversions between wire messages and `cairn-core` types ([`wire`]).
 
+pub mod config;
 pub mod inbox;
 pub mod link;
 pub mod metrics;
