@@ -145,7 +145,55 @@ async fn main() {
                 .unwrap(),
         );
     }
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    // Wait until routing is in place both ways (declarations propagate asynchronously): probe
+    // until a bid reaches the coordinator side and an assignment reaches every subscriber.
+    let probe_bid = bid(0, 1, 0, 0.0, 1);
+    let probe_key = keys::robot(&fleet, 0, RobotTopic::Bid);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        fleet_link.put(&probe_key, &probe_bid).await.unwrap();
+        if tokio::time::timeout(Duration::from_millis(100), bid_rx.recv())
+            .await
+            .is_ok()
+        {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "bids never reached the coordinator session"
+        );
+    }
+    let probe = wire::assignment_to_wire(
+        &cairn_core::fleet::Assignment {
+            round: 1,
+            epoch: 1,
+            entries: Vec::new(),
+            unassigned: Vec::new(),
+        },
+        v1::Header::new(SenderKind::Coordinator, 0, 1, 0.0),
+        0,
+        &[],
+    );
+    loop {
+        heard.store(0, Ordering::SeqCst);
+        coord_link
+            .put(&keys::assignment(&fleet), &probe)
+            .await
+            .unwrap();
+        if tokio::time::timeout(Duration::from_millis(100), done_rx.recv())
+            .await
+            .is_ok()
+        {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "assignments never reached every subscriber"
+        );
+    }
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    while bid_rx.try_recv().is_ok() {}
+    while done_rx.try_recv().is_ok() {}
 
     let cfg = CoordinatorConfig {
         max_targets: robots * per,
