@@ -216,7 +216,15 @@ async fn main() {
         heard.store(0, Ordering::SeqCst);
         for (r, key) in bid_keys.iter().enumerate() {
             let b = bid(r as u32, per as u32, round, now, 7);
-            fleet_link.put(key, &b).await.unwrap();
+            // One session stands in for 100 robots here, so its 100 bids leave in one burst;
+            // with the key's `Drop` congestion control zenoh may drop part of such a burst
+            // (100 real robots publish from 100 sessions). Block instead, so no bid is lost.
+            fleet_link
+                .session()
+                .put(key, cairn_proto::encode_checked(&b).unwrap())
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .await
+                .unwrap();
         }
         // Coordinator loop: take the round's bids as they arrive.
         let mut got = 0;

@@ -44,6 +44,28 @@ impl RoundTable {
     }
 }
 
+/// The index of the point `(xs[k], ys[k])` nearest to `q`, the first of equally near ones
+/// (`None` without points). `d2` is scratch space of the same length.
+fn nearest(xs: &[f64], ys: &[f64], d2: &mut [f64], q: [f64; 2]) -> Option<usize> {
+    for ((d, x), y) in d2.iter_mut().zip(xs).zip(ys) {
+        let (dx, dy) = (x - q[0], y - q[1]);
+        *d = dx * dx + dy * dy;
+    }
+    // Four accumulators so the minimum is not one long dependency chain.
+    let mut m = [f64::INFINITY; 4];
+    let mut chunks = d2.chunks_exact(4);
+    for c in &mut chunks {
+        for (mi, v) in m.iter_mut().zip(c) {
+            *mi = mi.min(*v);
+        }
+    }
+    let mut min = m[0].min(m[1]).min(m[2].min(m[3]));
+    for v in chunks.remainder() {
+        min = min.min(*v);
+    }
+    d2.iter().position(|&v| v == min)
+}
+
 /// Builds the table for `bids` (sorted by robot) against `targets`.
 pub fn build_table(
     bids: &[&Bid],
@@ -53,9 +75,10 @@ pub fn build_table(
     let m = targets.len();
     let mut path_cost = Vec::with_capacity(bids.len() * m);
     for bid in bids {
-        // The robot's own finite reports, for estimating the ones it did not make; kept as
-        // flat coordinate arrays so the nearest-report search below is a tight loop over
-        // squared distances (this table is the round's hot spot: robots × targets × reports).
+        // The robot's own finite reports, for estimating the ones it did not make. The nearest
+        // one to each unreported target is found by brute force in three branch-free passes
+        // (squared distances, their minimum, its first position), which the compiler vectorises:
+        // this table is the round's hot spot (robots × targets × own reports).
         let own: Vec<&cairn_core::fleet::BidTarget> = targets
             .iter()
             .filter_map(|t| t.report_of(bid.robot))
@@ -63,26 +86,18 @@ pub fn build_table(
             .collect();
         let ox: Vec<f64> = own.iter().map(|r| r.centroid[0]).collect();
         let oy: Vec<f64> = own.iter().map(|r| r.centroid[1]).collect();
+        let mut d2 = vec![0.0f64; own.len()];
         for t in targets {
             let c = match t.report_of(bid.robot) {
                 Some(r) => r.path_cost,
                 None => match unreported {
                     UnreportedCost::Forbidden => f64::INFINITY,
-                    UnreportedCost::ViaNearestOwn => {
-                        let [tx, ty] = t.centroid;
-                        let mut best = (f64::INFINITY, usize::MAX);
-                        for (k, (x, y)) in ox.iter().zip(&oy).enumerate() {
-                            let (dx, dy) = (x - tx, y - ty);
-                            let d2 = dx * dx + dy * dy;
-                            // Strictly smaller: the first of equally near reports wins.
-                            if d2 < best.0 {
-                                best = (d2, k);
-                            }
-                        }
-                        own.get(best.1).map_or(f64::INFINITY, |r| {
+                    // The first of equally near reports wins.
+                    UnreportedCost::ViaNearestOwn => nearest(&ox, &oy, &mut d2, t.centroid)
+                        .and_then(|k| own.get(k))
+                        .map_or(f64::INFINITY, |r| {
                             r.path_cost + dist(r.viewpoint, t.viewpoint)
-                        })
-                    }
+                        }),
                 },
             };
             // Negative path costs are nonsense from a sender; treat them as free travel rather
@@ -109,6 +124,32 @@ mod tests {
     use super::super::targets::merge_targets;
     use super::*;
     use cairn_core::fleet::BidTarget;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        #[test]
+        fn nearest_is_the_first_nearest(
+            pts in prop::collection::vec((-20i32..20, -20i32..20), 0..70),
+            q in (-60i32..60, -60i32..60),
+        ) {
+            // Integer lattices make ties common; the first of them must win.
+            let xs: Vec<f64> = pts.iter().map(|p| f64::from(p.0)).collect();
+            let ys: Vec<f64> = pts.iter().map(|p| f64::from(p.1)).collect();
+            let q = [f64::from(q.0) * 0.5, f64::from(q.1) * 0.5];
+            let mut want = None;
+            let mut best = f64::INFINITY;
+            for k in 0..xs.len() {
+                let d = (xs[k] - q[0]).powi(2) + (ys[k] - q[1]).powi(2);
+                if d < best {
+                    best = d;
+                    want = Some(k);
+                }
+            }
+            let mut d2 = vec![0.0; xs.len()];
+            prop_assert_eq!(nearest(&xs, &ys, &mut d2, q), want);
+        }
+    }
 
     fn t(local_id: u32, c: [f64; 2], cost: f64) -> BidTarget {
         BidTarget {

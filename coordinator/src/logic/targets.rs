@@ -96,11 +96,30 @@ pub fn merge_targets<'a>(
     // Duplicate local ids within one robot's bid are a sender bug; keep the first.
     reports.dedup_by(|b, a| a.robot == b.robot && a.target.local_id == b.target.local_id);
 
+    // Anchors are bucketed in cells of `merge_radius`, so the anchors within reach of a report
+    // are in its cell's 3 × 3 neighbourhood; candidates are tried in cluster order, which keeps
+    // the rule (nearest anchor, ties to the older cluster) of a scan over every cluster.
+    let cell = merge_radius.max(1e-3);
+    let key = |p: [f64; 2]| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
+    let mut buckets: std::collections::HashMap<(i64, i64), Vec<usize>> =
+        std::collections::HashMap::new();
     let mut clusters: Vec<([f64; 2], Vec<Report>)> = Vec::new();
+    let mut candidates: Vec<usize> = Vec::new();
     for report in reports {
         let c = report.target.centroid;
+        let (kx, ky) = key(c);
+        candidates.clear();
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                if let Some(v) = buckets.get(&(kx + dx, ky + dy)) {
+                    candidates.extend_from_slice(v);
+                }
+            }
+        }
+        candidates.sort_unstable();
         let mut best: Option<(f64, usize)> = None;
-        for (i, (anchor, members)) in clusters.iter().enumerate() {
+        for &i in &candidates {
+            let (anchor, members) = &clusters[i];
             let d = dist(*anchor, c);
             if d <= merge_radius
                 && !members.iter().any(|m| m.robot == report.robot)
@@ -111,7 +130,10 @@ pub fn merge_targets<'a>(
         }
         match best {
             Some((_, i)) => clusters[i].1.push(report),
-            None => clusters.push((c, vec![report])),
+            None => {
+                buckets.entry((kx, ky)).or_default().push(clusters.len());
+                clusters.push((c, vec![report]));
+            }
         }
     }
 
@@ -165,6 +187,77 @@ pub fn merge_targets<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The clustering rule as a scan over every cluster (what the bucketed version must equal).
+    fn reference_anchors(bids: &[Bid], merge_radius: f64) -> Vec<([f64; 2], Vec<(RobotId, u32)>)> {
+        let mut reports: Vec<(RobotId, &BidTarget)> = bids
+            .iter()
+            .flat_map(|b| b.targets.iter().map(move |t| (b.robot, t)))
+            .collect();
+        reports.sort_by_key(|(r, t)| (*r, t.local_id));
+        reports.dedup_by(|b, a| a.0 == b.0 && a.1.local_id == b.1.local_id);
+        let mut clusters: Vec<([f64; 2], Vec<(RobotId, u32)>)> = Vec::new();
+        for (robot, t) in reports {
+            let mut best: Option<(f64, usize)> = None;
+            for (i, (anchor, members)) in clusters.iter().enumerate() {
+                let d = dist(*anchor, t.centroid);
+                if d <= merge_radius
+                    && !members.iter().any(|m| m.0 == robot)
+                    && best.is_none_or(|(bd, _)| d < bd)
+                {
+                    best = Some((d, i));
+                }
+            }
+            match best {
+                Some((_, i)) => clusters[i].1.push((robot, t.local_id)),
+                None => clusters.push((t.centroid, vec![(robot, t.local_id)])),
+            }
+        }
+        for c in &mut clusters {
+            c.1.sort();
+        }
+        clusters
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn bucketed_merge_equals_the_full_scan(
+            pts in prop::collection::vec((0u32..6, -30i32..30, -30i32..30), 0..120),
+            radius in prop_oneof![Just(0.0f64), Just(0.5), Just(1.0), Just(2.5)],
+        ) {
+            let mut bids: Vec<Bid> = (0..6u32)
+                .map(|r| Bid {
+                    robot: RobotId(r),
+                    seen_round: 0,
+                    stamp: 0.0,
+                    position: [0.0, 0.0],
+                    targets: Vec::new(),
+                })
+                .collect();
+            for (k, &(r, x, y)) in pts.iter().enumerate() {
+                // Half-metre lattice: exact ties and points exactly at the radius are common.
+                let c = [f64::from(x) * 0.5, f64::from(y) * 0.5];
+                bids[r as usize].targets.push(target(k as u32, c, 10.0, 1.0));
+            }
+            let merged = merge_targets(&bids, radius, usize::MAX);
+            let mut got: Vec<([f64; 2], Vec<(RobotId, u32)>)> = merged
+                .iter()
+                .map(|m| {
+                    let mut v: Vec<(RobotId, u32)> =
+                        m.reports.iter().map(|r| (r.robot, r.target.local_id)).collect();
+                    v.sort();
+                    (m.anchor, v)
+                })
+                .collect();
+            let mut want = reference_anchors(&bids, radius);
+            let order = |a: &([f64; 2], Vec<(RobotId, u32)>), b: &([f64; 2], Vec<(RobotId, u32)>)| a.1.cmp(&b.1);
+            got.sort_by(order);
+            want.sort_by(order);
+            prop_assert_eq!(got, want);
+        }
+    }
 
     pub(crate) fn target(local_id: u32, c: [f64; 2], ig: f64, cost: f64) -> BidTarget {
         BidTarget {
