@@ -189,15 +189,18 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// A cluster as (anchor, sorted (robot, local id) members).
+    type Cluster = ([f64; 2], Vec<(RobotId, u32)>);
+
     /// The clustering rule as a scan over every cluster (what the bucketed version must equal).
-    fn reference_anchors(bids: &[Bid], merge_radius: f64) -> Vec<([f64; 2], Vec<(RobotId, u32)>)> {
+    fn reference_anchors(bids: &[Bid], merge_radius: f64) -> Vec<Cluster> {
         let mut reports: Vec<(RobotId, &BidTarget)> = bids
             .iter()
             .flat_map(|b| b.targets.iter().map(move |t| (b.robot, t)))
             .collect();
         reports.sort_by_key(|(r, t)| (*r, t.local_id));
         reports.dedup_by(|b, a| a.0 == b.0 && a.1.local_id == b.1.local_id);
-        let mut clusters: Vec<([f64; 2], Vec<(RobotId, u32)>)> = Vec::new();
+        let mut clusters: Vec<Cluster> = Vec::new();
         for (robot, t) in reports {
             let mut best: Option<(f64, usize)> = None;
             for (i, (anchor, members)) in clusters.iter().enumerate() {
@@ -242,7 +245,7 @@ mod tests {
                 bids[r as usize].targets.push(target(k as u32, c, 10.0, 1.0));
             }
             let merged = merge_targets(&bids, radius, usize::MAX);
-            let mut got: Vec<([f64; 2], Vec<(RobotId, u32)>)> = merged
+            let mut got: Vec<Cluster> = merged
                 .iter()
                 .map(|m| {
                     let mut v: Vec<(RobotId, u32)> =
@@ -252,7 +255,7 @@ mod tests {
                 })
                 .collect();
             let mut want = reference_anchors(&bids, radius);
-            let order = |a: &([f64; 2], Vec<(RobotId, u32)>), b: &([f64; 2], Vec<(RobotId, u32)>)| a.1.cmp(&b.1);
+            let order = |a: &Cluster, b: &Cluster| a.1.cmp(&b.1);
             got.sort_by(order);
             want.sort_by(order);
             prop_assert_eq!(got, want);
