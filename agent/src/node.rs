@@ -12,7 +12,8 @@ use cairn_proto::v1;
 use cairn_proto::{MessageKind, RejectReason};
 use cairn_transport::{Counters, wire};
 
-use crate::logic::{ActiveMode, Agent, LaserScan, Outputs, Phase, Pose2};
+use crate::logic::follow::wrap_angle;
+use crate::logic::{ActiveMode, Agent, LaserScan, Outputs, PeerDelta, Phase, Pose2};
 
 /// A validated message for the agent.
 #[derive(Debug)]
@@ -208,21 +209,13 @@ impl Node {
                     return None; // our own layer, relayed back
                 }
                 match wire::tile_from_wire(&t, self.agent.config().resolution) {
-                    Ok(d) => {
-                        let held = self
-                            .agent
-                            .map()
-                            .occupancy()
-                            .tile_delta(d.robot, d.tile)
-                            .map(|h| h.version);
-                        let rejected = self.agent.status().rejected_deltas;
-                        self.agent.on_peer_delta(&d);
-                        if self.agent.status().rejected_deltas > rejected {
-                            self.reject(MessageKind::TileDelta, RejectReason::OutOfRange);
-                        } else if held.is_none_or(|v| v < d.version) {
-                            self.stats.tiles_merged += 1;
+                    Ok(d) => match self.agent.on_peer_delta(&d) {
+                        PeerDelta::Merged => self.stats.tiles_merged += 1,
+                        PeerDelta::Rejected => {
+                            self.reject(MessageKind::TileDelta, RejectReason::OutOfRange)
                         }
-                    }
+                        PeerDelta::Stale | PeerDelta::Own => {}
+                    },
                     Err(e) => self.reject(MessageKind::TileDelta, e.reason()),
                 }
             }
@@ -300,17 +293,14 @@ impl Node {
             .wanted
             .iter()
             .filter_map(|w| {
-                occ.tile_delta(
-                    RobotId(w.layer),
-                    TileKey {
-                        x: w.tile_x,
-                        y: w.tile_y,
-                    },
-                )
+                let tile = TileKey {
+                    x: w.tile_x,
+                    y: w.tile_y,
+                };
+                occ.tile_delta(RobotId(w.layer), tile)
+                    .filter(|d| d.version >= w.version)
             })
-            .zip(&request.wanted)
-            .filter(|(d, w)| d.version >= w.version)
-            .map(|(d, _)| wire::tile_to_wire(&d, v1::Header::default(), res))
+            .map(|d| wire::tile_to_wire(&d, v1::Header::default(), res))
             .collect()
     }
 
@@ -479,11 +469,10 @@ impl Node {
 
 fn wire_pose(p: Pose2) -> v1::Pose2D {
     // The contract wants yaw in [-pi, pi].
-    let yaw = p.yaw.sin().atan2(p.yaw.cos());
     v1::Pose2D {
         x: p.x,
         y: p.y,
-        yaw,
+        yaw: wrap_angle(p.yaw),
     }
 }
 
@@ -577,6 +566,18 @@ mod tests {
         assert_eq!(holder, 1);
         let replies = b.answer(&request);
         assert_eq!(replies.len(), request.wanted.len());
+        // A tile the holder lacks does not shift the others' version checks.
+        let mut with_gap = request.clone();
+        with_gap.wanted.insert(
+            0,
+            v1::TileVersion {
+                layer: 1,
+                tile_x: 999,
+                tile_y: 999,
+                version: u64::MAX,
+            },
+        );
+        assert_eq!(b.answer(&with_gap).len(), request.wanted.len());
         for t in replies {
             a.handle(Input::Tile(t));
         }

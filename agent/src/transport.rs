@@ -32,13 +32,6 @@ const OUT_QUEUE: usize = 4096;
 /// How long a pull waits for replies.
 const PULL_TIMEOUT: Duration = Duration::from_secs(2);
 
-fn incarnation() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(1, |d| d.as_micros() as u64)
-        .max(1)
-}
-
 /// Runs the agent for robot `id` until `shutdown` resolves; then stops the robot and leaves.
 pub async fn run(
     file: AgentFile,
@@ -68,7 +61,7 @@ pub async fn run(
         counters.clone(),
         SenderKind::Robot,
         id,
-        incarnation(),
+        cairn_transport::incarnation(),
     );
 
     let (sensors_tx, mut sensors) = inbox::<Input>(SENSOR_QUEUE, "sensors", counters.clone());

@@ -78,13 +78,13 @@ pub async fn run(file: CoordinatorFile, shutdown: impl Future<Output = ()>) -> a
         .await?;
     tracing::info!(epoch, "coordinator up");
 
-    let (out_tx, mut out_rx) = mpsc::channel::<v1::Assignment>(64);
+    let (out_tx, mut out_rx) = mpsc::channel::<(f64, v1::Assignment)>(64);
     let publisher = {
         let link = link.clone();
         let key = keys::assignment(&fleet);
         tokio::spawn(async move {
-            while let Some(mut a) = out_rx.recv().await {
-                a.header = Some(link.header(&key, a.header.as_ref().map_or(0.0, |h| h.stamp)));
+            while let Some((stamp, mut a)) = out_rx.recv().await {
+                a.header = Some(link.header(&key, stamp));
                 if let Err(e) = link.put(&key, &a).await {
                     tracing::warn!("publishing the assignment failed: {e}");
                 }
@@ -156,15 +156,15 @@ pub async fn run(file: CoordinatorFile, shutdown: impl Future<Output = ()>) -> a
         }
         if let Some(a) = coord.tick(now) {
             let rel: Vec<RobotId> = released.iter().copied().collect();
-            let header = v1::Header::new(SenderKind::Coordinator, file.id, 0, now);
-            let msg = wire::assignment_to_wire(&a, header, file.id, &rel);
+            // The publisher stamps the header (sequence number per key).
+            let msg = wire::assignment_to_wire(&a, v1::Header::default(), file.id, &rel);
             tracing::debug!(
                 round = a.round,
                 entries = a.entries.len(),
                 unassigned = a.unassigned.len(),
                 "round"
             );
-            if out_tx.try_send(msg).is_err() {
+            if out_tx.try_send((now, msg)).is_err() {
                 counters.incr("dropped.assignment.queue_full");
             }
         }

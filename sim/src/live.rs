@@ -106,7 +106,7 @@ fn pose_to_wire(p: world::Pose2) -> v1::Pose2D {
     v1::Pose2D {
         x: p.x,
         y: p.y,
-        yaw: p.yaw.sin().atan2(p.yaw.cos()),
+        yaw: world::wrap_angle(p.yaw),
     }
 }
 
@@ -148,6 +148,7 @@ pub async fn run(
     let mut world = World::new(map.clone(), world_cfg)?;
     let start = world.true_pose(0)?.position();
     let reachable = world.reachable_free_cells(start)?;
+    let reachable_cells = reachable.data().iter().filter(|r| **r).count() as u64;
     let n = cfg.robots;
     let mut laser_rng: Vec<_> = (0..n)
         .map(|i| rng::stream(cfg.seed, rng::PURPOSE_LASER, i as u64))
@@ -159,15 +160,12 @@ pub async fn run(
     let counters = Counters::default();
     tracing::info!(map = %cfg.map.display(), robots = n, rate = cfg.rate, connect = ?cfg.zenoh.connect, "world starting");
     let session = cairn_transport::open(&cfg.zenoh).await?;
-    let incarnation = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(1, |d| d.as_micros() as u64);
     let link = Link::new(
         session,
         counters.clone(),
         SenderKind::Simulator,
         0,
-        incarnation,
+        cairn_transport::incarnation(),
     );
     let (cmd_tx, mut cmds_rx) = inbox::<v1::VelocityCommand>(4096, "cmd_vel", counters.clone());
     link.subscribe(
@@ -304,7 +302,7 @@ pub async fn run(
                 sim_time: t,
                 robots,
                 coverage: coverage.clamp(0.0, 1.0),
-                reachable_cells: reachable.data().iter().filter(|r| **r).count() as u64,
+                reachable_cells,
             };
             put(&link, &truth_key, &truth).await;
         }

@@ -316,7 +316,9 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
                         continue;
                     };
                     match msg {
-                        Message::Delta(delta) => a.on_peer_delta(&delta),
+                        Message::Delta(delta) => {
+                            a.on_peer_delta(&delta);
+                        }
                         Message::Assignment(asg) => a.on_assignment(&asg),
                         Message::Intent(intent) => a.on_intent(&intent),
                         Message::Position { robot, position } => a.on_peer_pose(t, robot, position),

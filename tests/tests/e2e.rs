@@ -6,34 +6,21 @@
 //! built next to this test (`cargo test --workspace` builds every package's binaries).
 #![allow(clippy::unwrap_used)]
 
-use std::path::PathBuf;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn bin_dir() -> PathBuf {
-    // target/<profile>/deps/e2e-<hash> -> target/<profile>
-    let exe = std::env::current_exe().unwrap();
-    exe.parent().and_then(|d| d.parent()).unwrap().to_path_buf()
-}
-
-fn workspace() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+use cairn_tests::{bin, workspace};
 
 #[test]
 fn three_robots_explore_a_small_map_over_zenoh() {
-    let bins = bin_dir();
-    for b in ["cairn-sim", "cairn-agent", "cairn-coordinator"] {
-        assert!(
-            bins.join(b).is_file(),
-            "{} missing: run the tests with `cargo test --workspace`, which builds every binary",
-            bins.join(b).display()
-        );
-    }
+    let sim = bin("cairn-sim");
+    bin("cairn-agent");
+    bin("cairn-coordinator");
+    let bins = sim.parent().unwrap().to_path_buf();
     let out = std::env::temp_dir().join(format!("cairn-e2e-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let started = Instant::now();
-    let mut child = Command::new(bins.join("cairn-sim"))
+    let mut child = Command::new(&sim)
         .current_dir(workspace())
         .args([
             "demo",

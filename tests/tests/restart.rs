@@ -4,9 +4,11 @@
 //! restarted coordinator must announce a strictly higher epoch and see the robot again.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+use cairn_tests::{bin, workspace};
 
 /// Children killed if the test fails half-way.
 struct Procs(Vec<Child>);
@@ -20,21 +22,10 @@ impl Drop for Procs {
     }
 }
 
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let p = exe.parent().and_then(|d| d.parent()).unwrap().join(name);
-    assert!(
-        p.is_file(),
-        "{} missing: run the tests with `cargo test --workspace`",
-        p.display()
-    );
-    p
-}
-
 fn spawn(program: &Path, args: &[&str], log: &Path) -> Child {
     let f = std::fs::File::create(log).unwrap();
     Command::new(program)
-        .current_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .current_dir(workspace())
         .args(args)
         .env("RUST_LOG", "info,zenoh=warn")
         .stdin(Stdio::null())
@@ -133,8 +124,17 @@ fn agent_first_then_coordinator_restart() {
         ],
         &dir.join("world.log"),
     ));
-    // The robot's side has been waiting for a router for a while when the coordinator starts.
-    std::thread::sleep(Duration::from_secs(2));
+    // The robot's side is up and waiting for a router before the coordinator starts.
+    wait_for_log(
+        &dir.join("agent.log"),
+        "opening zenoh session",
+        Duration::from_secs(30),
+    );
+    wait_for_log(
+        &dir.join("world.log"),
+        "world starting",
+        Duration::from_secs(30),
+    );
     let coord_args = [
         "run", "--listen", &ep, "--fleet", "restart", "--clock", "sim",
     ];

@@ -38,6 +38,15 @@ pub enum OpenError {
     Zenoh(String),
 }
 
+/// An id for this run of a process (`Header.incarnation`): the start time in microseconds, so a
+/// restarted publisher is not mistaken for one whose sequence numbers went backwards.
+pub fn incarnation() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(1, |d| d.as_micros() as u64)
+        .max(1)
+}
+
 /// Resolves on SIGINT (Ctrl-C) or SIGTERM: the daemons' clean-shutdown trigger.
 pub async fn shutdown_signal() {
     #[cfg(unix)]

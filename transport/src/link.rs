@@ -12,10 +12,9 @@
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
-use cairn_proto::keys::{self, Congestion, Priority, Qos};
+use cairn_proto::keys::{self, Congestion, Key, KeyShape, Priority, Qos};
 use cairn_proto::v1::{Header, SenderKind};
 use cairn_proto::{MessageKind, ProtoError, RejectReason, WireMessage};
-use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
 use crate::{Counters, Inbox};
@@ -57,20 +56,25 @@ pub struct Presence {
 }
 
 /// The QoS of the contract's key `key` (the defaults of a sensor stream if the key is not one).
+/// Called on every publish, so it matches the parsed key's shape against the table without
+/// building any strings.
 pub fn qos_of(key: &str) -> Qos {
-    let shape = keys::parse(key).ok().map(|k| {
-        keys::KEY_SPECS
-            .iter()
-            .find(|s| {
-                keys::parse(&s.shape.build(k.fleet(), k.robot().unwrap_or(0))) == Ok(k.clone())
-            })
-            .and_then(|s| s.qos)
-    });
-    shape.flatten().unwrap_or(Qos {
-        reliability: keys::Reliability::BestEffort,
-        congestion: Congestion::Drop,
-        priority: Priority::Data,
-    })
+    let shape = match keys::parse(key) {
+        Ok(Key::Robot { topic, .. }) => Some(KeyShape::Robot(topic)),
+        Ok(Key::Assignment { .. }) => Some(KeyShape::Assignment),
+        Ok(Key::RobotAlive { .. }) => Some(KeyShape::RobotAlive),
+        Ok(Key::CoordinatorAlive { .. }) => Some(KeyShape::CoordinatorAlive),
+        Ok(Key::SimTruth { .. }) => Some(KeyShape::SimTruth),
+        Err(_) => None,
+    };
+    shape
+        .and_then(|sh| keys::KEY_SPECS.iter().find(|s| s.shape == sh))
+        .and_then(|s| s.qos)
+        .unwrap_or(Qos {
+            reliability: keys::Reliability::BestEffort,
+            congestion: Congestion::Drop,
+            priority: Priority::Data,
+        })
 }
 
 fn zenoh_congestion(c: Congestion) -> zenoh::qos::CongestionControl {
@@ -266,21 +270,6 @@ impl Link {
             .await
             .map_err(|e| LinkError::Zenoh(e.to_string()))
     }
-
-    /// Publishes from inside a zenoh callback (synchronous, never awaits).
-    pub fn put_blocking<M: WireMessage>(&self, key: &str, msg: &M) -> Result<(), LinkError> {
-        let bytes = self.encode(key, msg)?;
-        let qos = qos_of(key);
-        self.session
-            .put(key, bytes)
-            .encoding(M::KIND.content_type())
-            .congestion_control(zenoh_congestion(qos.congestion))
-            .priority(zenoh_priority(qos.priority))
-            .wait()
-            .map_err(|e| LinkError::Zenoh(e.to_string()))?;
-        self.counters.incr(&format!("sent.{}", M::KIND.name()));
-        Ok(())
-    }
 }
 
 #[cfg(test)]
@@ -296,5 +285,12 @@ mod tests {
         assert_eq!(s.priority, Priority::DataHigh);
         let c = qos_of("cairn/f/robot/12/cmd_vel");
         assert_eq!(c.priority, Priority::RealTime);
+        // Every key of the table gets exactly the table's QoS.
+        let fleet = keys::Fleet::new("f").unwrap();
+        for spec in keys::KEY_SPECS {
+            if let Some(q) = spec.qos {
+                assert_eq!(qos_of(&spec.shape.build(&fleet, 3)), q, "{}", spec.pattern);
+            }
+        }
     }
 }

@@ -25,6 +25,19 @@ pub enum AgentError {
     Map(#[from] OccupancyError),
 }
 
+/// What [`Agent::on_peer_delta`] did with a delta.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PeerDelta {
+    /// New or newer: merged into the map.
+    Merged,
+    /// The map already held this version or a newer one.
+    Stale,
+    /// Malformed (cells outside the clamping range, bad tile): dropped and counted.
+    Rejected,
+    /// The agent's own layer (relayed back): ignored.
+    Own,
+}
+
 /// How the agent is deciding right now (the configured mode, or the fallback).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ActiveMode {
@@ -322,13 +335,18 @@ impl Agent {
     }
 
     /// A peer's tile delta: merged into the map (idempotent; older versions are ignored).
-    /// Malformed deltas are counted and dropped.
-    pub fn on_peer_delta(&mut self, delta: &TileDelta) {
+    /// Malformed deltas are counted and dropped. Says what happened, for the caller's counters.
+    pub fn on_peer_delta(&mut self, delta: &TileDelta) -> PeerDelta {
         if delta.robot == self.id {
-            return;
+            return PeerDelta::Own;
         }
-        if self.map.apply_peer(delta).is_err() {
-            self.status.rejected_deltas += 1;
+        match self.map.apply_peer(delta) {
+            Ok(true) => PeerDelta::Merged,
+            Ok(false) => PeerDelta::Stale,
+            Err(_) => {
+                self.status.rejected_deltas += 1;
+                PeerDelta::Rejected
+            }
         }
     }
 

@@ -33,7 +33,7 @@ mod tests;
 #[cfg(test)]
 mod testsim;
 
-pub use agent::{ActiveMode, Agent, AgentError, Outputs, Phase, Status};
+pub use agent::{ActiveMode, Agent, AgentError, Outputs, PeerDelta, Phase, Status};
 pub use config::{AgentConfig, AvoidConfig, ConfigError, DecisionMode, MotionConfig, SensorConfig};
 
 /// A planar pose: position in metres, heading (yaw, counter-clockwise from +x) in radians.
