@@ -125,8 +125,10 @@ async fn main() {
     let heard = Arc::new(AtomicUsize::new(0));
     let (done_tx, mut done_rx) = mpsc::unbounded_channel::<Instant>();
     let mut subs = Vec::new();
+    let probing = Arc::new(std::sync::atomic::AtomicBool::new(true));
     for _ in 0..robots {
         let heard = heard.clone();
+        let probing = probing.clone();
         let done_tx = done_tx.clone();
         let key = keys::assignment(&fleet);
         subs.push(
@@ -135,9 +137,11 @@ async fn main() {
                 .declare_subscriber(&key)
                 .callback(move |s| {
                     let k = s.key_expr().as_str().to_owned();
-                    if cairn_proto::decode_at::<v1::Assignment>(&k, &s.payload().to_bytes()).is_ok()
-                        && heard.fetch_add(1, Ordering::SeqCst) + 1 == robots
-                    {
+                    // Probes (no entries) count only while probing, rounds only after.
+                    let counts =
+                        cairn_proto::decode_at::<v1::Assignment>(&k, &s.payload().to_bytes())
+                            .is_ok_and(|a| a.entries.is_empty() == probing.load(Ordering::SeqCst));
+                    if counts && heard.fetch_add(1, Ordering::SeqCst) + 1 == robots {
                         let _ = done_tx.send(Instant::now());
                     }
                 })
@@ -191,8 +195,7 @@ async fn main() {
             "assignments never reached every subscriber"
         );
     }
-    tokio::time::sleep(Duration::from_millis(100)).await;
-    while bid_rx.try_recv().is_ok() {}
+    probing.store(false, Ordering::SeqCst);
     while done_rx.try_recv().is_ok() {}
 
     let cfg = CoordinatorConfig {
@@ -237,6 +240,9 @@ async fn main() {
                 .unwrap();
             let t0 = Instant::now();
             let b = cairn_proto::decode_at::<v1::BidReport>(&key, &bytes).unwrap();
+            if b.header.as_ref().is_some_and(|h| h.seq == 0) {
+                continue; // a late probe, not this round's bid
+            }
             coord.on_bid(now, wire::bid_from_wire(&b));
             dec += t0.elapsed();
             got += 1;
