@@ -31,6 +31,8 @@ struct Cli {
     /// Log JSON lines instead of text.
     #[arg(long)]
     log_json: bool,
+    #[command(flatten)]
+    run: cairn_transport::RunFlags,
 }
 
 fn main() -> std::process::ExitCode {
@@ -68,9 +70,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         .worker_threads(2)
         .enable_all()
         .build()?;
+    let opts = cli.run.options()?;
     rt.block_on(cairn_agent::transport::run(
         file,
         id,
+        opts,
         cairn_transport::shutdown_signal(),
     ))
 }

@@ -7,13 +7,16 @@
 //! and pull exchange).
 
 use std::future::Future;
+use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
+use cairn_faults::net::Endpoint;
 use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::{self, SenderKind};
 use cairn_proto::{MessageKind, WireMessage};
-use cairn_transport::{Counters, Inbox, Link, Received, inbox};
+use cairn_transport::faults::Deliver;
+use cairn_transport::{Counters, Inbox, Link, Received, RunOptions, inbox};
 use tokio::sync::mpsc;
 use zenoh::Wait;
 use zenoh::query::{ConsolidationMode, Query};
@@ -36,6 +39,7 @@ const PULL_TIMEOUT: Duration = Duration::from_secs(2);
 pub async fn run(
     file: AgentFile,
     id: u32,
+    opts: RunOptions,
     shutdown: impl Future<Output = ()>,
 ) -> anyhow::Result<()> {
     let fleet = Fleet::new(&file.fleet).context("fleet name")?;
@@ -63,6 +67,10 @@ pub async fn run(
         id,
         cairn_transport::incarnation(),
     );
+    let link = opts
+        .attach_faults(link, Endpoint::Robot(id), &fleet)
+        .await
+        .context("fault plan")?;
 
     let (sensors_tx, mut sensors) = inbox::<Input>(SENSOR_QUEUE, "sensors", counters.clone());
     let (fleet_tx, mut fleet_rx) = inbox::<Input>(FLEET_QUEUE, "fleet", counters.clone());
@@ -218,6 +226,7 @@ pub async fn run(
     if let Err(e) = link.session().close().await {
         tracing::warn!("closing the zenoh session: {e}");
     }
+    opts.write_metrics(&counters);
     tracing::info!(robot = id, counters = ?counters.snapshot(), "agent stopped");
     Ok(())
 }
@@ -276,7 +285,7 @@ async fn publish_loop(
             } => {
                 let key = keys::robot(&fleet, holder, RobotTopic::MapPull);
                 request.header = Some(link.header(&key, stamp));
-                tokio::spawn(pull(link.clone(), key, request, fleet_tx.clone()));
+                pull(link.clone(), key, holder, request, fleet_tx.clone());
                 Ok(())
             }
         };
@@ -296,8 +305,38 @@ async fn put<M: WireMessage + HasHeader>(
     link.put(key, msg).await
 }
 
-/// Sends a pull request and feeds the replies to the loop as tiles.
-async fn pull(link: Link, key: String, request: v1::TileRequest, fleet_tx: Inbox<Input>) {
+/// Sends a pull request to `holder` and feeds the replies to the loop as tiles. With a fault
+/// layer the request meets the link towards the holder before it leaves, and each reply the link
+/// back.
+fn pull(link: Link, key: String, holder: u32, request: v1::TileRequest, fleet_tx: Inbox<Input>) {
+    match link.faults().cloned() {
+        Some(layer) => {
+            let me = layer.me();
+            let size = cairn_proto::encode_checked(&request).map_or(0, |b| b.len());
+            let send: Deliver = Arc::new(move || {
+                tokio::spawn(get_tiles(
+                    link.clone(),
+                    key.clone(),
+                    holder,
+                    request.clone(),
+                    fleet_tx.clone(),
+                ));
+            });
+            layer.route(me, Endpoint::Robot(holder), size, send);
+        }
+        None => {
+            tokio::spawn(get_tiles(link, key, holder, request, fleet_tx));
+        }
+    }
+}
+
+async fn get_tiles(
+    link: Link,
+    key: String,
+    holder: u32,
+    request: v1::TileRequest,
+    fleet_tx: Inbox<Input>,
+) {
     let bytes = match cairn_proto::encode_checked(&request) {
         Ok(b) => b,
         Err(e) => {
@@ -325,10 +364,23 @@ async fn pull(link: Link, key: String, request: v1::TileRequest, fleet_tx: Inbox
     while let Ok(reply) = replies.recv_async().await {
         let Ok(sample) = reply.result() else { continue };
         let rkey = sample.key_expr().as_str().to_owned();
-        match cairn_proto::decode_at::<v1::TileDelta>(&rkey, &sample.payload().to_bytes()) {
+        let bytes = sample.payload().to_bytes();
+        match cairn_proto::decode_at::<v1::TileDelta>(&rkey, &bytes) {
             Ok(t) => {
                 link.counters().incr("received.pull_reply");
-                fleet_tx.push(Input::Tile(t.into_inner()));
+                let tile = t.into_inner();
+                match link.faults() {
+                    Some(layer) => {
+                        let tx = fleet_tx.clone();
+                        let deliver: Deliver = Arc::new(move || {
+                            tx.push(Input::Tile(tile.clone()));
+                        });
+                        layer.route(Endpoint::Robot(holder), layer.me(), bytes.len(), deliver);
+                    }
+                    None => {
+                        fleet_tx.push(Input::Tile(tile));
+                    }
+                }
             }
             Err(e) => link.reject(MessageKind::TileDelta, &rkey, e.reason(), &e.to_string()),
         }

@@ -14,9 +14,10 @@ use std::time::Duration;
 
 use anyhow::Context;
 use cairn_core::fleet::RobotId;
+use cairn_faults::net::Endpoint;
 use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::{self, SenderKind};
-use cairn_transport::{Counters, Link, Presence, Received, inbox, wire};
+use cairn_transport::{Counters, Link, Presence, Received, RunOptions, inbox, wire};
 use tokio::sync::mpsc;
 
 use crate::config::{Clock, CoordinatorFile, next_epoch};
@@ -35,7 +36,11 @@ fn unix_now() -> f64 {
 }
 
 /// Runs the coordinator until `shutdown` resolves.
-pub async fn run(file: CoordinatorFile, shutdown: impl Future<Output = ()>) -> anyhow::Result<()> {
+pub async fn run(
+    file: CoordinatorFile,
+    opts: RunOptions,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<()> {
     let fleet = Fleet::new(&file.fleet).context("fleet name")?;
     let epoch = next_epoch(file.epoch_file.as_deref(), (unix_now() * 1000.0) as u64)?;
     let mut coord = Coordinator::new(epoch, file.logic.clone()).context("coordinator logic")?;
@@ -54,6 +59,10 @@ pub async fn run(file: CoordinatorFile, shutdown: impl Future<Output = ()>) -> a
         file.id,
         epoch,
     );
+    let link = opts
+        .attach_faults(link, Endpoint::Coordinator, &fleet)
+        .await
+        .context("fault plan")?;
 
     let (in_tx, mut inputs) = inbox::<Input>(8192, "bids", counters.clone());
     link.subscribe(
@@ -157,7 +166,8 @@ pub async fn run(file: CoordinatorFile, shutdown: impl Future<Output = ()>) -> a
         if let Some(a) = coord.tick(now) {
             let rel: Vec<RobotId> = released.iter().copied().collect();
             // The publisher stamps the header (sequence number per key).
-            let msg = wire::assignment_to_wire(&a, v1::Header::default(), file.id, &rel);
+            let mut msg = wire::assignment_to_wire(&a, v1::Header::default(), file.id, &rel);
+            msg.targets = u32::try_from(coord.stats().last_targets).unwrap_or(u32::MAX);
             tracing::debug!(
                 round = a.round,
                 entries = a.entries.len(),
@@ -176,6 +186,7 @@ pub async fn run(file: CoordinatorFile, shutdown: impl Future<Output = ()>) -> a
     drop(out_tx);
     let _ = tokio::time::timeout(Duration::from_secs(2), publisher).await;
     drop(_token);
+    opts.write_metrics(&counters);
     if let Err(e) = link.session().close().await {
         tracing::warn!("closing the zenoh session: {e}");
     }

@@ -61,6 +61,8 @@ struct RunArgs {
     /// Log JSON lines instead of text.
     #[arg(long)]
     log_json: bool,
+    #[command(flatten)]
+    run: cairn_transport::RunFlags,
 }
 
 fn parse_clock(s: &str) -> Result<Clock, String> {
@@ -126,12 +128,14 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         file.logic.round_period = p;
     }
     file.validate()?;
+    let opts = args.run.options()?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()?;
     rt.block_on(cairn_coordinator::daemon::run(
         file,
+        opts,
         cairn_transport::shutdown_signal(),
     ))
 }

@@ -35,11 +35,15 @@ pub enum RejectReason {
     WrongKey,
     /// The robot named by the key and the robot the message is about differ.
     Spoofed,
+    /// The sender's (incarnation, sequence number) was already accepted, is older than the
+    /// receiver's reordering window, or comes from an earlier incarnation of the sender: a
+    /// replay or a duplicate. Found by the receiving transport, not by decoding.
+    Replayed,
 }
 
 impl RejectReason {
     /// Every reason, in a fixed order.
-    pub const ALL: [RejectReason; 12] = [
+    pub const ALL: [RejectReason; 13] = [
         RejectReason::Oversized,
         RejectReason::Malformed,
         RejectReason::BadVersion,
@@ -52,6 +56,7 @@ impl RejectReason {
         RejectReason::BadKey,
         RejectReason::WrongKey,
         RejectReason::Spoofed,
+        RejectReason::Replayed,
     ];
 
     /// The stable snake_case name (what logs, metrics and `RejectCount.reason` use).
@@ -69,6 +74,7 @@ impl RejectReason {
             RejectReason::BadKey => "bad_key",
             RejectReason::WrongKey => "wrong_key",
             RejectReason::Spoofed => "spoofed",
+            RejectReason::Replayed => "replayed",
         }
     }
 

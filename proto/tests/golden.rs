@@ -39,6 +39,7 @@ fn assignment() -> Assignment {
         }],
         unassigned: vec![6],
         released: vec![8, 300],
+        targets: 0,
     }
 }
 

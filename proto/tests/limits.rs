@@ -224,6 +224,7 @@ fn the_largest_assignment_and_ground_truth_fit() {
         entries,
         unassigned: vec![],
         released: vec![],
+        targets: 0,
     });
     let robots = (0..=MAX_ID)
         .map(|robot| RobotTruth {

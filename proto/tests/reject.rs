@@ -104,7 +104,8 @@ fn reason_names_are_stable() {
             "inconsistent",
             "bad_key",
             "wrong_key",
-            "spoofed"
+            "spoofed",
+            "replayed"
         ]
     );
     for r in RejectReason::ALL {

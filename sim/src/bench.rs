@@ -78,6 +78,8 @@ pub struct BenchConfig {
     pub progress: bool,
     /// The command line, restated in the report.
     pub command: String,
+    /// The simulated network (a fault plan's `[network]`; default lossless).
+    pub net: crate::net::NetConfig,
 }
 
 /// What a bench produced.
@@ -149,7 +151,10 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
                     let Some(&(strategy, seed)) = jobs.get(k) else {
                         break;
                     };
-                    let sc = scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time);
+                    let sc = Scenario {
+                        net: cfg.net.clone(),
+                        ..scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time)
+                    };
                     let t0 = Instant::now();
                     let out = lockstep::run(&sc)
                         .map(|mut o| {

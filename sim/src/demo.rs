@@ -59,19 +59,19 @@ pub struct DemoOutcome {
     pub wall_seconds: f64,
 }
 
-struct Proc {
-    name: String,
-    child: Child,
+pub(crate) struct Proc {
+    pub(crate) name: String,
+    pub(crate) child: Child,
 }
 
-fn free_port() -> anyhow::Result<u16> {
+pub(crate) fn free_port() -> anyhow::Result<u16> {
     // The port is free now; the coordinator binds it a moment later. On the rare collision the
     // coordinator fails to start and the demo says so.
     let l = std::net::TcpListener::bind("127.0.0.1:0").context("finding a free loopback port")?;
     Ok(l.local_addr()?.port())
 }
 
-fn find_bin(dir: &Path, name: &str) -> anyhow::Result<PathBuf> {
+pub(crate) fn find_bin(dir: &Path, name: &str) -> anyhow::Result<PathBuf> {
     let p = dir.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
     if p.is_file() {
         Ok(p)
@@ -84,7 +84,12 @@ fn find_bin(dir: &Path, name: &str) -> anyhow::Result<PathBuf> {
     }
 }
 
-fn spawn(name: &str, program: &Path, args: &[String], logs: &Path) -> anyhow::Result<Proc> {
+pub(crate) fn spawn(
+    name: &str,
+    program: &Path,
+    args: &[String],
+    logs: &Path,
+) -> anyhow::Result<Proc> {
     let log_path = logs.join(format!("{name}.log"));
     let log = std::fs::File::create(&log_path)
         .with_context(|| format!("creating {}", log_path.display()))?;
@@ -107,7 +112,7 @@ fn spawn(name: &str, program: &Path, args: &[String], logs: &Path) -> anyhow::Re
     })
 }
 
-fn interrupt(p: &Proc) {
+pub(crate) fn interrupt(p: &Proc) {
     if let Some(pid) = p.child.id() {
         // SAFETY: kill(2) with a pid we own and a valid signal number has no memory effects.
         unsafe {
@@ -117,7 +122,7 @@ fn interrupt(p: &Proc) {
 }
 
 /// Waits for `p` up to `limit`; kills it after that. Returns its exit description if abnormal.
-async fn finish(p: &mut Proc, limit: Duration) -> Option<String> {
+pub(crate) async fn finish(p: &mut Proc, limit: Duration) -> Option<String> {
     match tokio::time::timeout(limit, p.child.wait()).await {
         Ok(Ok(status)) if status.success() => None,
         Ok(Ok(status)) => Some(format!("{} exited with {status}", p.name)),

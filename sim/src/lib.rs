@@ -3,11 +3,12 @@
 
 pub mod bench;
 pub mod demo;
+pub mod faults;
 pub mod live;
 pub mod lockstep;
 pub mod mapcmd;
-pub mod net;
 pub mod plot;
 pub mod report;
-pub mod rng;
 pub mod world;
+
+pub use cairn_faults::{net, rng};

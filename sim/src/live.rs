@@ -46,6 +46,10 @@ pub struct LiveConfig {
     pub max_time: f64,
     /// Coverage at which the run counts as explored and ends.
     pub end_coverage: f64,
+    /// After the run ends, hold the robots still for this many sim seconds while sensors and
+    /// the clock go on, so the agents publish and sync what they have (not counted in the
+    /// run's time). 0 ends at once.
+    pub settle: f64,
     /// Where to write the report (none: no report).
     pub out: Option<PathBuf>,
     /// Strategy label for the report.
@@ -200,10 +204,18 @@ pub async fn run(
     let check_every = (1.0 / DT).round() as u64;
     tokio::pin!(shutdown);
     let mut k: u64 = 0;
+    let mut end_k: u64 = 0;
+    let mut settle_until: Option<f64> = None;
     loop {
         tokio::select! {
             biased;
-            () = &mut shutdown => { ended = "stopped"; break; }
+            () = &mut shutdown => {
+                if settle_until.is_none() {
+                    ended = "stopped";
+                    end_k = k;
+                }
+                break;
+            }
             _ = ticker.tick() => {}
         }
         let t = k as f64 * DT;
@@ -235,7 +247,7 @@ pub async fn run(
         let cmds: Vec<world::VelocityCommand> = held
             .iter()
             .map(|h| match h {
-                Some(h) if h.until >= t => h.cmd,
+                Some(h) if h.until >= t && settle_until.is_none() => h.cmd,
                 _ => world::VelocityCommand::new(0.0, 0.0),
             })
             .collect();
@@ -306,12 +318,27 @@ pub async fn run(
             };
             put(&link, &truth_key, &truth).await;
         }
-        if coverage >= cfg.end_coverage {
-            ended = "explored";
-            break;
-        }
-        if k >= last_step {
-            break;
+        match settle_until {
+            Some(until) if t >= until => break,
+            Some(_) => {}
+            None => {
+                let done = if coverage >= cfg.end_coverage {
+                    ended = "explored";
+                    true
+                } else {
+                    k >= last_step
+                };
+                if done {
+                    end_k = k;
+                    if cfg.settle <= 0.0 {
+                        break;
+                    }
+                    // Hold the robots still but keep the sensors and the clock going, so the
+                    // agents publish what they have and finish syncing before the end.
+                    settle_until = Some(t + cfg.settle);
+                    tracing::info!(sim_time = t, settle = cfg.settle, "run over: settling");
+                }
+            }
         }
         world.step(DT, &cmds)?;
         k += 1;
@@ -323,7 +350,7 @@ pub async fn run(
             );
         }
     }
-    let sim_seconds = k as f64 * DT;
+    let sim_seconds = end_k as f64 * DT;
     let wall = wall_start.elapsed().as_secs_f64();
     let coverage = world.coverage(&reachable)?.fraction;
     tracing::info!(
@@ -364,6 +391,7 @@ pub async fn run(
             threads: 1,
             progress: false,
             command: std::env::args().collect::<Vec<_>>().join(" "),
+            net: Default::default(),
         };
         crate::bench::write_outputs(&bench_cfg, &map, std::slice::from_ref(&rec))?;
     }

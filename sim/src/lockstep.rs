@@ -45,8 +45,8 @@ use crate::report::{RunRecord, RunSummary};
 use crate::rng;
 use crate::world::{self, World, WorldConfig, WorldError};
 
-/// Purpose tag of the network's seed (id 0).
-pub const PURPOSE_NETWORK: &str = "lockstep-network";
+/// Purpose tag of the network's seed (id 0); the live fault layer derives its seed the same way.
+pub use crate::rng::PURPOSE_NETWORK;
 
 /// Errors of a lockstep run.
 #[derive(Debug, thiserror::Error)]
@@ -284,6 +284,9 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
         rng::derive_seed(sc.seed, PURPOSE_NETWORK, 0),
         Message::size_bytes,
     )?;
+    if sc.net.radio.is_some_and(|r| r.walls) {
+        net.set_line_of_sight(cairn_transport::faults::line_of_sight(sc.map.clone()));
+    }
     let mut laser_rng: Vec<ChaCha8Rng> = (0..n)
         .map(|i| rng::stream(sc.seed, rng::PURPOSE_LASER, i as u64))
         .collect();
@@ -427,6 +430,12 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
         }
         // 4. Motion.
         world.step(sc.dt, &cmds)?;
+        if sc.net.radio.is_some() {
+            let positions: Vec<Option<[f64; 2]>> = (0..n)
+                .map(|i| world.true_pose(i).ok().map(|p| [p.x, p.y]))
+                .collect();
+            net.set_positions(&positions);
+        }
     }
 
     let rounds = coordinator.as_ref().map_or(0, |c| c.stats().rounds);

@@ -39,6 +39,33 @@ enum Command {
     ///
     /// Needs cairn-agent and cairn-coordinator next to cairn-sim: `cargo build --release --bins`.
     Demo(DemoArgs),
+    /// Run the live system (real processes over zenoh on loopback) under a fault plan and write
+    /// DIR/verdict.json: coverage, t99, double assignments, map agreement, rejected inputs per
+    /// process, crashes, reassignment latency of killed robots, sync after partitions heal, and
+    /// each of the plan's expectations with pass/fail. Exits 0 only if every expectation passed.
+    ///
+    /// Plans (TOML) are documented in deploy/faults/README.md; examples in deploy/faults/.
+    /// Needs cairn-agent and cairn-coordinator next to cairn-sim: `cargo build --release --bins`.
+    Faults(FaultsArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct FaultsArgs {
+    /// The fault plan (TOML), e.g. deploy/faults/loss30.toml.
+    #[arg(long)]
+    plan: PathBuf,
+    /// Output folder (created if missing): verdict.json, report.json/md, PNGs, logs/, metrics/.
+    #[arg(long, default_value = "cairn-faults")]
+    out: PathBuf,
+    /// Wall-clock limit, seconds.
+    #[arg(long, default_value_t = 600.0)]
+    wall_limit: f64,
+    /// Folder with cairn-agent and cairn-coordinator (default: next to cairn-sim).
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -73,6 +100,10 @@ struct WorldArgs {
     /// Write the report (report.json, report.md, PNGs) here at the end.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// After the run ends, hold the robots still this many sim seconds (sensors and clock go
+    /// on) so the agents finish publishing and syncing their maps.
+    #[arg(long, default_value_t = 0.0)]
+    settle: f64,
     /// Strategy name to put in the report.
     #[arg(long, default_value = "hungarian")]
     label: String,
@@ -150,6 +181,10 @@ struct BenchArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Apply this fault plan's [network] section (loss, delay, partitions, radio range) to the
+    /// simulated network, exactly as `cairn-sim faults` applies it to the live processes.
+    #[arg(long, value_name = "FILE")]
+    plan: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -194,6 +229,7 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(args) => bench(args),
         Command::World(args) => world(args),
         Command::Demo(args) => demo(args),
+        Command::Faults(args) => faults(args),
     }
 }
 
@@ -216,6 +252,7 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
         rate: args.rate,
         max_time: args.max_time,
         end_coverage: args.end_coverage,
+        settle: args.settle,
         out: args.out,
         label: args.label,
         world: cairn_sim::world::WorldConfig::default(),
@@ -275,6 +312,47 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn faults(args: FaultsArgs) -> anyhow::Result<()> {
+    cairn_transport::init_logging(false);
+    let cfg = cairn_sim::faults::FaultsConfig {
+        plan: args.plan,
+        out: args.out.clone(),
+        bin_dir: args.bin_dir,
+        wall_limit: args.wall_limit,
+        progress: !args.quiet,
+    };
+    let v = runtime()?.block_on(cairn_sim::faults::run(cfg))?;
+    let t = |x: Option<f64>| x.map_or("never".to_owned(), |x| format!("{x:.1} s"));
+    eprintln!(
+        "plan {}: coverage {:.1} %, t99 {}, double assignments {}, map agreement {}, crashes {}",
+        v.plan,
+        100.0 * v.coverage,
+        t(v.t99),
+        v.double_assignments,
+        v.map_agreement
+            .map_or("n/a".to_owned(), |a| format!("{:.2} %", 100.0 * a)),
+        v.crashes.len()
+    );
+    for e in &v.expectations {
+        eprintln!(
+            "  {} {}: expected {}, got {}",
+            if e.pass { "PASS" } else { "FAIL" },
+            e.name,
+            e.expected,
+            e.actual
+        );
+    }
+    eprintln!("verdict: {}/verdict.json", args.out.display());
+    if !v.pass {
+        eprintln!(
+            "cairn-sim faults: plan {}: some expectations failed",
+            v.plan
+        );
+        std::process::exit(1);
+    }
+    Ok(())
+}
+
 fn bench(args: BenchArgs) -> anyhow::Result<()> {
     use anyhow::Context as _;
     let strategies = cairn_sim::bench::parse_strategies(&args.strategies)
@@ -289,6 +367,19 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         "--max-time must be a positive number of seconds"
     );
     let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let net = match &args.plan {
+        Some(p) => {
+            let plan = cairn_faults::FaultPlan::load(p)?;
+            anyhow::ensure!(
+                plan.network.validate(args.robots as u32).is_ok(),
+                "{}: the plan's [network] names robots beyond --robots {}",
+                p.display(),
+                args.robots
+            );
+            plan.network
+        }
+        None => Default::default(),
+    };
     let cfg = cairn_sim::bench::BenchConfig {
         map: args.map,
         resolution: args.resolution,
@@ -300,6 +391,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         threads: args.threads,
         progress: !args.quiet,
         command,
+        net,
     };
     let outcome = cairn_sim::bench::run(&cfg)?;
     for f in &outcome.files {

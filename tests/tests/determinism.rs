@@ -27,6 +27,7 @@ fn bench_into(dir: &std::path::Path, threads: usize) -> String {
         threads,
         progress: false,
         command: "determinism test".to_owned(),
+        net: Default::default(),
     };
     run(&cfg).unwrap();
     std::fs::read_to_string(dir.join("report.json")).unwrap()

@@ -5,19 +5,102 @@
 //! ([`settings`]), bounded inboxes that hand samples from zenoh's callbacks to the decision loop
 //! without ever blocking zenoh ([`inbox`]), counters for what was dropped or rejected
 //! ([`metrics`]), config-file loading ([`config`]), a typed, validating publish/subscribe view of a session ([`link`]), and the
-//! conversions between wire messages and `cairn-core` types ([`wire`]).
+//! conversions between wire messages and `cairn-core` types ([`wire`]), and the fault layer that applies
+//! a fault plan to received radio traffic ([`faults`]).
 
 pub mod config;
+pub mod faults;
 pub mod inbox;
 pub mod link;
 pub mod metrics;
 pub mod settings;
 pub mod wire;
 
+pub use faults::FaultLayer;
 pub use inbox::{Inbox, inbox};
 pub use link::{Link, LinkError, Presence, Received};
 pub use metrics::Counters;
 pub use settings::{Mode, SettingsError, ZenohSettings};
+
+/// Test and operations options of the daemons, beyond their config files.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// A fault plan whose `[network]` the process applies to its received radio traffic
+    /// (`--fault-plan`; used by `cairn-sim faults`).
+    pub faults: Option<cairn_faults::FaultPlan>,
+    /// Where to write the process's counters as JSON at a clean shutdown (`--metrics-out`).
+    pub metrics_out: Option<std::path::PathBuf>,
+}
+
+/// The daemons' `--fault-plan` and `--metrics-out` flags (flattened into their command lines).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RunFlags {
+    /// Apply this fault plan's [network] section (loss, delay, partitions, radio range) to
+    /// received radio traffic, on the world's clock. For fault-injection runs (cairn-sim faults);
+    /// examples in deploy/faults/.
+    #[arg(long, value_name = "FILE")]
+    pub fault_plan: Option<std::path::PathBuf>,
+    /// Write this process's counters (received, rejected by reason, dropped, …) as JSON to FILE
+    /// at a clean shutdown.
+    #[arg(long, value_name = "FILE")]
+    pub metrics_out: Option<std::path::PathBuf>,
+}
+
+impl RunFlags {
+    /// Loads the plan, if any.
+    pub fn options(&self) -> Result<RunOptions, cairn_faults::PlanError> {
+        Ok(RunOptions {
+            faults: self
+                .fault_plan
+                .as_deref()
+                .map(cairn_faults::FaultPlan::load)
+                .transpose()?,
+            metrics_out: self.metrics_out.clone(),
+        })
+    }
+}
+
+impl RunOptions {
+    /// Builds the fault layer for endpoint `me` (if the plan has link faults), attaches it to
+    /// `link` and starts it.
+    pub async fn attach_faults(
+        &self,
+        link: Link,
+        me: cairn_faults::net::Endpoint,
+        fleet: &cairn_proto::keys::Fleet,
+    ) -> Result<Link, AttachError> {
+        let Some(plan) = &self.faults else {
+            return Ok(link);
+        };
+        let Some(layer) = FaultLayer::from_plan(plan, me, link.counters().clone())? else {
+            return Ok(link);
+        };
+        let link = link.with_faults(layer.clone());
+        layer.start(&link, fleet).await?;
+        Ok(link)
+    }
+
+    /// Writes the counters to `metrics_out`, if set (logged, never fatal).
+    pub fn write_metrics(&self, counters: &Counters) {
+        if let Some(p) = &self.metrics_out {
+            match faults::write_metrics(p, counters) {
+                Ok(()) => tracing::info!(path = %p.display(), "metrics written"),
+                Err(e) => tracing::warn!(path = %p.display(), "cannot write metrics: {e}"),
+            }
+        }
+    }
+}
+
+/// Why the fault layer could not be attached.
+#[derive(Debug, thiserror::Error)]
+pub enum AttachError {
+    /// The plan does not fit this process.
+    #[error(transparent)]
+    Faults(#[from] faults::FaultError),
+    /// zenoh refused the layer's subscription.
+    #[error(transparent)]
+    Link(#[from] LinkError),
+}
 
 /// Opens a zenoh session from validated settings.
 pub async fn open(settings: &ZenohSettings) -> Result<zenoh::Session, OpenError> {

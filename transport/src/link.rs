@@ -6,8 +6,10 @@
 //! ([`cairn_proto::keys::KEY_SPECS`]). Subscribing: callbacks decode with
 //! [`cairn_proto::decode_at`] (so a message on the wrong key, a spoofed robot id, NaN, an
 //! oversized or malformed payload never reaches the decision loop), count each rejection as
-//! `rejected.<reason>` and `rejected.<kind>.<reason>`, and hand what passed to an [`Inbox`]
-//! without blocking zenoh.
+//! `rejected.<reason>` and `rejected.<kind>.<reason>`, pass radio traffic through the fault
+//! layer when one is attached ([`crate::faults`]), refuse replays and duplicates (a window over
+//! each sender's header sequence numbers, [`crate::faults::ReplayFilter`]), and hand what passed
+//! to an [`Inbox`] without blocking zenoh.
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
@@ -17,6 +19,7 @@ use cairn_proto::v1::{Header, SenderKind};
 use cairn_proto::{MessageKind, ProtoError, RejectReason, WireMessage};
 use zenoh::sample::SampleKind;
 
+use crate::faults::{Deliver, FaultLayer, Replay, ReplayFilter, radio_sender};
 use crate::{Counters, Inbox};
 
 /// Why a publish or a declaration failed.
@@ -106,6 +109,7 @@ pub struct Link {
     id: u32,
     incarnation: u64,
     seq: Arc<Mutex<BTreeMap<String, u64>>>,
+    faults: Option<Arc<FaultLayer>>,
 }
 
 impl std::fmt::Debug for Link {
@@ -135,6 +139,58 @@ impl Link {
             id,
             incarnation,
             seq: Arc::default(),
+            faults: None,
+        }
+    }
+
+    /// Routes this link's received radio traffic through `layer` (subscriptions and liveliness
+    /// watches declared from now on). Start the layer with [`FaultLayer::start`].
+    pub fn with_faults(mut self, layer: Arc<FaultLayer>) -> Self {
+        self.faults = Some(layer);
+        self
+    }
+
+    /// The fault layer, if one is attached.
+    pub fn faults(&self) -> Option<&Arc<FaultLayer>> {
+        self.faults.as_ref()
+    }
+
+    /// Passes a validated message through a subscription's replay filter (each subscription has
+    /// its own, so two subscriptions that both match a key each see every sample once); `false`
+    /// (counted) if refused.
+    pub fn admit(
+        &self,
+        filter: &Mutex<ReplayFilter>,
+        kind: MessageKind,
+        key: &str,
+        header: Option<&Header>,
+    ) -> bool {
+        let Some(h) = header else { return true };
+        // Subscriptions never deliver this session's own publications, so a message claiming
+        // to come from this process is someone else's forgery or a replay of ours.
+        if h.sender_kind == self.sender as i32 && h.sender_id == self.id {
+            self.reject(
+                kind,
+                key,
+                RejectReason::Spoofed,
+                "claims to come from this process",
+            );
+            return false;
+        }
+        let verdict = filter
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .check(key, h);
+        match verdict {
+            Ok(()) => true,
+            Err(r) => {
+                let detail = match r {
+                    Replay::Repeated => "sequence number already accepted",
+                    Replay::Stale => "older than the reordering window or an earlier incarnation",
+                };
+                self.reject(kind, key, RejectReason::Replayed, detail);
+                false
+            }
         }
     }
 
@@ -211,10 +267,11 @@ impl Link {
         wrap: fn(Received<M>) -> T,
     ) -> Result<(), LinkError>
     where
-        M: WireMessage + Send + 'static,
+        M: WireMessage + Send + Sync + 'static,
         T: Send + 'static,
     {
         let link = self.clone();
+        let replay: Arc<Mutex<ReplayFilter>> = Arc::default();
         self.session
             .declare_subscriber(key_expr)
             // A process never needs its own publications (an agent's own tiles, poses, intents).
@@ -224,11 +281,29 @@ impl Link {
                 let bytes = sample.payload().to_bytes();
                 match cairn_proto::decode_at::<M>(&key, &bytes) {
                     Ok(msg) => {
-                        link.counters.incr(&format!("received.{}", M::KIND.name()));
-                        inbox.push(wrap(Received {
+                        let from = radio_sender(&key);
+                        let size = bytes.len();
+                        let received = Received {
                             key,
                             msg: msg.into_inner(),
-                        }));
+                        };
+                        let l = link.clone();
+                        let inbox = inbox.clone();
+                        let replay = replay.clone();
+                        let accept = move || {
+                            let r = received.clone();
+                            if l.admit(&replay, M::KIND, &r.key, r.msg.header()) {
+                                l.counters.incr(&format!("received.{}", M::KIND.name()));
+                                inbox.push(wrap(r));
+                            }
+                        };
+                        match (&link.faults, from) {
+                            (Some(layer), Some(from)) if from != layer.me() => {
+                                let deliver: Deliver = Arc::new(accept);
+                                layer.route(from, layer.me(), size, deliver);
+                            }
+                            _ => accept(),
+                        }
                     }
                     Err(e) => link.reject(M::KIND, &key, e.reason(), &e.to_string()),
                 }
@@ -251,20 +326,27 @@ impl Link {
     }
 
     /// Watches liveliness tokens matching `key_expr`, starting with the ones already there.
+    /// With a fault layer, a token is shown only while its owner is reachable (partitions,
+    /// radio range).
     pub async fn watch_liveliness(
         &self,
         key_expr: &str,
         inbox: Inbox<Presence>,
     ) -> Result<(), LinkError> {
+        let faults = self.faults.clone();
         self.session
             .liveliness()
             .declare_subscriber(key_expr)
             .history(true)
             .callback(move |sample| {
-                inbox.push(Presence {
-                    key: sample.key_expr().as_str().to_owned(),
-                    alive: sample.kind() == SampleKind::Put,
-                });
+                let key = sample.key_expr().as_str().to_owned();
+                let alive = sample.kind() == SampleKind::Put;
+                match &faults {
+                    Some(layer) => layer.presence(key, alive, &inbox),
+                    None => {
+                        inbox.push(Presence { key, alive });
+                    }
+                }
             })
             .background()
             .await

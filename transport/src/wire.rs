@@ -131,6 +131,7 @@ pub fn assignment_to_wire(
         entries,
         unassigned,
         released,
+        targets: 0,
     }
 }
 

@@ -280,6 +280,8 @@ pub struct CoordinatorStats {
     pub bids_stale: u64,
     /// Rounds in which the exact solver failed and Burgard's greedy stood in.
     pub solver_fallbacks: u64,
+    /// Distinct targets of the latest round (after merging the robots' reports).
+    pub last_targets: usize,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -454,6 +456,7 @@ impl Coordinator {
         let bids: Vec<&Bid> = owned.iter().collect();
         let decision = self.decide(&bids);
         let targets = decision.targets;
+        self.stats.last_targets = targets.len();
         let robots: Vec<RobotId> = bids.iter().map(|b| b.robot).collect();
         self.round += 1;
         self.last_round_at = Some(now);

@@ -409,3 +409,55 @@ fn set_config_changes_links_and_keeps_counters() {
     assert_eq!(n.totals().sent, 2);
     assert_eq!(n.in_flight(), 0);
 }
+
+#[test]
+fn radio_range_and_walls_cut_links() {
+    let cfg = NetConfig {
+        radio: Some(Radio {
+            range: 10.0,
+            walls: true,
+            base: Some([0.0, 0.0]),
+        }),
+        ..NetConfig::default()
+    };
+    let mut n = net(cfg, 1);
+    // A wall along x = 5 between y = 2 and y = 4.
+    n.set_line_of_sight(Box::new(|a: [f64; 2], b: [f64; 2]| {
+        let crosses = (a[0] - 5.0) * (b[0] - 5.0) < 0.0;
+        let y = a[1] + (b[1] - a[1]) * (5.0 - a[0]) / (b[0] - a[0]);
+        !(crosses && (2.0..=4.0).contains(&y))
+    }));
+    n.set_positions(&[Some([1.0, 3.0]), Some([8.0, 3.0]), Some([30.0, 0.0])]);
+    ok(n.send(0.0, R0, R1, 1)); // blocked by the wall
+    ok(n.send(0.0, R0, C, 2)); // 3.2 m, clear
+    ok(n.send(0.0, R2, C, 3)); // 30 m, out of range
+    ok(n.send(0.0, R1, C, 4)); // 8.5 m, clear (below the wall)
+    let got: Vec<u32> = ok(n.deliver(0.0)).iter().map(|d| d.msg).collect();
+    assert_eq!(got, vec![2, 4]);
+    assert_eq!(ok(n.counters(R0, R1)).dropped_radio, 1);
+    assert_eq!(ok(n.counters(R2, C)).dropped_radio, 1);
+    // Unknown positions are in range; moving closer restores the link.
+    n.set_positions(&[Some([1.0, 3.0]), Some([4.0, 3.0]), None]);
+    ok(n.send(0.0, R0, R1, 5));
+    ok(n.send(0.0, R2, C, 6));
+    let got: Vec<u32> = ok(n.deliver(0.0)).iter().map(|d| d.msg).collect();
+    assert_eq!(got, vec![5, 6]);
+}
+
+#[test]
+fn radio_without_base_leaves_the_coordinator_wired() {
+    let cfg = NetConfig {
+        radio: Some(Radio {
+            range: 1.0,
+            walls: false,
+            base: None,
+        }),
+        ..NetConfig::default()
+    };
+    let mut n = net(cfg, 1);
+    n.set_positions(&[Some([0.0, 0.0]), Some([50.0, 0.0]), None]);
+    ok(n.send(0.0, R0, C, 1));
+    ok(n.send(0.0, R0, R1, 2));
+    let got: Vec<u32> = ok(n.deliver(0.0)).iter().map(|d| d.msg).collect();
+    assert_eq!(got, vec![1]);
+}

@@ -1,5 +1,10 @@
 //! A simulated network between the robots and the coordinator: seeded losses, delays, jitter,
-//! duplication, reordering, bandwidth caps and partition schedules, with per-link counters.
+//! duplication, reordering, bandwidth caps, partition schedules and radio range (with walls
+//! blocking, given the endpoints' positions and a line-of-sight test), with per-link counters.
+//!
+//! The lockstep simulator routes every message through it; the live processes' fault layer
+//! (`cairn-transport`) routes every received radio message through one, so a fault plan means
+//! the same thing in both.
 //!
 //! Pure and deterministic: time is an argument (seconds, non-decreasing across calls), and each
 //! directed link draws from its own stream [`crate::rng::stream`]`(seed, "net-link",
@@ -22,7 +27,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-pub use config::{Endpoint, Jitter, LinkConfig, LinkOverride, NetConfig, Partition};
+pub use config::{Endpoint, Jitter, LinkConfig, LinkOverride, NetConfig, Partition, Radio};
 
 /// Why the network refused a request.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -71,6 +76,9 @@ pub struct LinkCounters {
     pub dropped_partition: u64,
     /// Messages dropped because the bandwidth queue was full.
     pub dropped_queue: u64,
+    /// Messages or copies dropped because the endpoints were out of radio range or walls
+    /// blocked the line of sight.
+    pub dropped_radio: u64,
     /// Extra copies created.
     pub duplicated: u64,
 }
@@ -82,6 +90,7 @@ impl LinkCounters {
         self.dropped_loss += o.dropped_loss;
         self.dropped_partition += o.dropped_partition;
         self.dropped_queue += o.dropped_queue;
+        self.dropped_radio += o.dropped_radio;
         self.duplicated += o.duplicated;
     }
 }
@@ -142,6 +151,9 @@ impl<T> Ord for Pending<T> {
 /// Size of a message in bytes, for bandwidth caps.
 pub type SizeFn<T> = Box<dyn Fn(&T) -> usize + Send + Sync>;
 
+/// Whether the straight line between two points (map frame, metres) is clear of walls.
+pub type LineOfSight = Box<dyn Fn([f64; 2], [f64; 2]) -> bool + Send + Sync>;
+
 /// The simulated network, generic over the payload.
 pub struct Network<T> {
     robots: u32,
@@ -153,6 +165,9 @@ pub struct Network<T> {
     size: SizeFn<T>,
     /// Whether any link has a bandwidth cap, so message sizes are computed only when needed.
     sized: bool,
+    /// Robots' positions for the radio model (`None`: unknown, treated as in range).
+    positions: Vec<Option<[f64; 2]>>,
+    line_of_sight: Option<LineOfSight>,
 }
 
 impl<T> fmt::Debug for Network<T> {
@@ -198,7 +213,50 @@ impl<T: Clone> Network<T> {
             last_time: f64::NEG_INFINITY,
             size: Box::new(size),
             sized,
+            positions: vec![None; robots as usize],
+            line_of_sight: None,
         })
+    }
+
+    /// Where the robots are now (index = robot), for the radio model; robots beyond the slice or
+    /// `None` are treated as in range of everyone.
+    pub fn set_positions(&mut self, positions: &[Option<[f64; 2]>]) {
+        for (slot, p) in self.positions.iter_mut().zip(positions) {
+            *slot = p.filter(|q| q[0].is_finite() && q[1].is_finite());
+        }
+    }
+
+    /// How to test a line of sight on the world map (radio `walls`). Without one, walls do not
+    /// block.
+    pub fn set_line_of_sight(&mut self, los: LineOfSight) {
+        self.line_of_sight = Some(los);
+    }
+
+    fn position(&self, e: Endpoint, radio: &Radio) -> Option<[f64; 2]> {
+        match e {
+            Endpoint::Robot(i) => self.positions.get(i as usize).copied().flatten(),
+            Endpoint::Coordinator => radio.base,
+        }
+    }
+
+    /// Whether `a` and `b` can reach each other at time `t`: no partition separates them and the
+    /// radio model lets them hear each other (random loss aside).
+    pub fn can_reach(&self, t: f64, a: Endpoint, b: Endpoint) -> bool {
+        !self.config.partitions.iter().any(|p| p.separates(t, a, b)) && self.in_radio_range(a, b)
+    }
+
+    /// Whether the radio model lets `a` and `b` hear each other now (always without one).
+    pub fn in_radio_range(&self, a: Endpoint, b: Endpoint) -> bool {
+        let Some(radio) = &self.config.radio else {
+            return true;
+        };
+        let (Some(p), Some(q)) = (self.position(a, radio), self.position(b, radio)) else {
+            return true;
+        };
+        if (p[0] - q[0]).hypot(p[1] - q[1]) > radio.range {
+            return false;
+        }
+        !radio.walls || self.line_of_sight.as_ref().is_none_or(|los| los(p, q))
     }
 
     /// Replaces the settings (as a fault plan changes them mid-run). Random streams, counters,
@@ -289,6 +347,7 @@ impl<T: Clone> Network<T> {
             .partitions
             .iter()
             .any(|p| p.separates(now, from, to));
+        let out_of_range = !self.in_radio_range(from, to);
         let link = &mut self.links[li];
         let c = link.config;
         // Fixed draws per message, in a fixed order (see the module docs).
@@ -300,6 +359,10 @@ impl<T: Clone> Network<T> {
         link.counters.sent += 1;
         if partitioned {
             link.counters.dropped_partition += 1;
+            return;
+        }
+        if out_of_range {
+            link.counters.dropped_radio += 1;
             return;
         }
         if u_loss < c.loss {

@@ -234,6 +234,27 @@ impl Partition {
     }
 }
 
+/// Radio range: two endpoints hear each other only within `range` metres of each other and,
+/// with `walls`, only with a clear line of sight on the world map (the network is told where
+/// the endpoints are and how to test a line of sight; see [`super::Network::set_positions`]).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Radio {
+    /// Range, metres.
+    pub range: f64,
+    /// Walls (occupied and unknown cells of the world) block the signal. Default true.
+    #[serde(default = "default_true")]
+    pub walls: bool,
+    /// Where the coordinator's radio is (map frame, metres). Without it the coordinator is
+    /// wired to every robot's radio (range does not apply to its links).
+    #[serde(default)]
+    pub base: Option<[f64; 2]>,
+}
+
+fn default_true() -> bool {
+    true
+}
+
 /// The whole simulated network.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -244,6 +265,8 @@ pub struct NetConfig {
     pub links: Vec<LinkOverride>,
     /// Partition schedule.
     pub partitions: Vec<Partition>,
+    /// Radio range limits; none by default.
+    pub radio: Option<Radio>,
 }
 
 impl NetConfig {
@@ -272,6 +295,20 @@ impl NetConfig {
             let mut c = self.default;
             o.apply(&mut c);
             c.validate(&format!("links[{i}]"))?;
+        }
+        if let Some(r) = &self.radio {
+            if !(r.range.is_finite() && r.range > 0.0) {
+                return Err(NetError::InvalidConfig(
+                    "radio.range must be finite metres > 0".into(),
+                ));
+            }
+            if r.base
+                .is_some_and(|b| !(b[0].is_finite() && b[1].is_finite()))
+            {
+                return Err(NetError::InvalidConfig(
+                    "radio.base must be finite metres".into(),
+                ));
+            }
         }
         for (i, p) in self.partitions.iter().enumerate() {
             if !(p.start.is_finite() && p.end.is_finite() && p.start <= p.end) {

@@ -23,6 +23,10 @@ pub const PURPOSE_ODOMETRY: &str = "odometry";
 pub const PURPOSE_START: &str = "start";
 /// Purpose tag of one directed network link's stream; the id is `from * endpoints + to`.
 pub const PURPOSE_LINK: &str = "net-link";
+/// Purpose tag of a whole network's seed (id 0), from which each link's stream is split: the
+/// lockstep runner and the live fault layer both seed [`crate::net::Network`] with
+/// `derive_seed(root, PURPOSE_NETWORK, 0)`.
+pub const PURPOSE_NETWORK: &str = "lockstep-network";
 /// Purpose tag a runner may use for each robot's laser noise stream; the id is the robot index.
 pub const PURPOSE_LASER: &str = "laser";
 /// Purpose tag a runner may use for each robot's localisation (pose-estimate) noise stream.

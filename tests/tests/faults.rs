@@ -1,0 +1,107 @@
+//! The fault-injection campaign: `cairn-sim faults` with each CI plan of `deploy/faults/`, one
+//! after the other (each run is a router, a coordinator, four agents and the world; running them
+//! side by side on a 2-core machine would measure the machine, not Cairn).
+//!
+//! Each plan states its own expectations (coverage, no double assignment, map agreement,
+//! reassignment latency, sync after a partition heals, hostile input counted, no crash); the
+//! runner exits 0 only if all of them passed. This test also reads the verdict to check that the
+//! fault the plan injected actually happened (a kill that never fired or a partition that never
+//! healed would pass vacuously otherwise).
+#![allow(clippy::unwrap_used)]
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use cairn_tests::{bin, workspace};
+
+const PLANS: [&str; 6] = [
+    "lossless",
+    "loss30",
+    "partition",
+    "agent_restart",
+    "coordinator_restart",
+    "garbage",
+];
+
+fn run_plan(name: &str) -> Result<serde_json::Value, String> {
+    let sim = bin("cairn-sim");
+    let bins = sim.parent().unwrap().to_path_buf();
+    let out = std::env::temp_dir().join(format!("cairn-faults-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let started = Instant::now();
+    let mut child = Command::new(&sim)
+        .current_dir(workspace())
+        .args(["faults", "--quiet", "--wall-limit", "400", "--plan"])
+        .arg(format!("deploy/faults/{name}.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--bin-dir")
+        .arg(&bins)
+        .spawn()
+        .map_err(|e| e.to_string())?;
+    let status = loop {
+        if let Some(s) = child.try_wait().map_err(|e| e.to_string())? {
+            break s;
+        }
+        if started.elapsed() > Duration::from_secs(480) {
+            let _ = child.kill();
+            return Err(format!(
+                "{name}: cairn-sim faults did not finish within 480 s"
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let verdict = std::fs::read_to_string(out.join("verdict.json"))
+        .map_err(|e| format!("{name}: no verdict.json ({e}); exit {status}"))?;
+    let v: serde_json::Value = serde_json::from_str(&verdict).map_err(|e| e.to_string())?;
+    if !status.success() {
+        return Err(format!(
+            "{name}: exit {status}, verdict:\n{}",
+            serde_json::to_string_pretty(&v["expectations"]).unwrap()
+        ));
+    }
+    eprintln!(
+        "{name}: {:.0} s wall, coverage {}, t99 {}, agreement {}",
+        started.elapsed().as_secs_f64(),
+        v["coverage"],
+        v["t99"],
+        v["map_agreement"]
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(v)
+}
+
+#[test]
+fn fault_campaign() {
+    let mut failures = Vec::new();
+    for name in PLANS {
+        match run_plan(name) {
+            Ok(v) => {
+                // The injected fault must have happened and been measured.
+                let problem = match name {
+                    "partition" => (v["heal_sync_s"].as_array().map_or(0, Vec::len) != 1)
+                        .then(|| "the partition did not heal within the run".to_owned()),
+                    "agent_restart" => v["reassign_latency_s"]["robot2"]
+                        .as_f64()
+                        .is_none()
+                        .then(|| "robot 2's death was not followed by a round".to_owned()),
+                    "coordinator_restart" => (v["rejected_inputs"]
+                        .as_object()
+                        .is_none_or(|o| !o.contains_key("coordinator.r1")))
+                    .then(|| "the restarted coordinator did not shut down cleanly".to_owned()),
+                    "garbage" => (v["hostile"]["sent"]
+                        .as_object()
+                        .map_or(0, |o| o.values().filter_map(|x| x.as_u64()).sum::<u64>())
+                        < 100)
+                        .then(|| "fewer than 100 hostile messages were sent".to_owned()),
+                    _ => None,
+                };
+                if let Some(p) = problem {
+                    failures.push(format!("{name}: {p}"));
+                }
+            }
+            Err(e) => failures.push(e),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+}
