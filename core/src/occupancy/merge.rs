@@ -86,8 +86,23 @@ impl OccupancyMap {
 
     /// Applies a delta under the join law: per `(robot, tile)` the highest version wins. Invalid
     /// deltas, and deltas that would exceed the map's limits, change nothing and return an error.
+    ///
+    /// A layer tracked with [`OccupancyMap::track_restarts`] (the map's own robot) follows the
+    /// rejoin rule instead: see [`OccupancyMap::merge_own`].
     pub fn apply_delta(&mut self, delta: &TileDelta) -> Result<ApplyOutcome, OccupancyError> {
         self.validate_delta(delta)?;
+        if self.is_tracked(delta.robot) {
+            let held = self.held_version(delta.robot, delta.tile);
+            return Ok(match self.merge_own(delta)? {
+                super::OwnMerge::Adopted { dirty } | super::OwnMerge::Rebased { dirty, .. } => {
+                    ApplyOutcome::Applied {
+                        dirty,
+                        replaced: (held > 0).then_some(held),
+                    }
+                }
+                super::OwnMerge::NotNewer { held } => ApplyOutcome::Stale { held },
+            });
+        }
         let held = self
             .layers
             .get(&delta.robot)
@@ -96,46 +111,39 @@ impl OccupancyMap {
         if let Some(held) = held.filter(|&h| h >= delta.version) {
             return Ok(ApplyOutcome::Stale { held });
         }
-        if !self.layers.contains_key(&delta.robot) && self.layers.len() >= self.limits.max_robots {
-            return Err(OccupancyError::TooManyRobots {
-                limit: self.limits.max_robots,
-            });
-        }
-        if held.is_none() && self.layer_tiles >= self.limits.max_layer_tiles {
-            return Err(OccupancyError::TooManyTiles {
-                limit: self.limits.max_layer_tiles,
-            });
-        }
+        self.check_room(delta.robot, held.is_none())?;
         let layer = self.layers.entry(delta.robot).or_default();
         layer.clock = layer.clock.max(delta.version);
         let tile = layer.tiles.entry(delta.tile).or_insert_with(|| LayerTile {
             version: 0,
             cells: zeroed(),
+            own: None,
         });
         if held.is_none() {
             self.layer_tiles += 1;
         }
         let fused = self.fused.entry(delta.tile).or_insert_with(FusedTile::new);
-        // Branch-free over all cells so that it vectorises; unchanged cells add 0.
-        let mut known = i64::from(fused.known);
-        for ((old, &new), sum) in tile
-            .cells
-            .iter_mut()
-            .zip(delta.cells.iter())
-            .zip(fused.sum.iter_mut())
-        {
-            let before = *sum;
-            let after = before + i32::from(new) - i32::from(*old);
-            *sum = after;
-            known += i64::from(after != 0) - i64::from(before != 0);
-            *old = new;
-        }
-        fused.known = u32::try_from(known).expect("known counts cells of one tile");
+        replace_cells(&mut tile.cells, &delta.cells, fused);
         tile.version = delta.version;
         Ok(ApplyOutcome::Applied {
             dirty: delta.tile.rect(),
             replaced: held,
         })
+    }
+
+    /// Whether one more tile (`new_tile`) of `robot`'s layer fits the limits.
+    pub(crate) fn check_room(&self, robot: RobotId, new_tile: bool) -> Result<(), OccupancyError> {
+        if !self.layers.contains_key(&robot) && self.layers.len() >= self.limits.max_robots {
+            return Err(OccupancyError::TooManyRobots {
+                limit: self.limits.max_robots,
+            });
+        }
+        if new_tile && self.layer_tiles >= self.limits.max_layer_tiles {
+            return Err(OccupancyError::TooManyTiles {
+                limit: self.limits.max_layer_tiles,
+            });
+        }
+        Ok(())
     }
 
     /// The delta for one held layer tile.
@@ -177,7 +185,7 @@ impl OccupancyMap {
             .collect()
     }
 
-    fn held_version(&self, robot: RobotId, tile: TileKey) -> u64 {
+    pub(crate) fn held_version(&self, robot: RobotId, tile: TileKey) -> u64 {
         self.layers
             .get(&robot)
             .and_then(|l| l.tiles.get(&tile))
@@ -185,11 +193,19 @@ impl OccupancyMap {
     }
 
     /// The entries of a peer's digest that are newer than what this map holds: exactly the
-    /// tiles to ask the peer for. Sorted, duplicates removed (the highest version kept).
+    /// tiles to ask the peer for. Sorted, duplicates removed (the highest version kept). For a
+    /// tracked layer (the own one) "newer" is [`OccupancyMap::wants_own`]: copies of what an
+    /// earlier start of this robot shared, not yet merged.
     pub fn missing_from(&self, peer_digest: &[DigestEntry]) -> Vec<DigestEntry> {
         let mut out: Vec<DigestEntry> = peer_digest
             .iter()
-            .filter(|e| e.version > self.held_version(e.robot, e.tile))
+            .filter(|e| {
+                if self.is_tracked(e.robot) {
+                    self.wants_own(e.robot, e.tile, e.version)
+                } else {
+                    e.version > self.held_version(e.robot, e.tile)
+                }
+            })
             .copied()
             .collect();
         out.sort_unstable();
@@ -219,4 +235,18 @@ impl OccupancyMap {
             .filter_map(|e| self.tile_delta(e.robot, e.tile))
             .collect()
     }
+}
+
+/// Replaces a layer tile's cells by `new`, keeping the fused sums and known count right.
+pub(crate) fn replace_cells(old: &mut [i16; TILE_CELLS], new: &[i16], fused: &mut FusedTile) {
+    // Branch-free over all cells so that it vectorises; unchanged cells add 0.
+    let mut known = i64::from(fused.known);
+    for ((old, &new), sum) in old.iter_mut().zip(new.iter()).zip(fused.sum.iter_mut()) {
+        let before = *sum;
+        let after = before + i32::from(new) - i32::from(*old);
+        *sum = after;
+        known += i64::from(after != 0) - i64::from(before != 0);
+        *old = new;
+    }
+    fused.known = u32::try_from(known).expect("known counts cells of one tile");
 }

@@ -57,6 +57,7 @@
 mod export;
 mod merge;
 mod model;
+mod rejoin;
 mod store;
 #[cfg(test)]
 mod tests;
@@ -67,6 +68,7 @@ pub use export::{
 };
 pub use merge::{ApplyOutcome, DigestEntry, TileDelta};
 pub use model::{LOGODDS_SCALE, Scan, SensorModel};
+pub use rejoin::{OwnMerge, REJOIN_GAP};
 pub use store::{MapLimits, OccupancyMap, ScanUpdate};
 
 /// Cells along one edge of a tile.

@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 
 use super::model::{MAX_RANGE_CELLS, Quantized};
+use super::rejoin::{OwnTrack, Xf};
 use super::{
     CellRect, LOGODDS_SCALE, OccupancyError, RobotId, Scan, SensorModel, TILE_CELLS, TILE_SHIFT,
     TILE_SIZE, TileKey,
@@ -54,6 +55,9 @@ pub(crate) struct LayerTile {
     pub version: u64,
     /// Fixed-point log-odds, row-major within the tile, row 0 at the bottom.
     pub cells: Box<[i16; TILE_CELLS]>,
+    /// What this process did to the tile (tracked layers only, once it scanned the tile): see
+    /// [`super::rejoin`].
+    pub own: Option<Box<OwnTrack>>,
 }
 
 /// One robot's observations.
@@ -62,6 +66,12 @@ pub(crate) struct Layer {
     /// Highest version in the layer (or applied to it).
     pub clock: u64,
     pub tiles: BTreeMap<TileKey, LayerTile>,
+    /// Whether this process's updates are tracked for a rejoin (the own layer; see
+    /// [`super::rejoin`]).
+    pub tracked: bool,
+    /// Tracked layers: the clock right after the first copy of an earlier start's tile was
+    /// merged (0: none yet). Versions this process makes from then on are above it.
+    pub learned_at: u64,
 }
 
 /// The fused view of one tile: per cell the exact integer sum of all layers.
@@ -520,9 +530,13 @@ impl Scratch {
         let c = ((ly & 63) << TILE_SHIFT) | (lx & 63);
         let mut a = self.slot[s];
         if a == NONE {
-            a = self.activate(s, layer, fused);
+            a = self.activate(s, layer, fused, q);
         }
         let t = &mut self.active[a as usize];
+        if let Some(own) = t.layer.own.as_deref_mut() {
+            // Every update counts, also one the clamp swallows: it matters for another start.
+            own.xf[c].add(inc, q);
+        }
         let old = t.layer.cells[c];
         let new = (i32::from(old) + i32::from(inc)).clamp(i32::from(q.min), i32::from(q.max));
         if new != i32::from(old) {
@@ -539,21 +553,33 @@ impl Scratch {
         s: usize,
         layer: &mut Layer,
         fused: &mut BTreeMap<TileKey, FusedTile>,
+        q: &Quantized,
     ) -> u32 {
         let key = TileKey {
             x: ((self.x0 >> TILE_SHIFT) + (s % self.ntx) as i64) as i32,
             y: ((self.y0 >> TILE_SHIFT) + (s / self.ntx) as i64) as i32,
         };
-        let (layer_tile, new_layer_tile) = match layer.tiles.remove(&key) {
+        let (mut layer_tile, new_layer_tile) = match layer.tiles.remove(&key) {
             Some(t) => (t, false),
             None => (
                 LayerTile {
                     version: 0,
                     cells: zeroed(),
+                    own: None,
                 },
                 true,
             ),
         };
+        if layer.tracked && layer_tile.own.is_none() {
+            // Untouched by this process so far: whatever it holds came from an earlier start
+            // (its version is that copy's), or nothing.
+            layer_tile.own = Some(Box::new(OwnTrack {
+                first: 0,
+                pre_last: 0,
+                base: layer_tile.version,
+                xf: vec![Xf::identity(q); TILE_CELLS].into_boxed_slice(),
+            }));
+        }
         let (fused_tile, new_fused_tile) = match fused.remove(&key) {
             Some(t) => (t, false),
             None => (FusedTile::new(), true),
@@ -587,6 +613,14 @@ impl Scratch {
         for mut a in self.active.drain(..) {
             if a.changed {
                 a.layer.version = layer.clock;
+                if let Some(own) = a.layer.own.as_deref_mut() {
+                    if own.first == 0 {
+                        own.first = layer.clock;
+                    }
+                    if layer.learned_at == 0 {
+                        own.pre_last = layer.clock;
+                    }
+                }
                 changed.push(a.key);
             }
             // A layer tile exists once something was written to it; the fused tile exists iff

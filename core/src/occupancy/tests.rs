@@ -726,3 +726,118 @@ proptest! {
         prop_assert_eq!(up.tiles, changed_tiles.into_iter().collect::<Vec<_>>());
     }
 }
+
+/// One robot's scans: `(pose, ranges)`.
+fn scan_strategy() -> impl Strategy<Value = ([f64; 3], Vec<f32>)> {
+    (
+        (-3.0f64..3.0, -3.0f64..3.0, -4.0f64..4.0),
+        prop::collection::vec(prop_oneof![0.0f32..6.0, Just(f32::NAN)], 1..24),
+    )
+        .prop_map(|((x, y, yaw), r)| ([x, y, yaw], r))
+}
+
+fn tracked() -> OccupancyMap {
+    let mut m = map();
+    m.track_restarts(A).unwrap();
+    m
+}
+
+/// `robot`'s layer: tile → cells.
+fn layer_cells(m: &OccupancyMap, robot: RobotId) -> Vec<(TileKey, Box<[i16]>)> {
+    m.digest()
+        .into_iter()
+        .filter(|e| e.robot == robot)
+        .map(|e| (e.tile, m.tile_delta(robot, e.tile).unwrap().cells))
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// A robot's process dies after `first` scans and a new one makes `second`; at any point of
+    /// the second life the copies of the first life's layer (as a peer holds them, possibly an
+    /// older version of some tiles first, and repeated) merge back into exactly the layer of a
+    /// process that never died. Every merged or new version is above the first life's, and a
+    /// peer that kept the first life's layer ends up with the second life's by the plain join.
+    #[test]
+    fn a_restart_merges_back_into_the_layer_of_a_process_that_never_died(
+        first in prop::collection::vec(scan_strategy(), 1..5),
+        second in prop::collection::vec(scan_strategy(), 0..5),
+        at in any::<prop::sample::Index>(),
+        early in any::<prop::sample::Index>(),
+    ) {
+        let mut never_died = tracked();
+        let mut dead = tracked();
+        let mut peer = map();
+        // The older copies some peer may still hold: the layer after `early` scans.
+        let early = early.index(first.len());
+        let mut old_copies = Vec::new();
+        for (k, (pose, r)) in first.iter().enumerate() {
+            never_died.insert_scan(A, *pose, &scan(r.clone())).unwrap();
+            dead.insert_scan(A, *pose, &scan(r.clone())).unwrap();
+            if k == early {
+                old_copies = dead.deltas_since(A, 0);
+            }
+        }
+        for d in dead.deltas_since(A, 0) {
+            peer.apply_delta(&d).unwrap();
+        }
+        let first_clock = dead.layer_clock(A);
+
+        let mut restarted = tracked();
+        let at = at.index(second.len() + 1);
+        // The documented limit: a version the restarted process gave a tile before the merge,
+        // in the range of versions it gave it, can equal the first life's version of that tile;
+        // it is taken for its own. Such runs are left out here (see `rejoin`'s docs).
+        let mut made: std::collections::BTreeMap<TileKey, (u64, u64)> = Default::default();
+        {
+            let mut probe = tracked();
+            for (pose, r) in second.iter().take(at) {
+                let up = probe.insert_scan(A, *pose, &scan(r.clone())).unwrap();
+                for t in up.tiles {
+                    let e = made.entry(t).or_insert((up.version, up.version));
+                    e.1 = up.version;
+                }
+            }
+        }
+        let collides = |d: &TileDelta| {
+            made.get(&d.tile)
+                .is_some_and(|&(lo, hi)| (lo..=hi).contains(&d.version))
+        };
+        prop_assume!(!peer.deltas_since(A, 0).iter().any(collides));
+        let merge = |m: &mut OccupancyMap, peer: &OccupancyMap| {
+            for d in &old_copies {
+                m.merge_own(d).unwrap();
+            }
+            for e in m.missing_from(&peer.digest()) {
+                m.merge_own(&peer.tile_delta(e.robot, e.tile).unwrap()).unwrap();
+            }
+            // Everything taken: the peer's digest asks for nothing more, repeats change nothing.
+            assert!(m.missing_from(&peer.digest()).is_empty());
+            for d in peer.deltas_since(A, 0) {
+                assert!(matches!(m.merge_own(&d).unwrap(), OwnMerge::NotNewer { .. }));
+            }
+        };
+        for (k, (pose, r)) in second.iter().enumerate() {
+            if k == at {
+                merge(&mut restarted, &peer);
+            }
+            never_died.insert_scan(A, *pose, &scan(r.clone())).unwrap();
+            restarted.insert_scan(A, *pose, &scan(r.clone())).unwrap();
+        }
+        if at == second.len() {
+            merge(&mut restarted, &peer);
+        }
+        prop_assert_eq!(layer_cells(&restarted, A), layer_cells(&never_died, A));
+        prop_assert!(restarted.layer_clock(A) > first_clock);
+
+        // The peer takes the restarted layer by the plain join and then holds the same.
+        for d in restarted.newer_than(&peer.digest()) {
+            prop_assert!(d.version > first_clock || peer.tile_delta(A, d.tile).is_none());
+            peer.apply_delta(&d).unwrap();
+        }
+        prop_assert_eq!(layer_cells(&peer, A), layer_cells(&restarted, A));
+        prop_assert!(restarted.newer_than(&peer.digest()).is_empty());
+        prop_assert!(restarted.missing_from(&peer.digest()).is_empty());
+    }
+}
