@@ -84,6 +84,8 @@ pub struct NodeStats {
     pub tiles_sent: u64,
     /// Peer tiles merged (new or newer).
     pub tiles_merged: u64,
+    /// Copies of own-layer tiles shared by an earlier start of this robot, merged back.
+    pub tiles_recovered: u64,
 }
 
 /// The driver; see the module docs.
@@ -205,12 +207,18 @@ impl Node {
                 self.stats.scans += 1;
             }
             Input::Tile(t) => {
-                if t.layer == me {
-                    return None; // our own layer, relayed back
-                }
+                // Own-layer tiles too: a relay of ours is ignored by the agent, a copy of what an
+                // earlier start of this robot shared is merged back (a restart).
                 match wire::tile_from_wire(&t, self.agent.config().resolution) {
                     Ok(d) => match self.agent.on_peer_delta(&d) {
                         PeerDelta::Merged => self.stats.tiles_merged += 1,
+                        PeerDelta::Recovered { resend } => {
+                            self.stats.tiles_recovered += 1;
+                            if !resend {
+                                // Taken as it is: peers hold this very version; advertise it.
+                                self.published.insert(d.tile, d.version);
+                            }
+                        }
                         PeerDelta::Rejected => {
                             self.reject(MessageKind::TileDelta, RejectReason::OutOfRange)
                         }
@@ -242,6 +250,10 @@ impl Node {
 
     /// What this agent should pull after seeing `digest`: the (layer, tile) entries the holder
     /// has at a newer version than we do, as one request to the holder (`None`: nothing).
+    ///
+    /// Own-layer entries count too: after a restart the holder has what an earlier start of
+    /// this robot shared, at versions this process did not make (the occupancy map's rejoin
+    /// rule, `OccupancyMap::wants_own`); they are pulled and merged back.
     pub fn pull_for(&self, digest: &v1::MapDigest) -> Option<Output> {
         let me = self.agent.id().0;
         if digest.holder == me {
@@ -250,7 +262,6 @@ impl Node {
         let entries: Vec<DigestEntry> = digest
             .tiles
             .iter()
-            .filter(|t| t.layer != me)
             .map(|t| DigestEntry {
                 robot: RobotId(t.layer),
                 tile: TileKey {
@@ -482,6 +493,7 @@ mod tests {
     use crate::logic::AgentConfig;
     use cairn_core::occupancy::{TILE_CELLS, TileDelta};
     use cairn_proto::v1::SenderKind;
+    use std::collections::BTreeSet;
 
     fn node(id: u32) -> (Node, Counters) {
         let counters = Counters::default();
@@ -500,11 +512,16 @@ mod tests {
     }
 
     fn feed(n: &mut Node, t: f64) -> Option<(f64, Vec<Output>)> {
+        feed_at(n, t, [1.0, 1.0, 0.0], 3.0)
+    }
+
+    /// One localisation fix at `pose` and one scan with every range `range`, then a tick.
+    fn feed_at(n: &mut Node, t: f64, pose: [f64; 3], range: f32) -> Option<(f64, Vec<Output>)> {
         let id = n.id().0;
         let pose = Some(v1::Pose2D {
-            x: 1.0,
-            y: 1.0,
-            yaw: 0.0,
+            x: pose[0],
+            y: pose[1],
+            yaw: pose[2],
         });
         n.handle(Input::Localization(v1::PoseEstimate {
             header: header(t),
@@ -519,7 +536,7 @@ mod tests {
             angle_increment: 0.01,
             range_min: 0.0,
             range_max: 8.0,
-            ranges: vec![3.0; 300],
+            ranges: vec![range; 300],
             sensor_offset: None,
         }));
         n.maybe_tick()
@@ -599,5 +616,203 @@ mod tests {
         );
         a.handle(Input::Tile(foreign));
         assert_eq!(counters.get("rejected.inconsistent"), 1);
+    }
+
+    fn tiles_of(out: Option<(f64, Vec<Output>)>) -> Vec<v1::TileDelta> {
+        out.map(|(_, o)| o)
+            .unwrap_or_default()
+            .into_iter()
+            .filter_map(|o| match o {
+                Output::Tile(t) => Some(t),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Every tile of `robot`'s layer that `n` holds, with its version and cells.
+    fn layer(n: &Node, robot: u32) -> Vec<TileDelta> {
+        let occ = n.agent().map().occupancy();
+        occ.digest()
+            .into_iter()
+            .filter(|e| e.robot.0 == robot)
+            .filter_map(|e| occ.tile_delta(e.robot, e.tile))
+            .collect()
+    }
+
+    /// The cells only (versions differ between a restarted process and one that never died).
+    fn cells(layer: &[TileDelta]) -> Vec<(TileKey, Box<[i16]>)> {
+        layer.iter().map(|d| (d.tile, d.cells.clone())).collect()
+    }
+
+    /// The scans of the robot's first life, then of its second one, both starting at `t0`.
+    const FIRST_LIFE: [([f64; 3], f32); 3] = [
+        ([1.0, 1.0, 0.0], 3.0),
+        ([1.0, 1.0, 0.0], 3.0),
+        ([1.5, 1.2, 0.3], 2.5),
+    ];
+    const SECOND_LIFE: [([f64; 3], f32); 3] = [
+        ([2.0, 1.0, 0.5], 2.0),
+        ([2.0, 1.0, 0.5], 2.0),
+        ([2.5, 1.5, 1.2], 4.0),
+    ];
+
+    #[test]
+    fn a_restarted_agent_recovers_its_layer_from_a_peer_and_its_new_tiles_are_accepted() {
+        let (mut a, _) = node(0);
+        let (mut b, _) = node(1);
+        // The reference: the same robot, never restarted, making the same observations.
+        let (mut never_died, _) = node(0);
+        let mut t = 0.0;
+        // First life: a shares its layer with b.
+        for (pose, range) in FIRST_LIFE {
+            for tile in tiles_of(feed_at(&mut a, t, pose, range)) {
+                b.handle(Input::Tile(tile));
+            }
+            feed_at(&mut never_died, t, pose, range);
+            t += 1.0;
+        }
+        let before_death = layer(&a, 0);
+        assert!(!before_death.is_empty());
+        assert_eq!(layer(&b, 0), before_death, "b holds a's layer");
+
+        // a dies; a new process with the same id starts with an empty layer and maps on, before
+        // it has heard any peer. Its small versions are stale to b where b holds the earlier
+        // tiles, so b keeps them.
+        let (mut a, _) = node(0);
+        let mut early = Vec::new();
+        let (pose, range) = SECOND_LIFE[0];
+        early.extend(tiles_of(feed_at(&mut a, t, pose, range)));
+        feed_at(&mut never_died, t, pose, range);
+        t += 1.0;
+        assert!(!early.is_empty());
+        let overlapping: Vec<TileKey> = early
+            .iter()
+            .map(|d| TileKey {
+                x: d.tile_x,
+                y: d.tile_y,
+            })
+            .filter(|k| before_death.iter().any(|d| d.tile == *k))
+            .collect();
+        assert!(
+            !overlapping.is_empty(),
+            "the second life sees the first's tiles"
+        );
+        for tile in early {
+            b.handle(Input::Tile(tile));
+        }
+        for d in &before_death {
+            if overlapping.contains(&d.tile) {
+                let held = b.agent().map().occupancy().tile_delta(RobotId(0), d.tile);
+                assert_eq!(held.as_ref(), Some(d), "b kept the earlier copy");
+            }
+        }
+
+        // b's digest lists a's earlier tiles at versions a did not make: a pulls them...
+        let Some(Output::Pull { holder, request }) = a.handle(Input::Digest(b.digest())) else {
+            panic!("the restarted agent does not pull its earlier layer");
+        };
+        assert_eq!(holder, 1);
+        assert!(request.wanted.iter().all(|w| w.layer == 0));
+        let wanted: BTreeSet<TileKey> = request
+            .wanted
+            .iter()
+            .map(|w| TileKey {
+                x: w.tile_x,
+                y: w.tile_y,
+            })
+            .collect();
+        let earlier: BTreeSet<TileKey> = before_death.iter().map(|d| d.tile).collect();
+        assert_eq!(
+            wanted, earlier,
+            "every tile of the first life, nothing else"
+        );
+        // ... and merges them, keeping what it observed since.
+        for tile in b.answer(&request) {
+            a.handle(Input::Tile(tile));
+        }
+        assert_eq!(a.stats().tiles_recovered, earlier.len() as u64);
+        assert!(
+            a.handle(Input::Digest(b.digest())).is_none(),
+            "nothing left to pull"
+        );
+        // Nothing lost, nothing counted twice: exactly the layer of a robot that never died.
+        assert_eq!(cells(&layer(&a, 0)), cells(&layer(&never_died, 0)));
+        // Duplicates of the copies change nothing.
+        for tile in b.answer(&request) {
+            a.handle(Input::Tile(tile));
+        }
+        assert_eq!(a.stats().tiles_recovered, earlier.len() as u64);
+
+        // a maps on and publishes: b accepts its tiles (above every version b has seen).
+        let max_before = before_death.iter().map(|d| d.version).max().unwrap();
+        let mut sent = 0;
+        for (pose, range) in SECOND_LIFE[1..].iter().copied().chain([SECOND_LIFE[2]; 4]) {
+            for tile in tiles_of(feed_at(&mut a, t, pose, range)) {
+                sent += 1;
+                let key = TileKey {
+                    x: tile.tile_x,
+                    y: tile.tile_y,
+                };
+                if earlier.contains(&key) {
+                    assert!(tile.version > max_before, "{key:?} at {}", tile.version);
+                }
+                b.handle(Input::Tile(tile));
+            }
+            feed_at(&mut never_died, t, pose, range);
+            t += 1.0;
+        }
+        assert!(sent > 0);
+        let now = layer(&a, 0);
+        assert_eq!(
+            layer(&b, 0),
+            now,
+            "b holds a's whole layer, versions and cells"
+        );
+        assert_eq!(cells(&now), cells(&layer(&never_died, 0)));
+        assert_eq!(
+            b.agent().map().export_all(),
+            a.agent().map().export_all(),
+            "b's map equals a's"
+        );
+        // a's digest advertises what b holds: neither pulls from the other.
+        let digest = a.digest();
+        assert_eq!(
+            digest.tiles.len(),
+            now.len(),
+            "every own tile is advertised"
+        );
+        assert!(b.handle(Input::Digest(digest)).is_none());
+        assert!(a.handle(Input::Digest(b.digest())).is_none());
+    }
+
+    #[test]
+    fn a_restarted_agent_that_saw_nothing_yet_adopts_its_earlier_tiles_as_they_are() {
+        let (mut a, _) = node(0);
+        let (mut b, _) = node(1);
+        for k in 0..5 {
+            for tile in tiles_of(feed(&mut a, k as f64 * 0.1)) {
+                b.handle(Input::Tile(tile));
+            }
+        }
+        // What b holds of a's layer (a's newest versions may not all have been sent).
+        let earlier = layer(&b, 0);
+        assert!(!earlier.is_empty());
+        let (mut a, _) = node(0);
+        let Some(Output::Pull { request, .. }) = a.handle(Input::Digest(b.digest())) else {
+            panic!("no pull");
+        };
+        for tile in b.answer(&request) {
+            a.handle(Input::Tile(tile));
+        }
+        // Same tiles, same versions: nothing to send, and the digest says so.
+        assert!(layer(&a, 0) == earlier, "a holds exactly b's copy");
+        assert_eq!(a.digest().tiles, b.digest().tiles);
+        let own_tiles = |d: &v1::MapDigest| d.tiles.iter().filter(|t| t.layer == 0).count();
+        assert_eq!(own_tiles(&a.digest()), earlier.len());
+        // A relay of the own layer back to its owner is ignored.
+        for tile in b.answer(&request) {
+            a.handle(Input::Tile(tile));
+        }
+        assert_eq!(a.stats().tiles_recovered, earlier.len() as u64);
     }
 }

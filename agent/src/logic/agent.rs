@@ -34,8 +34,17 @@ pub enum PeerDelta {
     Stale,
     /// Malformed (cells outside the clamping range, bad tile): dropped and counted.
     Rejected,
-    /// The agent's own layer (relayed back): ignored.
+    /// The agent's own layer at a version this process made (relayed back), or a copy already
+    /// merged: ignored.
     Own,
+    /// A copy of the own layer made by an earlier start of this robot (a restart): merged
+    /// with what this process observed since, so nothing shared before is lost. A tile this
+    /// process had observed gets a new version above every one seen and is sent again.
+    Recovered {
+        /// Whether the tile got a new version and is queued for sending (`false`: taken as it
+        /// is, at the version peers hold).
+        resend: bool,
+    },
 }
 
 /// How the agent is deciding right now (the configured mode, or the fallback).
@@ -336,9 +345,20 @@ impl Agent {
 
     /// A peer's tile delta: merged into the map (idempotent; older versions are ignored).
     /// Malformed deltas are counted and dropped. Says what happened, for the caller's counters.
+    ///
+    /// A tile of the agent's own layer is either its own, relayed back (ignored), or a copy of
+    /// what an earlier start of this robot shared before a restart: that is merged back
+    /// ([`MapState::apply_own`]).
     pub fn on_peer_delta(&mut self, delta: &TileDelta) -> PeerDelta {
         if delta.robot == self.id {
-            return PeerDelta::Own;
+            return match self.map.apply_own(delta) {
+                Ok(Some(resend)) => PeerDelta::Recovered { resend },
+                Ok(None) => PeerDelta::Own,
+                Err(_) => {
+                    self.status.rejected_deltas += 1;
+                    PeerDelta::Rejected
+                }
+            };
         }
         match self.map.apply_peer(delta) {
             Ok(true) => PeerDelta::Merged,

@@ -20,6 +20,10 @@
 //! well-observed free cell keeps H(0.12) = 0.53 bit under the default clamps, which would make
 //! every viewpoint look informative and no target ever explored.
 //!
+//! Own layer after a restart: the map tracks this process's updates to the own layer, so that a
+//! peer's copy of what an earlier start of the robot shared merges back without counting
+//! anything twice ([`MapState::apply_own`], the occupancy module's `rejoin` rules).
+//!
 //! Delta rate limit: every tile of the own layer that a scan changed is queued; a queued tile is
 //! sent (its latest version) once at least `delta_period` seconds passed since it was last
 //! sent. Intermediate versions are never needed: a delta carries the whole tile and receivers
@@ -30,7 +34,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use cairn_core::frontier::{self, FrontierConfig, FrontierMap, Target};
 use cairn_core::occupancy::{
     ApplyOutcome, CellRect, CellThresholds, FixedThresholds, Mirror, MirrorRefresh, OccupancyError,
-    OccupancyMap, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey,
+    OccupancyMap, OwnMerge, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey,
 };
 use cairn_core::{Cell, Grid, RobotId};
 
@@ -104,7 +108,11 @@ impl MapState {
         let s = &cfg.sensor;
         let mut model = SensorModel::from_probabilities(s.p_hit, s.p_miss, s.p_min, s.p_max);
         model.max_range = s.max_range;
-        let map = OccupancyMap::with_model(cfg.resolution, [0.0, 0.0], model, Default::default())?;
+        let mut map =
+            OccupancyMap::with_model(cfg.resolution, [0.0, 0.0], model, Default::default())?;
+        // This process may be a restart of `me`: its updates are tracked so that peers' copies of
+        // what an earlier start shared merge back exactly (`apply_own`).
+        map.track_restarts(me)?;
         Ok(Self {
             me,
             map,
@@ -195,6 +203,26 @@ impl MapState {
                 Ok(true)
             }
             ApplyOutcome::Stale { .. } => Ok(false),
+        }
+    }
+
+    /// Merges a peer's copy of a tile of the own layer: what an earlier start of this robot
+    /// shared, combined with what this process observed since (see
+    /// [`OccupancyMap::merge_own`]). `Some(resend)` when the map changed; a combined tile has a
+    /// new version and is queued for sending (`resend`), an adopted one is already what peers
+    /// hold. `None`: the agent's own version, relayed back, or a copy already merged.
+    pub fn apply_own(&mut self, delta: &TileDelta) -> Result<Option<bool>, OccupancyError> {
+        match self.map.merge_own(delta)? {
+            OwnMerge::Adopted { dirty } => {
+                self.refresh(dirty);
+                Ok(Some(false))
+            }
+            OwnMerge::Rebased { dirty, .. } => {
+                self.queued.insert(delta.tile);
+                self.refresh(dirty);
+                Ok(Some(true))
+            }
+            OwnMerge::NotNewer { .. } => Ok(None),
         }
     }
 
