@@ -147,7 +147,10 @@ impl V {
     }
 
     fn tile_coords(self, field: &'static str, x: i32, y: i32) -> R {
-        if x.abs() <= MAX_TILE_COORD && y.abs() <= MAX_TILE_COORD {
+        // `unsigned_abs`: `i32::MIN.abs()` overflows (a panic with debug assertions, and
+        // `i32::MIN` itself, which passes the bound, without them).
+        let max = MAX_TILE_COORD.unsigned_abs();
+        if x.unsigned_abs() <= max && y.unsigned_abs() <= max {
             Ok(())
         } else {
             Err(self.out_of_range(field))

@@ -360,6 +360,41 @@ fn out_of_range_values_are_rejected() {
     assert_eq!(reason(&st), RejectReason::OutOfRange);
 }
 
+/// Found by `fuzz/` (tile_apply): `i32::MIN` tile coordinates overflowed `abs()`, panicking with
+/// debug assertions and passing the bound without them.
+#[test]
+fn extreme_tile_coordinates_are_out_of_range() {
+    let limit = cairn_proto::limits::MAX_TILE_COORD;
+    for (x, y) in [
+        (i32::MIN, 0),
+        (0, i32::MIN),
+        (i32::MAX, 0),
+        (-limit - 1, 0),
+        (0, limit + 1),
+    ] {
+        let mut t = tile();
+        (t.tile_x, t.tile_y) = (x, y);
+        assert_eq!(reason(&t), RejectReason::OutOfRange, "tile ({x}, {y})");
+        let entry = TileVersion {
+            layer: 1,
+            tile_x: x,
+            tile_y: y,
+            version: 1,
+        };
+        let mut d = sample(support::map_digest());
+        d.tiles = vec![entry];
+        assert_eq!(reason(&d), RejectReason::OutOfRange, "digest ({x}, {y})");
+        let mut r = sample(support::tile_request());
+        r.wanted = vec![entry];
+        assert_eq!(reason(&r), RejectReason::OutOfRange, "request ({x}, {y})");
+    }
+    for (x, y) in [(-limit, limit), (limit, -limit)] {
+        let mut t = tile();
+        (t.tile_x, t.tile_y) = (x, y);
+        assert!(decode::<TileDelta>(&encode(&t)).is_ok(), "tile ({x}, {y})");
+    }
+}
+
 #[test]
 fn arrays_over_their_limit_are_too_many() {
     let mut s = scan();
