@@ -21,6 +21,8 @@ enum TileSel {
 #[derive(Debug, Arbitrary)]
 enum VersionSel {
     Small(u8),
+    /// `u64::MAX - n`: the end of a layer clock.
+    Top(u8),
     Any(u64),
 }
 
@@ -146,6 +148,7 @@ fuzz_target!(|input: Input| {
                 };
                 let version = match *version {
                     VersionSel::Small(v) => u64::from(v),
+                    VersionSel::Top(n) => u64::MAX - u64::from(n),
                     VersionSel::Any(v) => v,
                 };
                 let d = TileDelta {

@@ -150,7 +150,7 @@ impl CheckedMap {
             Expect::Stale(_) => self.taken.push(d.clone()),
             _ => {}
         }
-        self.check(Some(d.tile));
+        self.check(Some((d.robot, d.tile)));
         got
     }
 
@@ -194,14 +194,19 @@ impl CheckedMap {
         }
         self.check(None);
         for &tile in got.as_ref().map(|u| &u.tiles[..]).unwrap_or(&[]) {
-            self.check_fused(tile);
+            self.check_fused(tile, false);
+        }
+        if got.is_err() {
+            // Nothing changed: the layer's tiles are all still the model's.
+            self.check_cells(|r, _| r == robot);
         }
         got
     }
 
-    /// The map equals the model: digest, clocks, and every held tile's cells; plus the fused
-    /// cells of `touched`.
-    pub fn check(&self, touched: Option<TileKey>) {
+    /// The map equals the model: digest and clocks; plus the cells and fused cells of the
+    /// `touched` layer tile (the only one an operation may change; [`CheckedMap::check_all`]
+    /// compares every tile).
+    pub fn check(&self, touched: Option<(RobotId, TileKey)>) {
         let digest = self.map.digest();
         assert_eq!(digest, self.digest(), "the map's digest is not the model's");
         assert!(digest.len() <= self.limits.max_layer_tiles);
@@ -232,41 +237,64 @@ impl CheckedMap {
                 .unwrap_or(0);
             assert_eq!(self.map.layer_clock(r), top, "layer clock of {r:?}");
         }
-        for (&(robot, tile), (version, cells)) in &self.held {
-            let d = self.map.tile_delta(robot, tile).expect("held tile");
-            assert_eq!(d.version, *version);
-            assert!(d.cells == *cells, "cells of {robot:?} {tile:?} changed");
-        }
-        if let Some(t) = touched {
-            self.check_fused(t);
+        if let Some((robot, tile)) = touched {
+            self.check_cells(|r, t| r == robot && t == tile);
+            self.check_fused(tile, false);
         }
     }
 
-    /// Every cell of `tile` fuses to the clamped sum of the model's layers.
-    pub fn check_fused(&self, tile: TileKey) {
+    /// The cells of every held layer tile that `which` selects are the model's.
+    pub fn check_cells(&self, which: impl Fn(RobotId, TileKey) -> bool) {
+        for (&(robot, tile), (version, cells)) in &self.held {
+            if which(robot, tile) {
+                let d = self.map.tile_delta(robot, tile).expect("held tile");
+                assert_eq!(d.version, *version);
+                assert!(d.cells == *cells, "cells of {robot:?} {tile:?} changed");
+            }
+        }
+    }
+
+    /// Cells of `tile` fuse to the clamped sum of the model's layers: a sample of 64 cells
+    /// (`fused_fixed`, after every operation), or all of them (a dense export, `full`).
+    ///
+    /// The sample keeps the per-operation cost low (every comparison is instrumented); a wrong
+    /// fused sum persists, so the full check at the end of an input still sees it.
+    pub fn check_fused(&self, tile: TileKey, full: bool) {
         if !tile.in_range() {
             return;
         }
-        let mut sum = vec![0i32; TILE_CELLS];
-        for (&(_, t), (_, cells)) in &self.held {
-            if t == tile {
-                for (s, &c) in sum.iter_mut().zip(cells.iter()) {
-                    *s += i32::from(c);
-                }
-            }
-        }
-        let rect: CellRect = tile.rect();
-        let grid = self
-            .map
-            .export_with(rect, |q| q)
-            .expect("one tile is exportable");
+        let layers: Vec<&[i16]> = self
+            .held
+            .iter()
+            .filter(|(k, _)| k.1 == tile)
+            .map(|(_, (_, cells))| &cells[..])
+            .collect();
         let (lo, hi) = (i32::from(self.min), i32::from(self.max));
-        for (i, (&got, &s)) in grid.data().iter().zip(&sum).enumerate() {
-            assert!((lo..=hi).contains(&got), "fused cell out of range");
-            assert_eq!(got, s.clamp(lo, hi), "fused cell {i} of {tile:?}");
-            let (x, y) = (rect.x0 + (i % 64) as i64, rect.y0 + (i / 64) as i64);
-            if i % 509 == 0 {
-                assert_eq!(self.map.fused_fixed(x, y), got);
+        let want = |i: usize| -> i32 {
+            layers
+                .iter()
+                .map(|c| i32::from(c[i]))
+                .sum::<i32>()
+                .clamp(lo, hi)
+        };
+        let rect: CellRect = tile.rect();
+        if full {
+            let grid = self
+                .map
+                .export_with(rect, |q| q)
+                .expect("one tile is exportable");
+            let expected: Vec<i32> = (0..TILE_CELLS).map(want).collect();
+            assert!(grid.data() == &expected[..], "fused cells of {tile:?}");
+        } else {
+            for k in 0..64 {
+                // One cell in every row, at a different column each time.
+                let i = k * 64 + (k * 37 + 11) % 64;
+                let (x, y) = (rect.x0 + (i % 64) as i64, rect.y0 + (i / 64) as i64);
+                assert_eq!(
+                    self.map.fused_fixed(x, y),
+                    want(i),
+                    "fused cell {i} of {tile:?}"
+                );
             }
         }
     }
@@ -274,22 +302,44 @@ impl CheckedMap {
     /// Every tile's fused cells, and the join law: replaying everything the map took, newest
     /// first, into an empty map gives the same map.
     pub fn check_all(&self) {
+        self.check(None);
+        self.check_cells(|_, _| true);
         let tiles: BTreeSet<TileKey> = self.held.keys().map(|k| k.1).collect();
         for &t in &tiles {
-            self.check_fused(t);
+            self.check_fused(t, true);
         }
-        let mut replay = CheckedMap::new(self.limits);
+        let mut replay =
+            OccupancyMap::with_model(RESOLUTION, [0.0, 0.0], SensorModel::default(), self.limits)
+                .expect("default model is valid");
         for (&(robot, tile), _) in self.held.iter().rev() {
             let d = self.map.tile_delta(robot, tile).expect("held tile");
-            replay.apply(&d).expect("a held tile replays");
+            let got = replay.apply_delta(&d);
+            assert!(matches!(got, Ok(ApplyOutcome::Applied { .. })), "{got:?}");
         }
+        // Older versions (and duplicates) after the newest: all stale. (Equal versions are the
+        // held tiles again, skipped to save time.)
         for d in self.taken.iter().rev() {
-            replay.apply(d).expect("a taken delta replays");
+            if self
+                .held
+                .get(&(d.robot, d.tile))
+                .is_some_and(|h| h.0 == d.version)
+            {
+                continue;
+            }
+            let got = replay.apply_delta(d);
+            assert!(matches!(got, Ok(ApplyOutcome::Stale { .. })), "{got:?}");
         }
-        assert_eq!(replay.map.digest(), self.map.digest());
+        assert_eq!(replay.digest(), self.map.digest());
+        for (&(robot, tile), (_, cells)) in &self.held {
+            let d = replay.tile_delta(robot, tile).expect("replayed tile");
+            assert!(
+                d.cells == *cells,
+                "replay holds other cells for {robot:?} {tile:?}"
+            );
+        }
         for &t in &tiles {
             let a = self.map.export_with(t.rect(), |q| q).unwrap();
-            let b = replay.map.export_with(t.rect(), |q| q).unwrap();
+            let b = replay.export_with(t.rect(), |q| q).unwrap();
             assert!(a.data() == b.data(), "replay fuses {t:?} differently");
         }
     }
