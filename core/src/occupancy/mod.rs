@@ -194,6 +194,13 @@ pub enum OccupancyError {
     /// Version 0 means "nothing" and cannot be sent.
     #[error("delta version 0 is reserved")]
     ZeroVersion,
+    /// The robot's layer clock is at `u64::MAX` (a delta of its own layer put it there), so a
+    /// scan has no new version to give the tiles it changes.
+    #[error("the layer clock of robot {robot} is exhausted")]
+    ClockExhausted {
+        /// Whose layer.
+        robot: RobotId,
+    },
     /// Accepting this would exceed the map's robot limit.
     #[error("more than {limit} robot layers")]
     TooManyRobots {

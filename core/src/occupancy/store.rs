@@ -284,7 +284,7 @@ impl OccupancyMap {
     ///   beams near the robot do not count the same free space hundreds of times.
     ///
     /// Errors (nothing changed): non-finite pose, bad scan header, a beam reaching beyond
-    /// ±[`super::MAX_TILE_COORD`], or the robot/tile limits.
+    /// ±[`super::MAX_TILE_COORD`], the robot/tile limits, or a layer clock at `u64::MAX`.
     pub fn insert_scan(
         &mut self,
         robot: RobotId,
@@ -329,6 +329,11 @@ impl OccupancyMap {
             return Err(OccupancyError::TooManyRobots {
                 limit: self.limits.max_robots,
             });
+        }
+        // The changed tiles get version `clock + 1`; there is none after `u64::MAX` (reachable
+        // only through a delta of this layer at that version).
+        if self.layers.get(&robot).is_some_and(|l| l.clock == u64::MAX) {
+            return Err(OccupancyError::ClockExhausted { robot });
         }
 
         let layer = self.layers.entry(robot).or_default();

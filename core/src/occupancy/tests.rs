@@ -726,3 +726,29 @@ proptest! {
         prop_assert_eq!(up.tiles, changed_tiles.into_iter().collect::<Vec<_>>());
     }
 }
+
+/// Found while fuzzing (`fuzz/`, map_merge): a delta of a robot's own layer at version
+/// `u64::MAX` (its peers relay any layer on `map/pull`) left the clock at `u64::MAX`, and the
+/// robot's next scan overflowed `clock + 1`: a panic with debug assertions, and tiles stored at
+/// version 0 ("nothing", which no peer accepts) without them. The scan is refused instead.
+#[test]
+fn a_scan_never_wraps_the_layer_clock() {
+    let mut m = map();
+    m.insert_scan(A, [0.0; 3], &scan(vec![2.0; 8])).unwrap();
+    let mut top = m.tile_delta(A, TileKey { x: 0, y: 0 }).unwrap();
+    top.version = u64::MAX;
+    assert!(matches!(
+        m.apply_delta(&top),
+        Ok(ApplyOutcome::Applied { .. })
+    ));
+    assert_eq!(m.layer_clock(A), u64::MAX);
+    let before = snapshot(&m);
+    assert_eq!(
+        m.insert_scan(A, [0.5, 0.5, 0.0], &scan(vec![3.0; 16])),
+        Err(OccupancyError::ClockExhausted { robot: A })
+    );
+    assert_eq!(snapshot(&m), before);
+    assert!(m.digest().iter().all(|e| e.version >= 1));
+    // Other layers still take scans.
+    assert!(m.insert_scan(B, [0.0; 3], &scan(vec![2.0; 8])).is_ok());
+}
