@@ -246,7 +246,12 @@ impl Hostiles {
                         continue;
                     }
                 };
-                if let Err(e) = session.put(&key, bytes).await {
+                // Blocking congestion control: a hostile message the router dropped under load
+                // (the oversized ones are megabytes) would not be an attack that was made.
+                let put = session
+                    .put(&key, bytes)
+                    .congestion_control(zenoh::qos::CongestionControl::Block);
+                if let Err(e) = put.await {
                     tracing::warn!("hostile publish on {key} failed: {e}");
                     continue;
                 }
