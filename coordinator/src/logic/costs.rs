@@ -2,7 +2,8 @@
 
 use cairn_core::fleet::{Bid, RobotId};
 
-use super::targets::{MergedTarget, dist};
+use super::index::{OwnReports, SearchScratch, TargetIndex};
+use super::targets::MergedTarget;
 
 /// What the coordinator does with a target a robot did not report.
 ///
@@ -44,69 +45,87 @@ impl RoundTable {
     }
 }
 
-/// The index of the point `(xs[k], ys[k])` nearest to `q`, the first of equally near ones
-/// (`None` without points). `d2` is scratch space of the same length.
-fn nearest(xs: &[f64], ys: &[f64], d2: &mut [f64], q: [f64; 2]) -> Option<usize> {
-    for ((d, x), y) in d2.iter_mut().zip(xs).zip(ys) {
-        let (dx, dy) = (x - q[0], y - q[1]);
-        *d = dx * dx + dy * dy;
-    }
-    // Four accumulators so the minimum is not one long dependency chain.
-    let mut m = [f64::INFINITY; 4];
-    let mut chunks = d2.chunks_exact(4);
-    for c in &mut chunks {
-        for (mi, v) in m.iter_mut().zip(c) {
-            *mi = mi.min(*v);
-        }
-    }
-    let mut min = m[0].min(m[1]).min(m[2].min(m[3]));
-    for v in chunks.remainder() {
-        min = min.min(*v);
-    }
-    d2.iter().position(|&v| v == min)
-}
-
 /// Builds the table for `bids` (sorted by robot) against `targets`.
+///
+/// Same as [`build_table_indexed`] with an index built here.
 pub fn build_table(
     bids: &[&Bid],
     targets: &[MergedTarget],
     unreported: UnreportedCost,
 ) -> RoundTable {
+    build_table_indexed(bids, targets, &TargetIndex::new(targets), unreported)
+}
+
+/// Builds the table for `bids` (sorted by robot) against `targets`, with `index` built over
+/// `targets` ([`TargetIndex::new`]).
+///
+/// Row `i`, column `j`: robot `i`'s reported path cost to target `j` if it reported it, else the
+/// [`UnreportedCost`] estimate; NaN becomes +∞ and negative costs 0. For
+/// [`UnreportedCost::ViaNearestOwn`] the nearest own report of each target is found with the
+/// k-d tree (`index`), exactly as the scan over every own report finds it (see the index's
+/// module docs): the table is bit-for-bit the one of the straightforward scan, which the
+/// proptests below keep as the reference. It was the round's hot spot (robots × targets × own
+/// reports distance evaluations, 25 M for 100 robots × 5000 targets).
+pub fn build_table_indexed(
+    bids: &[&Bid],
+    targets: &[MergedTarget],
+    index: &TargetIndex,
+    unreported: UnreportedCost,
+) -> RoundTable {
     let m = targets.len();
-    let mut path_cost = Vec::with_capacity(bids.len() * m);
-    for bid in bids {
-        // The robot's own finite reports, for estimating the ones it did not make. The nearest
-        // one to each unreported target is found by brute force in three branch-free passes
-        // (squared distances, their minimum, its first position), which the compiler vectorises:
-        // this table is the round's hot spot (robots × targets × own reports).
-        let own: Vec<&cairn_core::fleet::BidTarget> = targets
-            .iter()
-            .filter_map(|t| t.report_of(bid.robot))
-            .filter(|t| t.path_cost.is_finite())
-            .collect();
-        let ox: Vec<f64> = own.iter().map(|r| r.centroid[0]).collect();
-        let oy: Vec<f64> = own.iter().map(|r| r.centroid[1]).collect();
-        let mut d2 = vec![0.0f64; own.len()];
-        for t in targets {
-            let c = match t.report_of(bid.robot) {
-                Some(r) => r.path_cost,
-                None => match unreported {
-                    UnreportedCost::Forbidden => f64::INFINITY,
-                    // The first of equally near reports wins.
-                    UnreportedCost::ViaNearestOwn => nearest(&ox, &oy, &mut d2, t.centroid)
-                        .and_then(|k| own.get(k))
-                        .map_or(f64::INFINITY, |r| {
-                            r.path_cost + dist(r.viewpoint, t.viewpoint)
-                        }),
-                },
+    assert_eq!(
+        index.len(),
+        m,
+        "the index must be built over the same targets"
+    );
+    // Which targets each robot reported: (robot, column), sorted, one entry per pair whose
+    // report `MergedTarget::report_of` finds.
+    let mut reported: Vec<(RobotId, u32)> = Vec::with_capacity(m);
+    for (j, t) in targets.iter().enumerate() {
+        for r in &t.reports {
+            if t.report_of(r.robot).is_some() {
+                reported.push((r.robot, j as u32));
+            }
+        }
+    }
+    reported.sort_unstable();
+    reported.dedup();
+    let mut path_cost = vec![0.0f64; bids.len() * m];
+    let mut own = OwnReports::default();
+    let mut scratch = SearchScratch::default();
+    if m > 0 {
+        for (bid, row) in bids.iter().zip(path_cost.chunks_exact_mut(m)) {
+            let lo = reported.partition_point(|&(r, _)| r < bid.robot);
+            let hi = reported.partition_point(|&(r, _)| r <= bid.robot);
+            let mine = || {
+                reported[lo..hi].iter().filter_map(|&(_, j)| {
+                    let j = j as usize;
+                    targets[j].report_of(bid.robot).map(|r| (j, r))
+                })
             };
+            match unreported {
+                UnreportedCost::Forbidden => row.fill(f64::INFINITY),
+                UnreportedCost::ViaNearestOwn => {
+                    // The robot's own finite reports, in target order (ties go to the first).
+                    own.clear();
+                    for (_, r) in mine().filter(|(_, r)| r.path_cost.is_finite()) {
+                        own.push(r.centroid, r.path_cost, r.viewpoint);
+                    }
+                    index.fill_via_nearest_own(&own, targets, row, &mut scratch);
+                }
+            }
+            for (j, r) in mine() {
+                row[j] = r.path_cost;
+            }
             // Negative path costs are nonsense from a sender; treat them as free travel rather
             // than let them outweigh everything.
-            path_cost.push(if c.is_nan() {
-                f64::INFINITY
-            } else {
-                c.max(0.0)
-            });
+            for c in row.iter_mut() {
+                *c = if c.is_nan() {
+                    f64::INFINITY
+                } else {
+                    c.max(0.0)
+                };
+            }
         }
     }
     RoundTable {
@@ -121,10 +140,117 @@ pub fn build_table(
 
 #[cfg(test)]
 mod tests {
-    use super::super::targets::merge_targets;
+    use super::super::index::nearest_scan;
+    use super::super::targets::{dist, merge_targets};
     use super::*;
     use cairn_core::fleet::BidTarget;
     use proptest::prelude::*;
+
+    /// The index of the point `(xs[k], ys[k])` nearest to `q`, the first of equally near ones
+    /// (`None` without points): the scan the table was first built with.
+    fn nearest(xs: &[f64], ys: &[f64], d2: &mut [f64], q: [f64; 2]) -> Option<usize> {
+        for ((d, x), y) in d2.iter_mut().zip(xs).zip(ys) {
+            let (dx, dy) = (x - q[0], y - q[1]);
+            *d = dx * dx + dy * dy;
+        }
+        let min = d2.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+        d2.iter().position(|&v| v == min)
+    }
+
+    /// The straightforward table: for every robot and every target it did not report, a scan
+    /// over all its own reports. What [`build_table`] must equal bit for bit.
+    fn reference_table(
+        bids: &[&Bid],
+        targets: &[MergedTarget],
+        unreported: UnreportedCost,
+    ) -> RoundTable {
+        let mut path_cost = Vec::with_capacity(bids.len() * targets.len());
+        for bid in bids {
+            let own: Vec<&BidTarget> = targets
+                .iter()
+                .filter_map(|t| t.report_of(bid.robot))
+                .filter(|t| t.path_cost.is_finite())
+                .collect();
+            let ox: Vec<f64> = own.iter().map(|r| r.centroid[0]).collect();
+            let oy: Vec<f64> = own.iter().map(|r| r.centroid[1]).collect();
+            let mut d2 = vec![0.0f64; own.len()];
+            for t in targets {
+                let c = match t.report_of(bid.robot) {
+                    Some(r) => r.path_cost,
+                    None => match unreported {
+                        UnreportedCost::Forbidden => f64::INFINITY,
+                        UnreportedCost::ViaNearestOwn => nearest(&ox, &oy, &mut d2, t.centroid)
+                            .and_then(|k| own.get(k))
+                            .map_or(f64::INFINITY, |r| {
+                                r.path_cost + dist(r.viewpoint, t.viewpoint)
+                            }),
+                    },
+                };
+                path_cost.push(if c.is_nan() {
+                    f64::INFINITY
+                } else {
+                    c.max(0.0)
+                });
+            }
+        }
+        RoundTable {
+            robots: bids.iter().map(|b| b.robot).collect(),
+            path_cost,
+            gains: targets
+                .iter()
+                .map(|t| t.information_gain.max(0.0))
+                .collect(),
+        }
+    }
+
+    fn bits(t: &RoundTable) -> Vec<u64> {
+        t.path_cost.iter().map(|c| c.to_bits()).collect()
+    }
+
+    /// Bids of `robots` robots: each reports a cluster of targets around its own spot (as the
+    /// round bench does), some on a coarse lattice so that exact ties are common, with
+    /// occasional infinite and negative path costs.
+    fn bids_strategy() -> impl Strategy<Value = Vec<Bid>> {
+        let report = (
+            -40i32..40,
+            -40i32..40,
+            prop_oneof![Just(0.25f64), Just(1.0), Just(0.37)],
+            prop_oneof![8 => 0.0f64..50.0, 1 => Just(f64::INFINITY), 1 => -3.0f64..0.0],
+            -2i32..3,
+        );
+        let robot = (-60i32..60, -60i32..60, prop::collection::vec(report, 0..40));
+        prop::collection::vec(robot, 1..9).prop_map(|robots| {
+            robots
+                .into_iter()
+                .enumerate()
+                .map(|(r, (rx, ry, reports))| Bid {
+                    robot: RobotId(r as u32 * 3),
+                    seen_round: 0,
+                    stamp: 0.0,
+                    position: [f64::from(rx), f64::from(ry)],
+                    targets: reports
+                        .into_iter()
+                        .enumerate()
+                        .map(|(k, (x, y, step, cost, v))| {
+                            let c = [
+                                f64::from(rx) + f64::from(x) * step,
+                                f64::from(ry) + f64::from(y) * step,
+                            ];
+                            BidTarget {
+                                local_id: k as u32,
+                                centroid: c,
+                                viewpoint: [c[0] + f64::from(v) * 0.3, c[1]],
+                                size: 5,
+                                information_gain: 10.0,
+                                path_cost: cost,
+                                utility: 0.0,
+                            }
+                        })
+                        .collect(),
+                })
+                .collect()
+        })
+    }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(200))]
@@ -148,7 +274,90 @@ mod tests {
             }
             let mut d2 = vec![0.0; xs.len()];
             prop_assert_eq!(nearest(&xs, &ys, &mut d2, q), want);
+            let mut own = OwnReports::default();
+            for (x, y) in xs.iter().zip(&ys) {
+                own.push([*x, *y], 1.0, [*x, *y]);
+            }
+            prop_assert_eq!(nearest_scan(&own, q), want);
         }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn indexed_table_equals_the_scan(
+            bids in bids_strategy(),
+            radius in prop_oneof![Just(0.0f64), Just(0.5), Just(1.0), Just(3.0)],
+        ) {
+            let targets = merge_targets(&bids, radius, usize::MAX);
+            let refs: Vec<&Bid> = bids.iter().collect();
+            for mode in [UnreportedCost::ViaNearestOwn, UnreportedCost::Forbidden] {
+                let got = build_table(&refs, &targets, mode);
+                let want = reference_table(&refs, &targets, mode);
+                prop_assert_eq!(&got.robots, &want.robots);
+                prop_assert_eq!(bits(&got), bits(&want));
+                prop_assert_eq!(&got.gains, &want.gains);
+            }
+        }
+
+        #[test]
+        fn indexed_table_equals_the_scan_at_extreme_scales(
+            bids in bids_strategy(),
+            scale in prop_oneof![Just(1e-160f64), Just(1e-300), Just(1e150), Just(1e160)],
+        ) {
+            // Squared distances underflow to subnormals or overflow to +inf here.
+            let mut bids = bids;
+            for b in &mut bids {
+                for t in &mut b.targets {
+                    for v in t.centroid.iter_mut().chain(t.viewpoint.iter_mut()) {
+                        *v *= scale;
+                    }
+                }
+            }
+            let targets = merge_targets(&bids, 0.0, usize::MAX);
+            let refs: Vec<&Bid> = bids.iter().collect();
+            let got = build_table(&refs, &targets, UnreportedCost::ViaNearestOwn);
+            let want = reference_table(&refs, &targets, UnreportedCost::ViaNearestOwn);
+            prop_assert_eq!(bits(&got), bits(&want));
+        }
+    }
+
+    #[test]
+    fn non_finite_centroids_are_estimated_as_the_scan_does() {
+        // Merged targets built by hand: one centroid overflowed to +inf, one is NaN.
+        let mk = |robot: u32, c: [f64; 2], cost: f64| MergedTarget {
+            id: 0,
+            anchor: c,
+            centroid: c,
+            viewpoint: [1.0, 2.0],
+            information_gain: 1.0,
+            size: 1,
+            reports: vec![super::super::targets::Report {
+                robot: RobotId(robot),
+                target: t(0, c, cost),
+            }],
+        };
+        let targets = vec![
+            mk(0, [0.0, 0.0], 1.0),
+            mk(0, [5.0, 0.0], 2.0),
+            mk(1, [f64::INFINITY, 0.0], 1.0),
+            mk(1, [f64::NAN, 0.0], 1.0),
+            mk(1, [3.0, 1.0], 1.0),
+        ];
+        let b0 = Bid {
+            robot: RobotId(0),
+            seen_round: 0,
+            stamp: 0.0,
+            position: [0.0, 0.0],
+            targets: Vec::new(),
+        };
+        let b1 = Bid {
+            robot: RobotId(1),
+            ..b0.clone()
+        };
+        let got = build_table(&[&b0, &b1], &targets, UnreportedCost::ViaNearestOwn);
+        let want = reference_table(&[&b0, &b1], &targets, UnreportedCost::ViaNearestOwn);
+        assert_eq!(bits(&got), bits(&want));
     }
 
     fn t(local_id: u32, c: [f64; 2], cost: f64) -> BidTarget {

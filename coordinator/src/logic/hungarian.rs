@@ -3,9 +3,14 @@
 use super::LogicError;
 use super::costs::RoundTable;
 
-/// Keeps the solver's state across rounds (warm start where the solver offers it).
+/// Keeps the solver's buffers and the cost matrix's storage across rounds (a 100 × 5000 round
+/// would otherwise allocate and fault in two fresh 4 MB matrices). Every solve is cold, so the
+/// result does not depend on earlier rounds.
 #[derive(Debug, Clone, Default)]
-pub(super) struct Solver {}
+pub(super) struct Solver {
+    core: cairn_core::assign::Solver,
+    costs: Vec<f64>,
+}
 
 impl Solver {
     /// Minimum-cost assignment of `cost_ij = path_ij − ig_scale·IG_j − keep_bonus·[j = keep_i]`.
@@ -24,43 +29,38 @@ impl Solver {
         if n == 0 || m == 0 {
             return Ok(vec![None; n]);
         }
-        let mut costs = Vec::with_capacity(n * m);
-        for i in 0..n {
-            for j in 0..m {
-                let p = table.path(i, j);
-                let c = if p.is_finite() {
-                    let bonus = if keep.get(i).copied().flatten() == Some(j) {
-                        keep_bonus
-                    } else {
-                        0.0
-                    };
-                    p - ig_scale * table.gains[j] - bonus
+        let mut costs = std::mem::take(&mut self.costs);
+        costs.clear();
+        costs.reserve(n * m);
+        for (i, row) in table.path_cost.chunks_exact(m).enumerate() {
+            let at = costs.len();
+            costs.extend(row.iter().zip(&table.gains).map(|(&p, &g)| {
+                if p.is_finite() {
+                    p - ig_scale * g
                 } else {
                     f64::INFINITY
-                };
-                costs.push(c);
+                }
+            }));
+            // `c − 0` is `c` exactly, so subtracting the bonus only where it applies gives the
+            // same costs as subtracting `bonus·[j = keep_i]` everywhere.
+            if let Some(j) = keep.get(i).copied().flatten()
+                && row.get(j).is_some_and(|p| p.is_finite())
+            {
+                costs[at + j] -= keep_bonus;
             }
         }
         let capacity = n.div_ceil(m) as u32;
-        solve(&costs, n, m, capacity)
+        let matrix = cairn_core::assign::CostMatrix::new(n, m, costs)
+            .map_err(|e| LogicError::Solver(e.to_string()))?;
+        let solution = if capacity > 1 {
+            let caps = vec![capacity; m];
+            self.core.solve_with_capacities(&matrix, &caps)
+        } else {
+            self.core.solve(&matrix)
+        };
+        self.costs = matrix.into_data();
+        Ok(solution
+            .map_err(|e| LogicError::Solver(e.to_string()))?
+            .row_to_col)
     }
-}
-
-/// Solves the `n × m` row-major matrix with every column of capacity `capacity`.
-fn solve(
-    costs: &[f64],
-    n: usize,
-    m: usize,
-    capacity: u32,
-) -> Result<Vec<Option<usize>>, LogicError> {
-    let matrix = cairn_core::assign::CostMatrix::new(n, m, costs.to_vec())
-        .map_err(|e| LogicError::Solver(e.to_string()))?;
-    let solution = if capacity > 1 {
-        let caps = vec![capacity; m];
-        cairn_core::assign::solve_with_capacities(&matrix, &caps)
-    } else {
-        cairn_core::assign::solve(&matrix)
-    }
-    .map_err(|e| LogicError::Solver(e.to_string()))?;
-    Ok(solution.row_to_col)
 }

@@ -42,6 +42,7 @@
 
 pub mod burgard;
 pub mod costs;
+pub mod index;
 pub mod targets;
 
 mod hungarian;
@@ -51,7 +52,8 @@ use std::collections::BTreeMap;
 use cairn_core::fleet::{Assignment, AssignmentEntry, Bid, RobotId};
 use serde::{Deserialize, Serialize};
 
-pub use costs::{RoundTable, UnreportedCost, build_table};
+pub use costs::{RoundTable, UnreportedCost, build_table, build_table_indexed};
+pub use index::TargetIndex;
 pub use targets::{MergedTarget, merge_targets};
 
 use targets::dist;
@@ -490,19 +492,18 @@ impl Coordinator {
     fn decide(&mut self, bids: &[&Bid]) -> Decision {
         let cfg = &self.config;
         let targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
-        let table = build_table(bids, &targets, cfg.unreported);
-        // The column of each robot's previous target, if it is still in the set. A frontier
-        // shrinks and shifts as it is explored, so the match allows twice the merge radius.
+        let index = TargetIndex::new(&targets);
+        let table = build_table_indexed(bids, &targets, &index, cfg.unreported);
+        // The column of each robot's previous target, if it is still in the set: the nearest
+        // centroid (ties to the first target). A frontier shrinks and shifts as it is explored,
+        // so the match allows twice the merge radius.
         let keep: Vec<Option<usize>> = bids
             .iter()
             .map(|b| {
                 let prev = self.robots.get(&b.robot)?.assigned.as_ref()?;
-                targets
-                    .iter()
-                    .map(|t| (dist(t.centroid, prev.centroid), t.id as usize))
-                    .filter(|(d, _)| *d <= 2.0 * cfg.merge_radius)
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .map(|(_, j)| j)
+                index
+                    .nearest_within(prev.centroid, 2.0 * cfg.merge_radius)
+                    .map(|j| targets[j].id as usize)
             })
             .collect();
         let choice = if targets.is_empty() {

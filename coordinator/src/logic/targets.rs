@@ -63,6 +63,46 @@ pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
+/// Hashing of grid cells for the merge's buckets: a multiply-rotate mix (as rustc's FxHash)
+/// instead of the default SipHash (nine lookups per report). Only lookups use the
+/// map (never its iteration order), so the hash cannot change a result; keys come from the
+/// coordinator's own bucketing, so hash flooding is not a concern beyond what the target cap
+/// already bounds.
+#[derive(Debug, Clone, Copy, Default)]
+struct CellHash;
+
+impl std::hash::BuildHasher for CellHash {
+    type Hasher = CellHasher;
+    fn build_hasher(&self) -> CellHasher {
+        CellHasher(0)
+    }
+}
+
+#[derive(Debug)]
+struct CellHasher(u64);
+
+impl CellHasher {
+    #[inline]
+    fn add(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl std::hash::Hasher for CellHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.add(u64::from(b));
+        }
+    }
+    fn write_i64(&mut self, v: i64) {
+        self.add(v as u64);
+    }
+    fn finish(&self) -> u64 {
+        // Fold the well-mixed high half into the low bits the table indexes by.
+        self.0 ^ (self.0 >> 29)
+    }
+}
+
 /// Merges the targets of `bids` (any order) into clusters; see the module docs for the rule.
 ///
 /// Targets with non-finite coordinates or gain are skipped (the wire layer validates, but the
@@ -101,8 +141,8 @@ pub fn merge_targets<'a>(
     // the rule (nearest anchor, ties to the older cluster) of a scan over every cluster.
     let cell = merge_radius.max(1e-3);
     let key = |p: [f64; 2]| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
-    let mut buckets: std::collections::HashMap<(i64, i64), Vec<usize>> =
-        std::collections::HashMap::new();
+    let mut buckets: std::collections::HashMap<(i64, i64), Vec<usize>, CellHash> =
+        std::collections::HashMap::with_capacity_and_hasher(reports.len(), CellHash);
     let mut clusters: Vec<([f64; 2], Vec<Report>)> = Vec::new();
     let mut candidates: Vec<usize> = Vec::new();
     for report in reports {
@@ -111,12 +151,16 @@ pub fn merge_targets<'a>(
         candidates.clear();
         for dx in -1..=1 {
             for dy in -1..=1 {
-                if let Some(v) = buckets.get(&(kx + dx, ky + dy)) {
+                // Saturating: keys of huge coordinates saturate (`as i64`), and their
+                // neighbours must not overflow; a cell seen twice is deduplicated below.
+                let cell = (kx.saturating_add(dx), ky.saturating_add(dy));
+                if let Some(v) = buckets.get(&cell) {
                     candidates.extend_from_slice(v);
                 }
             }
         }
         candidates.sort_unstable();
+        candidates.dedup();
         let mut best: Option<(f64, usize)> = None;
         for &i in &candidates {
             let (anchor, members) = &clusters[i];
