@@ -72,6 +72,18 @@ pub fn build_table_indexed(
     index: &TargetIndex,
     unreported: UnreportedCost,
 ) -> RoundTable {
+    build_table_reusing(bids, targets, index, unreported, Vec::new())
+}
+
+/// [`build_table_indexed`] into the storage of `path_cost` (e.g. the previous round's
+/// [`RoundTable::path_cost`]), so a round does not allocate and fault in a fresh 4 MB table.
+pub fn build_table_reusing(
+    bids: &[&Bid],
+    targets: &[MergedTarget],
+    index: &TargetIndex,
+    unreported: UnreportedCost,
+    mut path_cost: Vec<f64>,
+) -> RoundTable {
     let m = targets.len();
     assert_eq!(
         index.len(),
@@ -90,7 +102,8 @@ pub fn build_table_indexed(
     }
     reported.sort_unstable();
     reported.dedup();
-    let mut path_cost = vec![0.0f64; bids.len() * m];
+    path_cost.clear();
+    path_cost.resize(bids.len() * m, 0.0);
     let mut own = OwnReports::default();
     let mut scratch = SearchScratch::default();
     if m > 0 {

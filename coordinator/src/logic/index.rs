@@ -306,8 +306,8 @@ impl TargetIndex {
                     *d = dx * dx + dy * dy;
                 }
                 arg.fill(s.ck[to]);
-                for c in to + 1..end {
-                    let (ox, oy, ok) = (s.cx[c], s.cy[c], s.ck[c]);
+                let rest = (&s.cx[to + 1..end], &s.cy[to + 1..end], &s.ck[to + 1..end]);
+                for ((&ox, &oy), &ok) in rest.0.iter().zip(rest.1).zip(rest.2) {
                     for (((d, k), &x), &y) in best.iter_mut().zip(arg.iter_mut()).zip(bx).zip(by) {
                         let (dx, dy) = (ox - x, oy - y);
                         let e = dx * dx + dy * dy;
@@ -461,20 +461,33 @@ fn filter(nd: &Node, s: &mut SearchScratch, from: usize, to: usize) {
             & (dp[3] - dq[3] > margin);
         *k = u64::from(!(far | dominated));
     }
-    for i in 0..len {
-        if s.keep[i] != 0 {
-            copy_within(s, from + i);
-        }
+    // Branch-free compaction after the segment: every candidate is written, the write
+    // position only advances past kept ones.
+    let SearchScratch {
+        cx, cy, ck, keep, ..
+    } = s;
+    cx.resize(to + len, 0.0);
+    cy.resize(to + len, 0.0);
+    ck.resize(to + len, 0);
+    let mut w = to;
+    for (r, &kept) in (from..to).zip(keep.iter()) {
+        cx[w] = cx[r];
+        cy[w] = cy[r];
+        ck[w] = ck[r];
+        w += usize::from(kept != 0);
     }
+    cx.truncate(w);
+    cy.truncate(w);
+    ck.truncate(w);
 }
 
 fn build(nodes: &mut Vec<Node>, pts: &mut [([f64; 2], u32)], start: usize, end: usize) -> u32 {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
     for (c, _) in &pts[start..end] {
-        for a in 0..2 {
-            lo[a] = lo[a].min(c[a]);
-            hi[a] = hi[a].max(c[a]);
+        for ((l, h), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(c) {
+            *l = l.min(v);
+            *h = h.max(v);
         }
     }
     let id = nodes.len() as u32;

@@ -52,7 +52,9 @@ use std::collections::BTreeMap;
 use cairn_core::fleet::{Assignment, AssignmentEntry, Bid, RobotId};
 use serde::{Deserialize, Serialize};
 
-pub use costs::{RoundTable, UnreportedCost, build_table, build_table_indexed};
+pub use costs::{
+    RoundTable, UnreportedCost, build_table, build_table_indexed, build_table_reusing,
+};
 pub use index::TargetIndex;
 pub use targets::{MergedTarget, merge_targets};
 
@@ -304,6 +306,8 @@ pub struct Coordinator {
     robots: BTreeMap<RobotId, RobotState>,
     stats: CoordinatorStats,
     solver: hungarian::Solver,
+    /// The last round's cost table storage, reused by the next round.
+    table_storage: Vec<f64>,
 }
 
 impl Coordinator {
@@ -320,6 +324,7 @@ impl Coordinator {
             robots: BTreeMap::new(),
             stats: CoordinatorStats::default(),
             solver: hungarian::Solver::default(),
+            table_storage: Vec::new(),
         })
     }
 
@@ -493,7 +498,8 @@ impl Coordinator {
         let cfg = &self.config;
         let targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
         let index = TargetIndex::new(&targets);
-        let table = build_table_indexed(bids, &targets, &index, cfg.unreported);
+        let storage = std::mem::take(&mut self.table_storage);
+        let table = build_table_reusing(bids, &targets, &index, cfg.unreported, storage);
         // The column of each robot's previous target, if it is still in the set: the nearest
         // centroid (ties to the first target). A frontier shrinks and shifts as it is explored,
         // so the match allows twice the merge radius.
@@ -527,6 +533,7 @@ impl Coordinator {
                 _ => self.burgard(&table, &targets, &keep),
             }
         };
+        self.table_storage = table.path_cost;
         Decision { targets, choice }
     }
 

@@ -121,21 +121,32 @@ impl CostMatrix {
             });
         }
         let mut has_forbidden = false;
-        for (k, &x) in data.iter().enumerate() {
-            // One cheap test for the common case; the slow path names the problem.
-            if x.abs() <= MAX_ABS_COST {
+        const CHUNK: usize = 64;
+        for (c, chunk) in data.chunks(CHUNK).enumerate() {
+            // One branch-free test per chunk for the common case (it vectorises); the slow
+            // path below names the first problem, in order.
+            if chunk
+                .iter()
+                .fold(true, |ok, x| ok & (x.abs() <= MAX_ABS_COST))
+            {
                 continue;
             }
-            let (row, col) = (k / cols, k % cols);
-            if x.is_nan() {
-                return Err(AssignError::NotANumber { row, col });
-            }
-            if x == f64::INFINITY {
-                has_forbidden = true;
-            } else if x == f64::NEG_INFINITY {
-                return Err(AssignError::NegativeInfinity { row, col });
-            } else {
-                return Err(AssignError::OutOfRange { row, col, value: x });
+            for (i, &x) in chunk.iter().enumerate() {
+                if x.abs() <= MAX_ABS_COST {
+                    continue;
+                }
+                let k = c * CHUNK + i;
+                let (row, col) = (k / cols, k % cols);
+                if x.is_nan() {
+                    return Err(AssignError::NotANumber { row, col });
+                }
+                if x == f64::INFINITY {
+                    has_forbidden = true;
+                } else if x == f64::NEG_INFINITY {
+                    return Err(AssignError::NegativeInfinity { row, col });
+                } else {
+                    return Err(AssignError::OutOfRange { row, col, value: x });
+                }
             }
         }
         Ok(Self {
@@ -233,4 +244,43 @@ pub fn solve(m: &CostMatrix) -> Result<Assignment, AssignError> {
 /// Minimum-cost maximum assignment where target `j` takes up to `caps[j]` robots (0 closes it).
 pub fn solve_with_capacities(m: &CostMatrix, caps: &[u32]) -> Result<Assignment, AssignError> {
     Solver::new().solve_with_capacities(m, caps)
+}
+
+#[cfg(test)]
+mod validation_tests {
+    use super::*;
+
+    #[test]
+    fn the_first_bad_cost_is_named_past_the_first_chunk() {
+        // 3 × 100 = 300 costs: several validation chunks; +inf only marks forbidden pairs.
+        let mut data = vec![1.0; 300];
+        data[70] = f64::INFINITY;
+        let m = CostMatrix::new(3, 100, data.clone()).unwrap();
+        assert!(m.has_forbidden());
+        data[250] = f64::NEG_INFINITY;
+        data[130] = f64::NAN;
+        assert_eq!(
+            CostMatrix::new(3, 100, data.clone()),
+            Err(AssignError::NotANumber { row: 1, col: 30 })
+        );
+        data[130] = 2e300;
+        assert!(matches!(
+            CostMatrix::new(3, 100, data.clone()),
+            Err(AssignError::OutOfRange {
+                row: 1,
+                col: 30,
+                ..
+            })
+        ));
+        data[130] = 1.0;
+        assert_eq!(
+            CostMatrix::new(3, 100, data),
+            Err(AssignError::NegativeInfinity { row: 2, col: 50 })
+        );
+        assert!(
+            !CostMatrix::new(3, 100, vec![-1e300; 300])
+                .unwrap()
+                .has_forbidden()
+        );
+    }
 }
