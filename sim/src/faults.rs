@@ -295,10 +295,9 @@ impl Hostiles {
                 else {
                     return None;
                 };
-                let other = (0..robots)
+                (0..robots)
                     .filter(|r| r != robot)
-                    .find_map(|r| seen.get(&keys::robot(fleet, r, *topic)).cloned())?;
-                other
+                    .find_map(|r| seen.get(&keys::robot(fleet, r, *topic)).cloned())?
             }
         };
         Some((key, bytes))
