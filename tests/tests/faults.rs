@@ -61,11 +61,19 @@ fn run_plan(name: &str) -> Result<serde_json::Value, String> {
         ));
     }
     eprintln!(
-        "{name}: {:.0} s wall, coverage {}, t99 {}, agreement {}",
+        "{name}: {:.0} s wall, coverage {}, t99 {}, agreement {} of {} cells, double {} of {} \
+         rounds, reassign {}, heal sync {}, hostile {}, crashes {}",
         started.elapsed().as_secs_f64(),
         v["coverage"],
         v["t99"],
-        v["map_agreement"]
+        v["map_agreement"],
+        v["map_cells"],
+        v["double_assignments"],
+        v["rounds_seen"],
+        v["reassign_latency_s"],
+        v["heal_sync_s"],
+        v["hostile"]["per_process"],
+        v["crashes"]
     );
     let _ = std::fs::remove_dir_all(&out);
     Ok(v)
