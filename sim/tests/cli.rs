@@ -12,7 +12,7 @@ fn help_lists_the_subcommands() {
     let out = sim().arg("--help").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for sub in ["map", "bench", "world", "demo"] {
+    for sub in ["map", "bench", "world", "demo", "faults"] {
         assert!(text.contains(sub), "{sub} missing from --help:\n{text}");
     }
 }
@@ -43,5 +43,34 @@ fn a_broken_map_is_named_and_nothing_starts() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("broken.yaml"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_bad_fault_plan_is_named_and_nothing_starts() {
+    let dir = std::env::temp_dir().join(format!("cairn-sim-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (text, needle) in [
+        ("[network.default]\nloss = 2.0\n", "default.loss"),
+        ("[run]\nrobots = 2\n", "run.map"),
+        ("[[kill]]\ntarget = \"robot7\"\nat = 1.0\n", "robot7"),
+    ] {
+        let plan = dir.join("plan.toml");
+        std::fs::write(&plan, text).unwrap();
+        let out = sim()
+            .args(["faults", "--quiet", "--plan"])
+            .arg(&plan)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{needle}: {err}");
+        assert!(
+            !dir.join("out").join("logs").exists(),
+            "something started for {text}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
