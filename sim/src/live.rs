@@ -46,9 +46,10 @@ pub struct LiveConfig {
     pub max_time: f64,
     /// Coverage at which the run counts as explored and ends.
     pub end_coverage: f64,
-    /// After the run ends, hold the robots still for this many sim seconds while sensors and
-    /// the clock go on, so the agents publish and sync what they have (not counted in the
-    /// run's time). 0 ends at once.
+    /// After the run ends, hold the robots still for this many sim seconds (not counted in the
+    /// run's time): the first half with every sensor, the second with the lasers off, so the
+    /// agents' clocks go on and they publish and sync what they have without observing anything
+    /// new. 0 ends at once.
     pub settle: f64,
     /// Where to write the report (none: no report).
     pub out: Option<PathBuf>,
@@ -272,6 +273,7 @@ pub async fn run(
             }
             put(&link, odom_key, &odom).await;
         }
+        let quiet = settle_until.is_some_and(|u| t >= u - cfg.settle / 2.0);
         if k.is_multiple_of(2) {
             for i in 0..n {
                 let p = world.pose_estimate(i, &mut pose_rng[i])?;
@@ -287,6 +289,12 @@ pub async fn run(
                     ])),
                 };
                 put(&link, &loc_keys[i], &loc).await;
+                // In the second half of the settle the lasers are quiet: the agents' clocks go
+                // on (odometry, localisation), so they publish their last changes and repair
+                // what was lost, but nothing new is observed.
+                if quiet {
+                    continue;
+                }
                 let scan = world.scan(i, &mut laser_rng[i])?;
                 let mut msg = scan_to_wire(i as u32, &scan);
                 msg.header = Some(link.header(&scan_keys[i], t));

@@ -100,8 +100,8 @@ struct WorldArgs {
     /// Write the report (report.json, report.md, PNGs) here at the end.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// After the run ends, hold the robots still this many sim seconds (sensors and clock go
-    /// on) so the agents finish publishing and syncing their maps.
+    /// After the run ends, hold the robots still this many sim seconds (the second half with
+    /// the lasers off, the clock going on) so the agents finish publishing and syncing their maps.
     #[arg(long, default_value_t = 0.0)]
     settle: f64,
     /// Strategy name to put in the report.
