@@ -137,6 +137,21 @@ pub(crate) async fn finish(p: &mut Proc, limit: Duration) -> Option<String> {
     }
 }
 
+/// The coverage progress bar of `demo` and `faults` (hidden unless `show`); position in ‰.
+pub(crate) fn coverage_bar(show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(1000);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} coverage {percent:>3}% {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
 /// Runs the demo; see the module docs.
 pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     anyhow::ensure!(
@@ -256,18 +271,7 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     link.watch_liveliness(&keys::all_robots_alive(&fleet), alive_tx)
         .await?;
 
-    let bar = if cfg.progress {
-        let b = indicatif::ProgressBar::new(1000);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:30} coverage {percent:>3}% {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = coverage_bar(cfg.progress);
     let mut alive: BTreeSet<String> = BTreeSet::new();
     let (mut sim_time, mut coverage) = (0.0, 0.0);
     let wall_limit = Duration::from_secs_f64(cfg.wall_limit);

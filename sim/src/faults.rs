@@ -30,7 +30,7 @@ use rand::{Rng, SeedableRng};
 use serde::Serialize;
 use zenoh::query::ConsolidationMode;
 
-use crate::demo::{Proc, find_bin, finish, free_port, interrupt, spawn};
+use crate::demo::{Proc, coverage_bar, find_bin, finish, free_port, interrupt, spawn};
 
 /// Settings of a fault-injection run beyond the plan.
 #[derive(Debug, Clone)]
@@ -549,18 +549,7 @@ pub async fn run(cfg: FaultsConfig) -> anyhow::Result<Verdict> {
     let mut killed_at: BTreeMap<String, f64> = BTreeMap::new();
     let mut deaths: Vec<(u32, f64)> = Vec::new();
 
-    let bar = if cfg.progress {
-        let b = indicatif::ProgressBar::new(1000);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:30} coverage {percent:>3}% {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = coverage_bar(cfg.progress);
     let mut obs = Observed::default();
     let mut alive: BTreeSet<String> = BTreeSet::new();
     let (mut sim_time, mut coverage) = (0.0_f64, 0.0_f64);

@@ -258,6 +258,20 @@ impl Link {
         }
     }
 
+    /// The last step of a subscription: the replay filter, then the inbox.
+    fn accept<M: WireMessage, T>(
+        &self,
+        replay: &Mutex<ReplayFilter>,
+        inbox: &Inbox<T>,
+        wrap: fn(Received<M>) -> T,
+        r: Received<M>,
+    ) {
+        if self.admit(replay, M::KIND, &r.key, r.msg.header()) {
+            self.counters.incr(&format!("received.{}", M::KIND.name()));
+            inbox.push(wrap(r));
+        }
+    }
+
     /// Subscribes to `key_expr`; every sample is decoded as `M` against its own key, and what
     /// passes goes to `inbox` as `wrap(received)`. The subscription lives as long as the session.
     pub async fn subscribe<M, T>(
@@ -281,28 +295,27 @@ impl Link {
                 let bytes = sample.payload().to_bytes();
                 match cairn_proto::decode_at::<M>(&key, &bytes) {
                     Ok(msg) => {
-                        let from = radio_sender(&key);
-                        let size = bytes.len();
                         let received = Received {
                             key,
                             msg: msg.into_inner(),
                         };
-                        let l = link.clone();
-                        let inbox = inbox.clone();
-                        let replay = replay.clone();
-                        let accept = move || {
-                            let r = received.clone();
-                            if l.admit(&replay, M::KIND, &r.key, r.msg.header()) {
-                                l.counters.incr(&format!("received.{}", M::KIND.name()));
-                                inbox.push(wrap(r));
+                        // Only radio traffic through a fault layer is held back (and cloned,
+                        // since the network may duplicate it); everything else goes straight on.
+                        let radio = link.faults.as_ref().and_then(|layer| {
+                            radio_sender(&received.key)
+                                .filter(|from| *from != layer.me())
+                                .map(|from| (layer, from))
+                        });
+                        match radio {
+                            Some((layer, from)) => {
+                                let (l, inbox, replay) =
+                                    (link.clone(), inbox.clone(), replay.clone());
+                                let deliver: Deliver = Arc::new(move || {
+                                    l.accept(&replay, &inbox, wrap, received.clone());
+                                });
+                                layer.route(from, layer.me(), bytes.len(), deliver);
                             }
-                        };
-                        match (&link.faults, from) {
-                            (Some(layer), Some(from)) if from != layer.me() => {
-                                let deliver: Deliver = Arc::new(accept);
-                                layer.route(from, layer.me(), size, deliver);
-                            }
-                            _ => accept(),
+                            None => link.accept(&replay, &inbox, wrap, received),
                         }
                     }
                     Err(e) => link.reject(M::KIND, &key, e.reason(), &e.to_string()),
