@@ -37,7 +37,10 @@ fn manifest() -> BTreeMap<PathBuf, Row> {
     let text = std::fs::read_to_string(maps_dir().join("MANIFEST.md")).unwrap();
     let mut rows = BTreeMap::new();
     let mut last_dir = PathBuf::new();
-    for line in text.lines().filter(|l| l.starts_with("| A")) {
+    for line in text
+        .lines()
+        .filter(|l| l.starts_with("| A") || l.starts_with("| D"))
+    {
         let cols: Vec<&str> = line.split('|').map(str::trim).collect();
         assert!(
             cols.len() >= 10,
@@ -76,7 +79,11 @@ fn manifest() -> BTreeMap<PathBuf, Row> {
         };
         assert!(rows.insert(file, row).is_none(), "duplicate file in {line}");
     }
-    assert_eq!(rows.len(), 20, "the manifest lists 20 maps (A1..A20)");
+    assert_eq!(
+        rows.len(),
+        21,
+        "the manifest lists 21 maps (A1..A20 as shipped, D1 derived)"
+    );
     rows
 }
 
@@ -165,7 +172,7 @@ fn every_map_matches_the_manifest() {
         "manifest rows with no map file under maps/: {:?}",
         rows.values().map(|r| &r.id).collect::<Vec<_>>()
     );
-    assert_eq!(checked.len(), 20);
+    assert_eq!(checked.len(), 21);
 }
 
 #[test]

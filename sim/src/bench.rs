@@ -80,6 +80,9 @@ pub struct BenchConfig {
     pub command: String,
     /// The simulated network (a fault plan's `[network]`; default lossless).
     pub net: crate::net::NetConfig,
+    /// Also write `DIR/trace-<strategy>-seed<seed>.jsonl`: one line per simulated second with
+    /// the coverage and every robot's true position and decision state, for diagnosing runs.
+    pub trace: bool,
 }
 
 /// What a bench produced.
@@ -156,7 +159,7 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
                         ..scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time)
                     };
                     let t0 = Instant::now();
-                    let out = lockstep::run(&sc)
+                    let out = run_one(&sc, cfg, strategy, seed)
                         .map(|mut o| {
                             o.record.summary.wall_seconds = t0.elapsed().as_secs_f64();
                             o
@@ -199,6 +202,77 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
         }
     }
     write_outputs(cfg, &map, &outputs)
+}
+
+/// One run, traced into `cfg.out` when `cfg.trace` is set.
+fn run_one(
+    sc: &Scenario,
+    cfg: &BenchConfig,
+    strategy: Strategy,
+    seed: u64,
+) -> Result<RunOutput, LockstepError> {
+    if !cfg.trace {
+        return lockstep::run(sc);
+    }
+    let path = cfg.out.join(format!("trace-{strategy}-seed{seed}.jsonl"));
+    let mut lines = String::new();
+    let mut reachable: Option<Vec<usize>> = None;
+    let out = lockstep::run_observed(sc, |snap| {
+        let idx = reachable.get_or_insert_with(|| {
+            let start = snap
+                .world
+                .true_pose(0)
+                .map(|p| p.position())
+                .unwrap_or([0.0; 2]);
+            snap.world
+                .reachable_free_cells(start)
+                .map(|g| {
+                    g.data()
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, r)| **r)
+                        .map(|(i, _)| i)
+                        .collect()
+                })
+                .unwrap_or_default()
+        });
+        lines.push_str(&trace_line(snap, idx));
+        lines.push('\n');
+    })?;
+    report::write_file(&path, &lines).map_err(|e| LockstepError::Scenario(e.to_string()))?;
+    Ok(out)
+}
+
+fn trace_line(snap: &lockstep::Snapshot<'_>, reachable: &[usize]) -> String {
+    let seen = snap.world.observations().first_seen();
+    let observed = reachable.iter().filter(|&&i| seen[i].is_finite()).count();
+    let robots: Vec<serde_json::Value> = snap
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(i, a)| {
+            let s = a.status();
+            let truth = snap.world.true_pose(i).ok();
+            serde_json::json!({
+                "id": i,
+                "x": truth.map(|p| (p.x * 100.0).round() / 100.0),
+                "y": truth.map(|p| (p.y * 100.0).round() / 100.0),
+                "phase": format!("{:?}", s.phase),
+                "active": format!("{:?}", s.active),
+                "goal": s.goal.map(|g| [(g[0] * 100.0).round() / 100.0, (g[1] * 100.0).round() / 100.0]),
+                "targets": s.targets,
+                "assignment": s.assignment,
+                "stalls": s.stalls,
+                "plans": s.plans,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "t": (snap.t * 10.0).round() / 10.0,
+        "coverage": observed as f64 / reachable.len().max(1) as f64,
+        "robots": robots,
+    })
+    .to_string()
 }
 
 /// Writes report.json, report.md and the PNGs for `outputs` into `cfg.out` (also used by the

@@ -400,6 +400,7 @@ pub async fn run(
             progress: false,
             command: std::env::args().collect::<Vec<_>>().join(" "),
             net: Default::default(),
+            trace: false,
         };
         crate::bench::write_outputs(&bench_cfg, &map, std::slice::from_ref(&rec))?;
     }

@@ -243,6 +243,25 @@ fn mode_for(strategy: Strategy) -> agent::DecisionMode {
 
 /// Runs one scenario to its end; see the module docs.
 pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
+    run_observed(sc, |_| {})
+}
+
+/// What an observer of a run sees, once per simulated second (before the coverage check).
+#[derive(Debug)]
+pub struct Snapshot<'a> {
+    /// Sim seconds.
+    pub t: f64,
+    /// The agents, in robot order (their `status()` is the last tick's).
+    pub agents: &'a [agent::Agent],
+    /// The world (true poses, observations).
+    pub world: &'a World,
+}
+
+/// [`run`], calling `observe` once per simulated second; the observer cannot change the run.
+pub fn run_observed(
+    sc: &Scenario,
+    mut observe: impl FnMut(&Snapshot<'_>),
+) -> Result<RunOutput, LockstepError> {
     sc.validate()?;
     let n = sc.robots;
     let world_cfg = WorldConfig {
@@ -411,6 +430,11 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
             }
         }
         if k % check_every == 0 && k > 0 {
+            observe(&Snapshot {
+                t,
+                agents: &agents,
+                world: &world,
+            });
             let seen = world.observations().first_seen();
             let observed = reachable_idx
                 .iter()

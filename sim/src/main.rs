@@ -185,6 +185,10 @@ struct BenchArgs {
     /// simulated network, exactly as `cairn-sim faults` applies it to the live processes.
     #[arg(long, value_name = "FILE")]
     plan: Option<PathBuf>,
+    /// Also write DIR/trace-<strategy>-seed<seed>.jsonl: each simulated second, the coverage
+    /// and every robot's position, phase, goal and target count (for diagnosing a run).
+    #[arg(long)]
+    trace: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -392,6 +396,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         progress: !args.quiet,
         command,
         net,
+        trace: args.trace,
     };
     let outcome = cairn_sim::bench::run(&cfg)?;
     for f in &outcome.files {

@@ -28,6 +28,7 @@ fn bench_into(dir: &std::path::Path, threads: usize) -> String {
         progress: false,
         command: "determinism test".to_owned(),
         net: Default::default(),
+        trace: false,
     };
     run(&cfg).unwrap();
     std::fs::read_to_string(dir.join("report.json")).unwrap()

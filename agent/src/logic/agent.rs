@@ -626,6 +626,17 @@ impl Agent {
         avoid_pts.retain(|p| dist(*p, pose.xy()) < self.cfg.avoid.peer_plan_radius);
         let peer_count = avoid_pts.len();
         avoid_pts.extend(self.blocked.iter().map(|m| m.at));
+        // What the laser sees right now is an obstacle whatever the map says: merged maps can
+        // lose a thin wall (peers' long beams, a cell off with their pose noise, sum to "free"
+        // over one robot's close-up hits), and the safety envelope, which checks the scan, would
+        // then stop the robot on a path planned through it, for good. Points on peers are left
+        // out (peers are planned around separately); far points are the map's business.
+        let peers_now = self.fresh_peers(now);
+        let near = self.cfg.avoid.peer_plan_radius;
+        let peer_clear = self.cfg.avoid.peer_radius + 2.0 * self.cfg.resolution;
+        avoid_pts.extend(self.scan_points.iter().copied().filter(|p| {
+            dist(*p, pose.xy()) < near && !peers_now.iter().any(|q| dist(*q, *p) < peer_clear)
+        }));
         let plan = self
             .planner
             .plan_cycle(&mut self.map, pose, &avoid_pts, peer_count, &self.cfg);
@@ -748,10 +759,25 @@ impl Agent {
         let plan = self.plan.as_ref()?;
         self.bid_now = false;
         self.last_bid = Some(now);
+        let tolerance = self.cfg.motion.goal_tolerance * 2.0;
+        let declined = |s: &Scored| {
+            self.given_up
+                .iter()
+                .any(|m| dist(m.at, s.viewpoint) < tolerance)
+        };
         let mut best: Vec<&Scored> = plan
             .scored
             .iter()
-            .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor)
+            .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor && !declined(s))
+            .collect();
+        // Targets given up on (unreachable on this map, stalled three times, or visited without
+        // gaining anything) are reported as unreachable, first, so the coordinator cannot assign
+        // them to this robot again through an estimate.
+        let refused: Vec<&Scored> = plan
+            .scored
+            .iter()
+            .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor && declined(s))
+            .take(self.cfg.bid_targets / 2)
             .collect();
         // The cheapest targets: the coordinator weighs gains against path costs in metres, where
         // a far target cannot win against a near one by more than the gain weight, so the
@@ -759,7 +785,16 @@ impl Agent {
         // fill the bid with the largest frontiers anywhere on the map, gains in bits being
         // orders of magnitude above α·cost, and leave the near ones to estimates.)
         best.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.id.cmp(&b.id)));
-        best.truncate(self.cfg.bid_targets);
+        best.truncate(self.cfg.bid_targets - refused.len());
+        let unreachable = refused.into_iter().map(|s| BidTarget {
+            local_id: s.id,
+            centroid: s.centroid,
+            viewpoint: s.viewpoint,
+            size: s.size,
+            information_gain: s.ig,
+            path_cost: f64::INFINITY,
+            utility: f64::NEG_INFINITY,
+        });
         Some(Bid {
             robot: self.id,
             seen_round: self.coord.seen_round(),
@@ -776,6 +811,7 @@ impl Agent {
                     path_cost: s.cost,
                     utility: s.utility,
                 })
+                .chain(unreachable)
                 .collect(),
         })
     }
@@ -885,6 +921,16 @@ impl Agent {
         let (desired, goal) = match followed {
             Some((Follow::Drive(c), goal)) => (c, goal),
             Some((Follow::Reached, _)) => {
+                // Whatever can be seen from the viewpoint has been seen on arrival: a target still
+                // worth visiting from here (an unobservable frontier: cells behind a gap the laser
+                // cannot resolve) would only bring the robot straight back, so it is declined for
+                // a while like an unreachable one.
+                if let Some(g) = &self.goal {
+                    self.given_up.push(Mark {
+                        at: g.viewpoint,
+                        until: now + self.cfg.motion.blocked_ttl,
+                    });
+                }
                 self.goal_done(now);
                 return (VelocityCommand::default(), idle_phase(self));
             }

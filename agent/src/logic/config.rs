@@ -205,7 +205,7 @@ impl Default for AvoidConfig {
         Self {
             horizon: 1.0,
             check_step: 0.1,
-            safety_margin: 0.05,
+            safety_margin: 0.02,
             yield_distance: 1.5,
             peer_timeout: 2.0,
             peer_radius: 0.2,

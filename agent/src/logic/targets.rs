@@ -156,13 +156,18 @@ pub fn reachable_near(
     best.map(|(c, _, cost)| (c, cost))
 }
 
-/// Marks discs of `radius` metres around `points` as occupied in a copy of `cells`.
+/// Marks discs of `radius` metres around `points` as occupied in a copy of `cells`: every cell
+/// whose centre is within `radius`, and always the cell holding the point (so `radius` 0 marks
+/// single cells).
 fn stamp(cells: &Grid<Cell>, points: &[[f64; 2]], radius: f64) -> Grid<Cell> {
     let mut grid = cells.clone();
     let g: GridGeometry = *grid.geometry();
     let k = (radius / g.resolution).ceil() as i64;
     for p in points {
         let (cx, cy) = g.world_to_cell(p[0], p[1]);
+        if let Some(c) = grid.get_mut(cx, cy) {
+            *c = Cell::Occupied;
+        }
         for y in cy - k..=cy + k {
             for x in cx - k..=cx + k {
                 if dist(g.cell_center(x, y), *p) <= radius + 1e-9
@@ -432,5 +437,12 @@ mod tests {
         let s = stamp(&grid, &[[0.55, 0.55]], 0.1);
         let n = s.data().iter().filter(|c| **c == Cell::Occupied).count();
         assert_eq!(n, 5); // the centre cell and its four neighbours
+        // Radius 0: the cell holding the point, wherever in the cell the point is.
+        let s = stamp(&grid, &[[0.52, 0.57], [0.31, 0.99]], 0.0);
+        let marked: Vec<(i64, i64)> = (0..10)
+            .flat_map(|y| (0..10).map(move |x| (x, y)))
+            .filter(|&(x, y)| s.get(x, y) == Some(&Cell::Occupied))
+            .collect();
+        assert_eq!(marked, vec![(5, 5), (3, 9)]);
     }
 }

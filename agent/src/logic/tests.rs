@@ -341,3 +341,75 @@ fn two_agents_meeting_in_a_corridor_do_not_deadlock() {
     );
     assert_eq!(world.collisions, vec![0, 0]);
 }
+
+/// A 10 m × 3 m hall at 0.1 m cells; with `wall`, a one-cell-thin wall at x = 3 m from the floor
+/// up to y = 2 m (a 1 m gap above it).
+fn hall(wall: bool) -> Grid<Cell> {
+    let (w, h) = (100usize, 30usize);
+    let rows: Vec<String> = (0..h)
+        .map(|r| {
+            let y = h - 1 - r; // row 0 is the top
+            (0..w)
+                .map(|x| {
+                    let border = x == 0 || x == w - 1 || y == 0 || y == h - 1;
+                    if border || (wall && x == 30 && y < 20) {
+                        '#'
+                    } else {
+                        '.'
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+    grid_from_rows(&refs, 0.1)
+}
+
+#[test]
+fn a_wall_the_merged_map_lost_is_planned_around_from_the_scan() {
+    // Three peers mapped the hall without the wall (as a merged map loses a thin wall to peers'
+    // long beams): their summed "free" outweighs anything one robot's own hits can add, so the
+    // wall stays free in this robot's map however often it sees it.
+    let mut robot = Agent::new(RobotId(0), test_config(DecisionMode::Nearest)).expect("config");
+    for peer in 1..=3 {
+        let mut p = Agent::new(RobotId(peer), test_config(DecisionMode::Nearest)).expect("config");
+        for (k, x) in [1.0, 2.0, 3.5, 4.5].into_iter().enumerate() {
+            let w = TestWorld::new(hall(false), vec![Pose2::new(x, 1.0, 0.0)], 0.2);
+            for s in 0..5 {
+                let now = (k * 5 + s) as f64;
+                p.on_pose(now, w.poses[0]);
+                p.on_scan(now, &w.scan(0, BEAMS, RANGE));
+            }
+        }
+        for d in p.tick(100.0).deltas {
+            robot.on_peer_delta(&d);
+        }
+    }
+    // The robot starts left of the real wall; the only frontier lies beyond it, and the
+    // straight way there runs through the wall its map does not have.
+    let mut world = TestWorld::new(hall(true), vec![Pose2::new(1.5, 1.0, 0.0)], 0.2);
+    let mut passed = None;
+    for k in 0..900 {
+        let now = k as f64 * DT;
+        let out = sense_and_tick(&world, 0, &mut robot, now);
+        world.step(DT, &[out.cmd]);
+        if world.poses[0].x > 4.0 {
+            passed = Some(now);
+            break;
+        }
+    }
+    let cells = robot.map().cells().expect("map");
+    let (wx, wy) = cells.geometry().world_to_cell(3.05, 1.0);
+    assert_ne!(
+        cells.get(wx, wy),
+        Some(&Cell::Occupied),
+        "the set-up must leave the wall out of the merged map"
+    );
+    assert!(
+        passed.is_some(),
+        "stuck at {:?} (stalls {})",
+        world.poses[0],
+        robot.status().stalls
+    );
+    assert_eq!(world.collisions[0], 0, "commanded into the wall");
+}

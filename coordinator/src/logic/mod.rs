@@ -34,7 +34,8 @@
 //! [`CoordinatorConfig::min_round_interval`]) after an event: a robot came up or went down, a new
 //! robot bid for the first time, a robot reached its target (its bid position is within
 //! [`CoordinatorConfig::reach_radius`] of the assigned viewpoint), or a robot's bid no longer
-//! contains its assigned target (the frontier was explored). A round needs at least one fresh bid.
+//! contains its assigned target as reachable (the frontier was explored, or the robot reports it
+//! with an infinite path cost: it gave up on it). A round needs at least one fresh bid.
 //!
 //! # Determinism
 //! Robots are kept in a `BTreeMap`; targets are merged in `(robot, local_id)` order; ties in
@@ -389,7 +390,7 @@ impl Coordinator {
             } else if !bid
                 .targets
                 .iter()
-                .any(|t| dist(t.centroid, a.centroid) <= merge)
+                .any(|t| t.path_cost.is_finite() && dist(t.centroid, a.centroid) <= merge)
             {
                 why.get_or_insert(RoundTrigger::TargetGone);
             }

@@ -327,3 +327,46 @@ fn a_robot_keeps_its_target_on_near_ties_and_switches_for_a_clear_gain() {
     // Now 6 m cheaper: switch.
     assert_eq!(round(&mut c, 4.0, [8.0, 2.0]), 1);
 }
+
+#[test]
+fn a_target_reported_unreachable_is_released_early_and_not_assigned_again() {
+    let mut c = coordinator(Strategy::Hungarian);
+    // Robot 0 is cheapest to target 0 (x = 0), robot 1 to target 1 (x = 10).
+    two_by_two(&mut c, 0.0, [[1.0, 20.0], [20.0, 1.0]]);
+    let first = c.tick(0.0).expect("first round");
+    let of = |a: &Assignment, r: u32| {
+        a.entries
+            .iter()
+            .find(|e| e.robot == RobotId(r))
+            .map(|e| e.centroid)
+    };
+    assert_eq!(of(&first, 0), Some([0.0, 0.0]));
+    // Robot 0 gives up on target 0 (say it got there and learned nothing): it still reports it,
+    // with an infinite path cost. That is an event (its target is gone for it), and the next
+    // round sends it elsewhere although its estimate via its own reports would be cheap and the
+    // keep bonus favours the old target.
+    c.on_bid(
+        0.5,
+        bid(
+            0,
+            0.5,
+            [0.0, -5.0],
+            vec![
+                BidTarget {
+                    path_cost: f64::INFINITY,
+                    utility: f64::NEG_INFINITY,
+                    ..target(0, [0.0, 0.0], 1000.0, 1.0)
+                },
+                target(1, [10.0, 0.0], 1000.0, 20.0),
+            ],
+        ),
+    );
+    let next = c.tick(0.5).expect("an early round");
+    assert_eq!(next.round, first.round + 1);
+    assert_ne!(of(&next, 0), Some([0.0, 0.0]));
+    assert_eq!(
+        of(&next, 1),
+        Some([0.0, 0.0]),
+        "robot 1 takes the released target"
+    );
+}

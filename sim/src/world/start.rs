@@ -215,61 +215,86 @@ pub(crate) fn place<R: Rng + ?Sized>(
             }
             Ok(poses)
         }
-        StartConfig::Auto { near, gap } => {
-            let gap = gap.unwrap_or(r);
-            if !(gap.is_finite() && gap >= 0.0) {
-                return Err(WorldError::InvalidConfig(format!(
-                    "start.gap must be >= 0 (got {gap})"
-                )));
-            }
-            let body = r + 0.5 * gap;
-            let g = *blocked.geometry();
-            if let Some(p) = near {
-                if !(p[0].is_finite() && p[1].is_finite()) {
-                    return Err(WorldError::InvalidConfig(
-                        "start.near must be finite".into(),
-                    ));
-                }
-                let anchor =
-                    nearest_legal(blocked, body, g.world_to_cell(p[0], p[1])).ok_or_else(|| {
-                        WorldError::Placement {
-                            robots,
-                            reason: "no free spot large enough".into(),
-                        }
-                    })?;
-                return lattice(blocked, r, gap, anchor, robots).ok_or_else(|| {
-                    WorldError::Placement {
-                        robots,
-                        reason: "the region around the entry point is too small".into(),
-                    }
-                });
-            }
-            let legal: Vec<usize> = (0..g.len())
-                .filter(|&i| {
-                    let (x, y) = g.coords(i);
-                    let c = g.cell_center(i64::from(x), i64::from(y));
-                    !blocked.disc_hits(c[0], c[1], body)
-                })
-                .collect();
-            if legal.is_empty() {
-                return Err(WorldError::Placement {
-                    robots,
-                    reason: "no free spot large enough".into(),
-                });
-            }
-            // A random spot may fall in a closet too small for the team; a few seeded retries
-            // keep the choice reproducible while avoiding that.
-            for _ in 0..16 {
-                let k = legal[rng.random_range(0..legal.len())];
-                let (x, y) = g.coords(k);
-                if let Some(p) = lattice(blocked, r, gap, (i64::from(x), i64::from(y)), robots) {
-                    return Ok(p);
+        StartConfig::Auto {
+            near,
+            gap: Some(gap),
+        } => place_auto(blocked, r, robots, *near, *gap, rng),
+        StartConfig::Auto { near, gap: None } => {
+            // The default gap is the footprint radius; where that does not fit (a maze of
+            // corridors barely wider than two robots' gaps), the team lines up closer.
+            let mut last = None;
+            for gap in [r, 0.5 * r, 0.25 * r] {
+                match place_auto(blocked, r, robots, *near, gap, rng) {
+                    Ok(p) => return Ok(p),
+                    Err(e) => last = Some(e),
                 }
             }
-            Err(WorldError::Placement {
+            Err(last.unwrap_or(WorldError::Placement {
                 robots,
-                reason: "no region found that fits the team".into(),
-            })
+                reason: "no free spot large enough".into(),
+            }))
         }
     }
+}
+
+/// [`StartConfig::Auto`] with a given gap.
+fn place_auto<R: Rng + ?Sized>(
+    blocked: &Blocked,
+    r: f64,
+    robots: usize,
+    near: Option<[f64; 2]>,
+    gap: f64,
+    rng: &mut R,
+) -> Result<Vec<Pose2>, WorldError> {
+    if !(gap.is_finite() && gap >= 0.0) {
+        return Err(WorldError::InvalidConfig(format!(
+            "start.gap must be >= 0 (got {gap})"
+        )));
+    }
+    let body = r + 0.5 * gap;
+    let g = *blocked.geometry();
+    if let Some(p) = near {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return Err(WorldError::InvalidConfig(
+                "start.near must be finite".into(),
+            ));
+        }
+        let anchor =
+            nearest_legal(blocked, body, g.world_to_cell(p[0], p[1])).ok_or_else(|| {
+                WorldError::Placement {
+                    robots,
+                    reason: "no free spot large enough".into(),
+                }
+            })?;
+        return lattice(blocked, r, gap, anchor, robots).ok_or_else(|| WorldError::Placement {
+            robots,
+            reason: "the region around the entry point is too small".into(),
+        });
+    }
+    let legal: Vec<usize> = (0..g.len())
+        .filter(|&i| {
+            let (x, y) = g.coords(i);
+            let c = g.cell_center(i64::from(x), i64::from(y));
+            !blocked.disc_hits(c[0], c[1], body)
+        })
+        .collect();
+    if legal.is_empty() {
+        return Err(WorldError::Placement {
+            robots,
+            reason: "no free spot large enough".into(),
+        });
+    }
+    // A random spot may fall in a closet too small for the team; a few seeded retries
+    // keep the choice reproducible while avoiding that.
+    for _ in 0..16 {
+        let k = legal[rng.random_range(0..legal.len())];
+        let (x, y) = g.coords(k);
+        if let Some(p) = lattice(blocked, r, gap, (i64::from(x), i64::from(y)), robots) {
+            return Ok(p);
+        }
+    }
+    Err(WorldError::Placement {
+        robots,
+        reason: "no region found that fits the team".into(),
+    })
 }
