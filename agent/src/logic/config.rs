@@ -129,6 +129,12 @@ pub struct AvoidConfig {
     /// Time step of the arc check, seconds.
     pub check_step: f64,
     /// Clearance kept between the footprint and any scan point or occupied cell, metres.
+    /// Default 0.035. It must cover the localisation error (the simulator's default pose noise
+    /// is σ = 0.02 m; at 0.02 robots touched table legs), and stay below `inflation_margin` plus
+    /// what grid rounding leaves: the planner keeps `robot_radius + inflation_margin` from cell
+    /// centres, the envelope measures to cell edges and scan points, so a larger margin refuses
+    /// the planner's paths through doors and necks (at 0.05 a robot took a minute to pass a
+    /// 0.7 m neck).
     pub safety_margin: f64,
     /// Peers closer than this and approaching trigger the yield rule, metres.
     pub yield_distance: f64,
@@ -205,7 +211,7 @@ impl Default for AvoidConfig {
         Self {
             horizon: 1.0,
             check_step: 0.1,
-            safety_margin: 0.02,
+            safety_margin: 0.035,
             yield_distance: 1.5,
             peer_timeout: 2.0,
             peer_radius: 0.2,
