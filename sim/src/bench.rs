@@ -159,16 +159,10 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
                         ..scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time)
                     };
                     let t0 = Instant::now();
-                    let out = run_one(&sc, cfg, strategy, seed)
-                        .map(|mut o| {
-                            o.record.summary.wall_seconds = t0.elapsed().as_secs_f64();
-                            o
-                        })
-                        .map_err(|source| BenchError::Run {
-                            strategy,
-                            seed,
-                            source,
-                        });
+                    let out = run_one(&sc, cfg, strategy, seed).map(|mut o| {
+                        o.record.summary.wall_seconds = t0.elapsed().as_secs_f64();
+                        o
+                    });
                     if let Ok(o) = &out {
                         bar.set_message(format!(
                             "{strategy} seed {seed}: coverage {:.1} % at {:.0} s",
@@ -210,42 +204,27 @@ fn run_one(
     cfg: &BenchConfig,
     strategy: Strategy,
     seed: u64,
-) -> Result<RunOutput, LockstepError> {
+) -> Result<RunOutput, BenchError> {
+    let failed = |source| BenchError::Run {
+        strategy,
+        seed,
+        source,
+    };
     if !cfg.trace {
-        return lockstep::run(sc);
+        return lockstep::run(sc).map_err(failed);
     }
-    let path = cfg.out.join(format!("trace-{strategy}-seed{seed}.jsonl"));
     let mut lines = String::new();
-    let mut reachable: Option<Vec<usize>> = None;
     let out = lockstep::run_observed(sc, |snap| {
-        let idx = reachable.get_or_insert_with(|| {
-            let start = snap
-                .world
-                .true_pose(0)
-                .map(|p| p.position())
-                .unwrap_or([0.0; 2]);
-            snap.world
-                .reachable_free_cells(start)
-                .map(|g| {
-                    g.data()
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, r)| **r)
-                        .map(|(i, _)| i)
-                        .collect()
-                })
-                .unwrap_or_default()
-        });
-        lines.push_str(&trace_line(snap, idx));
+        lines.push_str(&trace_line(snap));
         lines.push('\n');
-    })?;
-    report::write_file(&path, &lines).map_err(|e| LockstepError::Scenario(e.to_string()))?;
+    })
+    .map_err(failed)?;
+    let path = cfg.out.join(format!("trace-{strategy}-seed{seed}.jsonl"));
+    report::write_file(&path, &lines)?;
     Ok(out)
 }
 
-fn trace_line(snap: &lockstep::Snapshot<'_>, reachable: &[usize]) -> String {
-    let seen = snap.world.observations().first_seen();
-    let observed = reachable.iter().filter(|&&i| seen[i].is_finite()).count();
+fn trace_line(snap: &lockstep::Snapshot<'_>) -> String {
     let robots: Vec<serde_json::Value> = snap
         .agents
         .iter()
@@ -269,7 +248,7 @@ fn trace_line(snap: &lockstep::Snapshot<'_>, reachable: &[usize]) -> String {
         .collect();
     serde_json::json!({
         "t": (snap.t * 10.0).round() / 10.0,
-        "coverage": observed as f64 / reachable.len().max(1) as f64,
+        "coverage": snap.coverage,
         "robots": robots,
     })
     .to_string()

@@ -255,6 +255,8 @@ pub struct Snapshot<'a> {
     pub agents: &'a [agent::Agent],
     /// The world (true poses, observations).
     pub world: &'a World,
+    /// Fraction of the free cells reachable from the start observed so far.
+    pub coverage: f64,
 }
 
 /// [`run`], calling `observe` once per simulated second; the observer cannot change the run.
@@ -430,16 +432,17 @@ pub fn run_observed(
             }
         }
         if k % check_every == 0 && k > 0 {
-            observe(&Snapshot {
-                t,
-                agents: &agents,
-                world: &world,
-            });
             let seen = world.observations().first_seen();
             let observed = reachable_idx
                 .iter()
                 .filter(|&&i| seen[i].is_finite())
                 .count();
+            observe(&Snapshot {
+                t,
+                agents: &agents,
+                world: &world,
+                coverage: observed as f64 / reachable_idx.len().max(1) as f64,
+            });
             if !reachable_idx.is_empty()
                 && observed as f64 >= sc.end_coverage * reachable_idx.len() as f64
             {

@@ -163,6 +163,8 @@ pub struct Agent {
     coord: CoordState,
     peers: BTreeMap<RobotId, Peer>,
     scan_points: Vec<[f64; 2]>,
+    /// The latest scan's points that are not on a peer: what planning keeps out of its way.
+    scan_walls: Vec<[f64; 2]>,
     clock: f64,
     planner: Planner,
     plan: Option<PlanCycle>,
@@ -213,6 +215,7 @@ impl Agent {
             coord: CoordState::default(),
             peers: BTreeMap::new(),
             scan_points: Vec::new(),
+            scan_walls: Vec::new(),
             clock: f64::NEG_INFINITY,
             planner: Planner::default(),
             plan: None,
@@ -325,6 +328,7 @@ impl Agent {
                 .any(|q| dist(*q, p) < self.cfg.avoid.peer_radius + 2.0 * self.cfg.resolution)
         };
         self.scan_points.clear();
+        self.scan_walls.clear();
         let mut mapped = scan.clone();
         for (i, r) in mapped.ranges.iter_mut().enumerate() {
             let rf = f64::from(*r);
@@ -334,6 +338,8 @@ impl Agent {
                 self.scan_points.push(p);
                 if near_peer(p) {
                     *r = f32::NEG_INFINITY;
+                } else {
+                    self.scan_walls.push(p);
                 }
             }
         }
@@ -621,22 +627,24 @@ impl Agent {
         self.last_plan = Some(now);
         self.replan = false;
         self.status.plans += 1;
+        let near = self.cfg.avoid.peer_plan_radius;
         let mut avoid_pts: Vec<[f64; 2]> = self.fresh_peers(now);
         // Far peers will have moved by the time the robot gets there.
-        avoid_pts.retain(|p| dist(*p, pose.xy()) < self.cfg.avoid.peer_plan_radius);
+        avoid_pts.retain(|p| dist(*p, pose.xy()) < near);
         let peer_count = avoid_pts.len();
         avoid_pts.extend(self.blocked.iter().map(|m| m.at));
         // What the laser sees right now is an obstacle whatever the map says: merged maps can
         // lose a thin wall (peers' long beams, a cell off with their pose noise, sum to "free"
         // over one robot's close-up hits), and the safety envelope, which checks the scan, would
         // then stop the robot on a path planned through it, for good. Points on peers are left
-        // out (peers are planned around separately); far points are the map's business.
-        let peers_now = self.fresh_peers(now);
-        let near = self.cfg.avoid.peer_plan_radius;
-        let peer_clear = self.cfg.avoid.peer_radius + 2.0 * self.cfg.resolution;
-        avoid_pts.extend(self.scan_points.iter().copied().filter(|p| {
-            dist(*p, pose.xy()) < near && !peers_now.iter().any(|q| dist(*q, *p) < peer_clear)
-        }));
+        // out (`on_scan` sorts them; peers are planned around separately); far points are the
+        // map's business.
+        avoid_pts.extend(
+            self.scan_walls
+                .iter()
+                .copied()
+                .filter(|p| dist(*p, pose.xy()) < near),
+        );
         let plan = self
             .planner
             .plan_cycle(&mut self.map, pose, &avoid_pts, peer_count, &self.cfg);
@@ -657,12 +665,7 @@ impl Agent {
             .scored
             .iter()
             .filter(|s| {
-                s.cost.is_finite()
-                    && s.ig >= self.cfg.ig_floor
-                    && !self
-                        .given_up
-                        .iter()
-                        .any(|m| dist(m.at, s.viewpoint) < self.cfg.motion.goal_tolerance * 2.0)
+                s.cost.is_finite() && s.ig >= self.cfg.ig_floor && !self.declined(s.viewpoint)
             })
             .cloned()
             .collect();
@@ -734,6 +737,15 @@ impl Agent {
         }
     }
 
+    /// Whether a target at `viewpoint` was given up on lately (unreachable, stalled on three
+    /// times, or visited without gaining anything).
+    fn declined(&self, viewpoint: [f64; 2]) -> bool {
+        let tolerance = self.cfg.motion.goal_tolerance * 2.0;
+        self.given_up
+            .iter()
+            .any(|m| dist(m.at, viewpoint) < tolerance)
+    }
+
     /// The goal was reached, explored, or given up on.
     fn goal_done(&mut self, now: f64) {
         let assigned = self.goal.as_ref().is_some_and(|g| g.assigned.is_some());
@@ -759,16 +771,12 @@ impl Agent {
         let plan = self.plan.as_ref()?;
         self.bid_now = false;
         self.last_bid = Some(now);
-        let tolerance = self.cfg.motion.goal_tolerance * 2.0;
-        let declined = |s: &Scored| {
-            self.given_up
-                .iter()
-                .any(|m| dist(m.at, s.viewpoint) < tolerance)
-        };
         let mut best: Vec<&Scored> = plan
             .scored
             .iter()
-            .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor && !declined(s))
+            .filter(|s| {
+                s.cost.is_finite() && s.ig >= self.cfg.ig_floor && !self.declined(s.viewpoint)
+            })
             .collect();
         // Targets given up on (unreachable on this map, stalled three times, or visited without
         // gaining anything) are reported as unreachable, first, so the coordinator cannot assign
@@ -776,7 +784,9 @@ impl Agent {
         let refused: Vec<&Scored> = plan
             .scored
             .iter()
-            .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor && declined(s))
+            .filter(|s| {
+                s.cost.is_finite() && s.ig >= self.cfg.ig_floor && self.declined(s.viewpoint)
+            })
             .take(self.cfg.bid_targets / 2)
             .collect();
         // The cheapest targets: the coordinator weighs gains against path costs in metres, where
