@@ -265,6 +265,11 @@ impl Agent {
         self.follower.as_ref().map(PathFollower::path)
     }
 
+    /// The targets of the latest planning cycle, scored (empty before the first).
+    pub fn scored_targets(&self) -> &[Scored] {
+        self.plan.as_ref().map_or(&[], |p| &p.scored)
+    }
+
     /// Switches the decision mode at runtime; the current goal is dropped and re-decided.
     pub fn set_mode(&mut self, mode: DecisionMode) {
         if mode != self.cfg.mode {

@@ -32,7 +32,8 @@ pub struct AgentConfig {
     pub resolution: f64,
     /// Robot footprint radius (a disc), metres.
     pub robot_radius: f64,
-    /// Extra clearance added to the robot radius when inflating obstacles for planning, metres.
+    /// Clearance kept beyond the robot radius from obstacle surfaces when planning, metres (see
+    /// [`AgentConfig::planning_radius`]).
     pub inflation_margin: f64,
     /// Sensor model and beam settings used for mapping and information gain.
     pub sensor: SensorConfig,
@@ -84,6 +85,12 @@ pub struct SensorConfig {
     pub p_max: f64,
     /// Readings are used up to this range; longer or non-finite readings clear up to it, metres.
     pub max_range: f64,
+    /// Heading uncertainty of the pose scans are inserted at (localisation and laser mounting
+    /// together), radians. Default 0.01 (about 0.6°, a good AMCL or SLAM pose). Grazing beams
+    /// stop clearing where a heading error of two sigma could put them inside the surface they
+    /// hit, so walls seen from the side are not eaten away (`cairn_core`'s `SensorModel`);
+    /// 0 trusts the heading exactly.
+    pub heading_sigma: f64,
     /// Beams simulated per viewpoint for the expected information gain.
     pub ig_beams: u32,
     /// Field of view of the simulated beams, radians (2π for a full circle).
@@ -130,11 +137,10 @@ pub struct AvoidConfig {
     pub check_step: f64,
     /// Clearance kept between the footprint and any scan point or occupied cell, metres.
     /// Default 0.035. It must cover the localisation error (the simulator's default pose noise
-    /// is σ = 0.02 m; at 0.02 robots touched table legs), and stay below `inflation_margin` plus
-    /// what grid rounding leaves: the planner keeps `robot_radius + inflation_margin` from cell
-    /// centres, the envelope measures to cell edges and scan points, so a larger margin refuses
-    /// the planner's paths through doors and necks (at 0.05 a robot took a minute to pass a
-    /// 0.7 m neck).
+    /// is σ = 0.02 m; at 0.02 robots touched table legs), and stay below `inflation_margin`:
+    /// the planner keeps `robot_radius + inflation_margin` from obstacle cells' surfaces
+    /// ([`AgentConfig::planning_radius`]), and a margin above it refuses the planner's paths
+    /// through doors and necks.
     pub safety_margin: f64,
     /// Peers closer than this and approaching trigger the yield rule, metres.
     pub yield_distance: f64,
@@ -182,6 +188,7 @@ impl Default for SensorConfig {
             p_min: 0.12,
             p_max: 0.97,
             max_range: 10.0,
+            heading_sigma: 0.01,
             ig_beams: 90,
             ig_fov: std::f64::consts::TAU,
             ig_range: 6.0,
@@ -302,6 +309,18 @@ fn nonzero(key: &'static str, value: usize) -> Result<(), ConfigError> {
 }
 
 impl AgentConfig {
+    /// The radius obstacles are inflated by for planning, between cell centres:
+    /// `robot_radius + inflation_margin + resolution / 2`.
+    ///
+    /// Inflation compares cell centres, but an obstacle cell's surface is half a cell nearer
+    /// than its centre, and the safety envelope measures to that surface. Without the half cell
+    /// the planner's paths ran `resolution / 2` closer to walls than the envelope accepts: on a
+    /// 0.15 m map a robot stood for minutes at a corridor corner, the path cutting the corner
+    /// by 0.06 m more than the envelope allowed.
+    pub fn planning_radius(&self) -> f64 {
+        self.robot_radius + self.inflation_margin + 0.5 * self.resolution
+    }
+
     /// Checks every value; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("resolution", self.resolution)?;
@@ -332,6 +351,7 @@ impl AgentConfig {
         within("sensor.p_min", s.p_min, 1e-9, 0.5)?;
         within("sensor.p_max", s.p_max, 0.5, 1.0 - 1e-9)?;
         positive("sensor.max_range", s.max_range)?;
+        within("sensor.heading_sigma", s.heading_sigma, 0.0, 0.5)?;
         nonzero("sensor.ig_beams", s.ig_beams as usize)?;
         within("sensor.ig_fov", s.ig_fov, 1e-6, std::f64::consts::TAU)?;
         positive("sensor.ig_range", s.ig_range)?;

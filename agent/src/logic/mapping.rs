@@ -108,6 +108,7 @@ impl MapState {
         let s = &cfg.sensor;
         let mut model = SensorModel::from_probabilities(s.p_hit, s.p_miss, s.p_min, s.p_max);
         model.max_range = s.max_range;
+        model.angular_sigma = s.heading_sigma;
         let mut map =
             OccupancyMap::with_model(cfg.resolution, [0.0, 0.0], model, Default::default())?;
         // This process may be a restart of `me`: its updates are tracked so that peers' copies of

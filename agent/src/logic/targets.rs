@@ -82,7 +82,7 @@ pub fn frontier_config(cfg: &AgentConfig) -> FrontierConfig {
     FrontierConfig {
         min_cluster_cells: cfg.min_frontier_cells.min(door_cells) as u32,
         max_target_cells: cfg.max_frontier_cells as u32,
-        robot_radius_m: cfg.robot_radius + cfg.inflation_margin,
+        robot_radius_m: cfg.planning_radius(),
         viewpoint_search_m: cfg.motion.viewpoint_search_radius,
     }
 }
@@ -156,6 +156,35 @@ pub fn reachable_near(
     best.map(|(c, _, cost)| (c, cost))
 }
 
+/// Frontier cells sampled by [`reachable_on`].
+const FRONTIER_SAMPLES: usize = 16;
+
+/// The cheapest reachable cell within `2·radius` of one of the target's frontier cells (up to
+/// [`FRONTIER_SAMPLES`] of them, evenly spread), with its cost.
+///
+/// For a target whose viewpoint cannot be reached: the viewpoint is the clear cell nearest the
+/// centroid, and a frontier seen through a gap can have its centroid out beyond the gap, in
+/// free space no path leads to yet, while the cells on this side are a few steps away. Without
+/// this the whole target was unreachable; in a maze all robots stopped at 20 % with frontiers
+/// like that in every corridor mouth.
+fn reachable_on(
+    field: &CostField,
+    t: &cairn_core::frontier::Target,
+    radius: f64,
+) -> Option<((i64, i64), f64)> {
+    let g = field.geometry();
+    let w = i64::from(g.width);
+    let stride = t.cells.len().div_ceil(FRONTIER_SAMPLES).max(1);
+    t.cells
+        .iter()
+        .step_by(stride)
+        .filter_map(|&i| {
+            let (x, y) = (i64::from(i) % w, i64::from(i) / w);
+            reachable_near(field, g.cell_center(x, y), 2.0 * radius)
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+}
+
 /// Marks discs of `radius` metres around `points` as occupied in a copy of `cells`: every cell
 /// whose centre is within `radius`, and always the cell holding the point (so `radius` 0 marks
 /// single cells).
@@ -196,7 +225,7 @@ impl Planner {
     ) -> Option<PlanCycle> {
         let targets = map.frontier_targets(&frontier_config(cfg))?;
         let cells = map.cells()?;
-        let radius = cfg.robot_radius + cfg.inflation_margin;
+        let radius = cfg.planning_radius();
         let (peer_pts, marks) = avoid.split_at(peers.min(avoid.len()));
         // Targets are scored on the map without peers: a peer standing in a door or corridor
         // is gone by the time the robot gets there, and treating it as a wall made everything
@@ -231,12 +260,15 @@ impl Planner {
         self.ig_used.clear();
         let mut scored = Vec::with_capacity(targets.len());
         for t in &targets {
-            let Some(vp) = t.viewpoint else {
-                continue;
-            };
-            let (viewpoint, cost) = match reachable_near(&field, vp.world, 2.0 * radius) {
+            let near_vp = t
+                .viewpoint
+                .and_then(|vp| reachable_near(&field, vp.world, 2.0 * radius));
+            let (viewpoint, cost) = match near_vp.or_else(|| reachable_on(&field, t, radius)) {
                 Some((c, cost)) => (g.cell_center(c.0, c.1), cost),
-                None => (vp.world, f64::INFINITY),
+                None => match t.viewpoint {
+                    Some(vp) => (vp.world, f64::INFINITY),
+                    None => continue,
+                },
             };
             let ig = if cost.is_finite() {
                 let key = g.world_to_cell(viewpoint[0], viewpoint[1]);
@@ -343,7 +375,7 @@ pub fn path_ignoring_peers(
     cfg: &AgentConfig,
 ) -> Option<Vec<[f64; 2]>> {
     let cells = map.cells()?;
-    let radius = cfg.robot_radius + cfg.inflation_margin;
+    let radius = cfg.planning_radius();
     let trav = if marks.is_empty() {
         inflate(cells, radius, UnknownPolicy::Blocked).ok()?
     } else {
@@ -444,5 +476,59 @@ mod tests {
             .filter(|&(x, y)| s.get(x, y) == Some(&Cell::Occupied))
             .collect();
         assert_eq!(marked, vec![(5, 5), (3, 9)]);
+    }
+
+    #[test]
+    fn a_target_whose_viewpoint_lies_beyond_a_gap_is_reached_from_its_near_cells() {
+        // Free on the left (x < 10), a wall at x = 10 with a one-cell gap at y = 5, a strip of
+        // free cells beyond it seen through the gap; unknown elsewhere.
+        let g = GridGeometry {
+            width: 20,
+            height: 10,
+            resolution: 0.1,
+            origin: [0.0, 0.0],
+        };
+        let mut grid = Grid::filled(g, Cell::Unknown);
+        for y in 0..10 {
+            for x in 0..20 {
+                let c = match x {
+                    0..10 => Cell::Free,
+                    10 if y == 5 => Cell::Free,
+                    10 => Cell::Occupied,
+                    11..16 if (4..=6).contains(&y) => Cell::Free,
+                    _ => continue,
+                };
+                *grid.get_mut(x, y).unwrap() = c;
+            }
+        }
+        let trav = inflate(&grid, 0.15, UnknownPolicy::Blocked).unwrap();
+        let field = CostField::compute(&trav, (2, 5)).unwrap();
+        // One cluster: the strip's cells and the left side's cells by the gap.
+        let w = i64::from(g.width);
+        let idx = |x: i64, y: i64| (y * w + x) as u32;
+        let mut cells: Vec<u32> = (4..=6).map(|y| idx(9, y)).collect();
+        cells.extend((11..16).flat_map(|x| [idx(x, 4), idx(x, 6)]));
+        cells.sort_unstable();
+        let t = cairn_core::frontier::Target {
+            id: 0,
+            size_cells: cells.len() as u32,
+            cells,
+            centroid: [1.35, 0.55],
+            extent_m: 0.5,
+            viewpoint: Some(cairn_core::frontier::Viewpoint {
+                cell: (13, 5),
+                world: [1.35, 0.55],
+            }),
+        };
+        assert_eq!(reachable_near(&field, [1.35, 0.55], 0.3), None);
+        let ((x, y), cost) = reachable_on(&field, &t, 0.15).expect("reached from this side");
+        assert!(cost.is_finite());
+        assert!(x <= 8 && (3..=7).contains(&y), "({x}, {y})");
+        // Nothing reachable near any cell: no viewpoint.
+        let far = cairn_core::frontier::Target {
+            cells: (12..16).map(|x| idx(x, 4)).collect(),
+            ..t
+        };
+        assert_eq!(reachable_on(&field, &far, 0.15), None);
     }
 }

@@ -27,6 +27,19 @@ pub(crate) fn logit(p: f64) -> f64 {
 /// | `max_range` | 12.0 | m | beams are used up to here; longer readings clear up to here |
 /// | `clear_on_dropout` | true | – | whether NaN / +inf / max-range readings clear free space |
 /// | `sensor_offset` | `[0, 0, 0]` | m, m, rad | laser pose in the robot frame (x, y, yaw) |
+/// | `angular_sigma` | 0.0 | rad | heading uncertainty of the scan pose; shortens the free part of grazing beams |
+///
+/// # Grazing beams and heading error
+/// A beam that meets a surface at a shallow angle α runs close along it before it ends. With the
+/// scan pose's heading off by ε, the inserted beam is rotated by ε: its end is displaced by about
+/// `r·ε` sideways, and its last `r·ε / tan α` run *inside* the surface, clearing cells of the
+/// wall it hit. Summed over many scans this eats corridor walls from the side (a maze mapped
+/// with 0.01 rad of heading noise had walls 0.6 m thick with free pockets inside, which then
+/// looked like frontiers no robot could ever observe). With `angular_sigma` > 0 the free part of
+/// each beam that hit something stops `2·σ·r / tan α` before its end (α from the neighbouring
+/// beams' end points), so a heading error within two sigma never clears the surface; the hit
+/// itself is still marked. Beams meeting a surface head-on lose nothing.
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorModel {
     /// Log-odds added at a hit, nats (> 0).
@@ -43,6 +56,9 @@ pub struct SensorModel {
     pub clear_on_dropout: bool,
     /// Pose of the laser in the robot frame: x, y (m), yaw (rad).
     pub sensor_offset: [f64; 3],
+    /// Standard deviation of the scan pose's heading, radians (≥ 0; 0 trusts the heading
+    /// exactly). See the type docs.
+    pub angular_sigma: f64,
 }
 
 impl Default for SensorModel {
@@ -63,6 +79,7 @@ impl SensorModel {
             max_range: 12.0,
             clear_on_dropout: true,
             sensor_offset: [0.0; 3],
+            angular_sigma: 0.0,
         }
     }
 
@@ -99,6 +116,9 @@ impl SensorModel {
         }
         if !self.sensor_offset.iter().all(|v| v.is_finite()) {
             return Err(bad("sensor_offset", "must be finite"));
+        }
+        if !(self.angular_sigma.is_finite() && (0.0..=0.5).contains(&self.angular_sigma)) {
+            return Err(bad("angular_sigma", "must be finite and in [0, 0.5] rad"));
         }
         Ok(model)
     }

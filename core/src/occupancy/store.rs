@@ -371,7 +371,7 @@ impl OccupancyMap {
         }
         // Pass 2: free space along every beam; the hit cells are already done, so skipped.
         for b in &beams {
-            traverse(start, b.end, |cx, cy| {
+            traverse(start, b.free_end, |cx, cy| {
                 visit(cx, cy, q.free);
                 true
             });
@@ -410,8 +410,13 @@ const NONE: u32 = u32::MAX;
 #[derive(Debug, Clone, Copy)]
 struct Beam {
     end: [f64; 2],
+    /// Where clearing stops: `end`, or short of it for a grazing beam
+    /// ([`SensorModel::angular_sigma`]).
+    free_end: [f64; 2],
     cell: (i64, i64),
     hit: bool,
+    /// Index of the reading in the scan.
+    index: usize,
 }
 
 /// A tile taken out of the maps while a scan writes into it.
@@ -497,7 +502,16 @@ impl Scratch {
             y0 = y0.min(cell.1);
             x1 = x1.max(cell.0);
             y1 = y1.max(cell.1);
-            self.beams.push(Beam { end, cell, hit });
+            self.beams.push(Beam {
+                end,
+                free_end: end,
+                cell,
+                hit,
+                index: i,
+            });
+        }
+        if model.angular_sigma > 0.0 {
+            self.shorten_grazing(start, model.angular_sigma);
         }
         self.bounds = CellRect {
             x0,
@@ -505,6 +519,52 @@ impl Scratch {
             x1: x1.saturating_add(1),
             y1: y1.saturating_add(1),
         };
+    }
+
+    /// Stops the clearing of every hit beam `2·σ·r / tan α` before its end, α being the angle
+    /// between the beam and the surface through its end point and the nearer end point of the
+    /// neighbouring readings (see [`SensorModel`]). A beam without a neighbouring hit keeps its
+    /// full length. The nearer neighbour is taken so that a beam through a gap is measured
+    /// against the surface it hit, not against the gap's edge.
+    fn shorten_grazing(&mut self, start: [f64; 2], sigma: f64) {
+        let n = self.beams.len();
+        for k in 0..n {
+            let b = self.beams[k];
+            if !b.hit {
+                continue;
+            }
+            let neighbour = |j: usize| {
+                let o = self.beams[j];
+                (o.hit && o.index.abs_diff(b.index) == 1).then_some(o.end)
+            };
+            let d2 = |p: [f64; 2]| (p[0] - b.end[0]).powi(2) + (p[1] - b.end[1]).powi(2);
+            let prev = k.checked_sub(1).and_then(neighbour);
+            let next = (k + 1 < n).then(|| neighbour(k + 1)).flatten();
+            let other = match (prev, next) {
+                (Some(p), Some(q)) => Some(if d2(p) <= d2(q) { p } else { q }),
+                (p, q) => p.or(q),
+            };
+            let Some(o) = other else {
+                continue;
+            };
+            let (tx, ty) = (o[0] - b.end[0], o[1] - b.end[1]);
+            let (ux, uy) = (b.end[0] - start[0], b.end[1] - start[1]);
+            let r = ux.hypot(uy);
+            let t = tx.hypot(ty);
+            if r <= 0.0 || t <= 0.0 {
+                continue;
+            }
+            // |sin α| and |cos α| between the beam and the surface tangent.
+            let sin = (ux * ty - uy * tx).abs() / (r * t);
+            let cos = (ux * tx + uy * ty).abs() / (r * t);
+            let cut = if sin <= 1e-9 {
+                r
+            } else {
+                (2.0 * sigma * r * cos / sin).min(r)
+            };
+            let f = (r - cut) / r;
+            self.beams[k].free_end = [start[0] + ux * f, start[1] + uy * f];
+        }
     }
 
     /// Sets up the tile window `lo..=hi` (already range-checked).

@@ -102,6 +102,114 @@ fn a_beam_frees_its_path_marks_its_end_and_nothing_beyond() {
     assert_eq!(m.layer_logodds_at(B, 10, 0), 0.0);
 }
 
+/// Three beams `angles` (radians) from the sensor at `from`, each ending on the line `y = wall`.
+fn beams_to_wall(from: [f64; 2], angles: [f64; 3], wall: f64) -> Scan {
+    let inc = angles[1] - angles[0];
+    Scan {
+        angle_min: angles[0],
+        angle_increment: inc,
+        range_min: 0.1,
+        range_max: 5.0,
+        ranges: angles
+            .iter()
+            .map(|a| ((wall - from[1]) / a.sin()) as f32)
+            .collect(),
+    }
+}
+
+/// Cells the middle beam of [`beams_to_wall`] crosses, in order, with the fused values after
+/// inserting the scan into a map with `sigma`.
+fn middle_beam(sigma: f64, from: [f64; 2], angles: [f64; 3], wall: f64) -> Vec<((i64, i64), i32)> {
+    let mut m = OccupancyMap::with_model(
+        0.1,
+        [0.0, 0.0],
+        SensorModel {
+            angular_sigma: sigma,
+            ..model()
+        },
+        MapLimits::default(),
+    )
+    .unwrap();
+    m.insert_scan(
+        A,
+        [from[0], from[1], 0.0],
+        &beams_to_wall(from, angles, wall),
+    )
+    .unwrap();
+    let r = (wall - from[1]) / angles[1].sin();
+    let end = [
+        (from[0] + r * angles[1].cos()) / 0.1,
+        (from[1] + r * angles[1].sin()) / 0.1,
+    ];
+    let mut cells = Vec::new();
+    traverse([from[0] / 0.1, from[1] / 0.1], end, |x, y| {
+        cells.push(((x, y), fx(&m, x, y)));
+        true
+    });
+    cells
+}
+
+#[test]
+fn a_grazing_beam_stops_clearing_where_a_heading_error_could_put_it_inside_the_wall() {
+    let q = q(&map());
+    // Beams at about 0.15 rad to a wall on the line y = 0.55 m (cell row 5): they end 3.3 m
+    // away, meeting it at α ≈ 0.15 rad. A heading error of 2σ = 0.02 rad moves such an end
+    // 0.07 m sideways, and the last 2σ·r / tan α ≈ 0.44 m of the beam could then lie inside
+    // the wall.
+    let (from, angles, wall) = ([0.05, 0.05], [0.14, 0.15, 0.16], 0.55);
+    let wall_row = 5;
+    let exact = middle_beam(0.0, from, angles, wall);
+    let (&(hit, h), before) = exact.split_last().unwrap();
+    assert_eq!(hit.1, wall_row);
+    assert_eq!(h, i32::from(q.occ), "the hit cell {hit:?}");
+    // Trusting the heading, the beam clears wall cells it runs through before its end cell
+    // (the neighbours' hits are the only ones it leaves alone).
+    assert!(
+        before
+            .iter()
+            .any(|&((_, y), v)| y == wall_row && v == i32::from(q.free)),
+        "{before:?}"
+    );
+
+    let r = (wall - from[1]) / angles[1].sin();
+    let cut = 2.0 * 0.01 * r / angles[1].tan();
+    assert!((0.4..0.5).contains(&cut), "{cut}");
+    let careful = middle_beam(0.01, from, angles, wall);
+    let (&(_, h), before) = careful.split_last().unwrap();
+    assert_eq!(h, i32::from(q.occ), "the hit is still marked");
+    for &((x, y), v) in before {
+        assert!(
+            !(y == wall_row && v == i32::from(q.free)),
+            "wall cell {x},{y} cleared"
+        );
+        let centre = [(x as f64 + 0.5) * 0.1, (y as f64 + 0.5) * 0.1];
+        let along = (centre[0] - from[0]).hypot(centre[1] - from[1]);
+        if along < r - cut - 0.15 {
+            assert_eq!(
+                v,
+                i32::from(q.free),
+                "cell {x},{y} at {along:.2} m is cleared"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_beam_meeting_a_wall_head_on_clears_its_whole_length() {
+    let q = q(&map());
+    // Beams at about 90° to a wall 2 m ahead (along +y): α ≈ 90°, nothing is cut.
+    let (from, angles, wall) = ([0.05, 0.05], [1.56, 1.57, 1.58], 2.05);
+    for sigma in [0.0, 0.01, 0.05] {
+        let cells = middle_beam(sigma, from, angles, wall);
+        let (&(_, h), before) = cells.split_last().unwrap();
+        assert_eq!(h, i32::from(q.occ), "sigma {sigma}");
+        assert!(
+            before.iter().all(|&(_, v)| v == i32::from(q.free)),
+            "sigma {sigma}: {before:?}"
+        );
+    }
+}
+
 #[test]
 fn max_range_and_dropouts_clear_but_never_mark() {
     let q = q(&map());
@@ -346,6 +454,14 @@ fn invalid_models_are_refused() {
         },
         SensorModel {
             max_range: 1e6,
+            ..model()
+        },
+        SensorModel {
+            angular_sigma: -0.01,
+            ..model()
+        },
+        SensorModel {
+            angular_sigma: f64::NAN,
             ..model()
         },
     ];
