@@ -939,11 +939,11 @@ impl Agent {
                 // Whatever can be seen from the viewpoint has been seen on arrival: a target still
                 // worth visiting from here (an unobservable frontier: cells behind a gap the laser
                 // cannot resolve) would only bring the robot straight back, so it is declined for
-                // a while like an unreachable one.
+                // `visited_ttl`.
                 if let Some(g) = &self.goal {
                     self.given_up.push(Mark {
                         at: g.viewpoint,
-                        until: now + self.cfg.motion.blocked_ttl,
+                        until: now + self.cfg.motion.visited_ttl,
                     });
                 }
                 self.goal_done(now);

@@ -120,8 +120,15 @@ pub struct MotionConfig {
     pub stall_time: f64,
     /// Progress needed within `stall_time` to not count as stalled, metres.
     pub stall_distance: f64,
-    /// How long cells marked blocked by a stall stay blocked, seconds.
+    /// How long cells marked blocked by a stall stay blocked, and how long a target given up on
+    /// (unreachable, or stalled on) stays declined, seconds.
     pub blocked_ttl: f64,
+    /// How long a target whose viewpoint was reached stays declined, seconds. Default 120.
+    /// Whatever the laser can see from there it saw on arrival, so a target that still looks
+    /// informative afterwards is unobservable (cells behind furniture or inside a wall that no
+    /// beam reaches); with a short timeout robots kept coming back to such targets next to
+    /// them instead of driving to the real frontiers further away.
+    pub visited_ttl: f64,
     /// An assigned viewpoint that is not reachable on the agent's own map is replaced by the
     /// cheapest reachable cell within this distance of it, metres.
     pub viewpoint_search_radius: f64,
@@ -208,6 +215,7 @@ impl Default for MotionConfig {
             stall_time: 6.0,
             stall_distance: 0.2,
             blocked_ttl: 10.0,
+            visited_ttl: 120.0,
             viewpoint_search_radius: 1.0,
         }
     }
@@ -371,6 +379,7 @@ impl AgentConfig {
         positive("motion.stall_time", m.stall_time)?;
         non_negative("motion.stall_distance", m.stall_distance)?;
         non_negative("motion.blocked_ttl", m.blocked_ttl)?;
+        non_negative("motion.visited_ttl", m.visited_ttl)?;
         non_negative("motion.viewpoint_search_radius", m.viewpoint_search_radius)?;
 
         let a = &self.avoid;
