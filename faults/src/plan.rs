@@ -370,6 +370,22 @@ impl FaultPlan {
     pub fn has_link_faults(&self) -> bool {
         self.network != NetConfig::default()
     }
+
+    /// The sim time up to which the run must go on for the expectations to be measurable: the
+    /// end of every partition plus `max_heal_sync`, and every kill (and restart) plus
+    /// `max_reassign_latency`; 0 without such events. Coverage must not end the run earlier
+    /// (a fleet that explores quickly ended the partition plan inside the partition, so the
+    /// heal it tests never happened).
+    pub fn observed_until(&self) -> f64 {
+        let heal = self.expect.max_heal_sync.unwrap_or(0.0);
+        let reassign = self.expect.max_reassign_latency.unwrap_or(0.0);
+        let partitions = self.network.partitions.iter().map(|p| p.end + heal);
+        let kills = self
+            .kill
+            .iter()
+            .map(|k| k.at + k.restart_after.unwrap_or(0.0) + reassign);
+        partitions.chain(kills).fold(0.0, f64::max)
+    }
 }
 
 #[cfg(test)]
@@ -398,6 +414,18 @@ mod tests {
         assert_eq!(plan.hostile[0].attacks.len(), 5);
         assert_eq!(plan.expect.max_crashes, Some(0));
         assert!(plan.has_link_faults());
+        let mut p = plan.clone();
+        p.network.partitions.clear();
+        p.kill.clear();
+        assert_eq!(p.observed_until(), 0.0);
+        p.network.partitions = plan.network.partitions.clone();
+        p.expect.max_heal_sync = Some(10.0);
+        let end = plan.network.partitions[0].end;
+        assert_eq!(p.observed_until(), end + 10.0);
+        p.kill = plan.kill.clone();
+        p.expect.max_reassign_latency = Some(3.0);
+        let kill = plan.kill[0].at + 10.0 + 3.0;
+        assert_eq!(p.observed_until(), (end + 10.0).max(kill));
     }
 
     #[test]

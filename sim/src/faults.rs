@@ -516,6 +516,8 @@ pub async fn run(cfg: FaultsConfig) -> anyhow::Result<Verdict> {
         plan.run.max_time.to_string(),
         "--end-coverage".into(),
         plan.run.end_coverage.to_string(),
+        "--min-time".into(),
+        plan.observed_until().to_string(),
         // Robots held still for 6 sim s at the end, the last 3 with the lasers off, so map
         // agreement is measured on what the agents have published and synced (a digest period
         // and a pull included), not on the last scans still in flight.

@@ -46,6 +46,10 @@ pub struct LiveConfig {
     pub max_time: f64,
     /// Coverage at which the run counts as explored and ends.
     pub end_coverage: f64,
+    /// Coverage does not end the run before this sim time, seconds (0: no floor). A fault plan
+    /// sets it past its last fault and the time its expectations need after it, so that a fleet
+    /// that explores quickly cannot end the run inside a partition.
+    pub min_time: f64,
     /// After the run ends, hold the robots still for this many sim seconds (not counted in the
     /// run's time): the first half with every sensor, the second with the lasers off, so the
     /// agents' clocks go on and they publish and sync what they have without observing anything
@@ -330,7 +334,7 @@ pub async fn run(
             Some(until) if t >= until => break,
             Some(_) => {}
             None => {
-                let done = if coverage >= cfg.end_coverage {
+                let done = if coverage >= cfg.end_coverage && t >= cfg.min_time {
                     ended = "explored";
                     true
                 } else {

@@ -97,6 +97,9 @@ struct WorldArgs {
     /// End the run when this fraction of the reachable free cells has been observed.
     #[arg(long, default_value_t = 0.99)]
     end_coverage: f64,
+    /// Coverage does not end the run before this sim time, seconds (the time limit still does).
+    #[arg(long, default_value_t = 0.0)]
+    min_time: f64,
     /// Write the report (report.json, report.md, PNGs) here at the end.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -256,6 +259,7 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
         rate: args.rate,
         max_time: args.max_time,
         end_coverage: args.end_coverage,
+        min_time: args.min_time,
         settle: args.settle,
         out: args.out,
         label: args.label,

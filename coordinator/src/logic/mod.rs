@@ -188,10 +188,10 @@ pub struct CoordinatorConfig {
     /// β of [`CostModel::NormalizedGain`] (and of Burgard's utility): what the round's most
     /// informative target is worth, metres of path. Default 16.0. With 6 m (one sensor range)
     /// robots cleared every crumb of frontier beside them (a few bits, half a metre away)
-    /// before driving to the rooms nobody had seen (thousands of bits, 15 m away): median t99
-    /// over 10 seeds with 4 robots went 86.5 → 35.9 s on the house, 89 → 60 s on the office and
-    /// 473 → 301 s on the maze when β went 6 → 16 (12 and 24 were in between or worse on one
-    /// of the three maps).
+    /// before driving to the rooms nobody had seen (thousands of bits, 15 m away). Hungarian
+    /// t99 with 4 robots, β 6 → 16: house 86.5 → 35.9 s (median of 10 seeds), office 89.3 →
+    /// 59.8 s and maze 473 → 301 s (5 seeds before, 10 after); 12 and 24 were each worse on one
+    /// of the three maps.
     pub gain_weight: f64,
     /// Cap on merged targets per round (largest gains kept). Default 256.
     pub max_targets: usize,
