@@ -225,6 +225,8 @@ fn run_one(
 }
 
 fn trace_line(snap: &lockstep::Snapshot<'_>) -> String {
+    // Centimetres are plenty for reading a trace and keep the lines short.
+    let cm = |v: f64| (v * 100.0).round() / 100.0;
     let robots: Vec<serde_json::Value> = snap
         .agents
         .iter()
@@ -234,11 +236,11 @@ fn trace_line(snap: &lockstep::Snapshot<'_>) -> String {
             let truth = snap.world.true_pose(i).ok();
             serde_json::json!({
                 "id": i,
-                "x": truth.map(|p| (p.x * 100.0).round() / 100.0),
-                "y": truth.map(|p| (p.y * 100.0).round() / 100.0),
+                "x": truth.map(|p| cm(p.x)),
+                "y": truth.map(|p| cm(p.y)),
                 "phase": format!("{:?}", s.phase),
                 "active": format!("{:?}", s.active),
-                "goal": s.goal.map(|g| [(g[0] * 100.0).round() / 100.0, (g[1] * 100.0).round() / 100.0]),
+                "goal": s.goal.map(|g| [cm(g[0]), cm(g[1])]),
                 "targets": s.targets,
                 "assignment": s.assignment,
                 "stalls": s.stalls,

@@ -265,11 +265,6 @@ impl Agent {
         self.follower.as_ref().map(PathFollower::path)
     }
 
-    /// The targets of the latest planning cycle, scored (empty before the first).
-    pub fn scored_targets(&self) -> &[Scored] {
-        self.plan.as_ref().map_or(&[], |p| &p.scored)
-    }
-
     /// Switches the decision mode at runtime; the current goal is dropped and re-decided.
     pub fn set_mode(&mut self, mode: DecisionMode) {
         if mode != self.cfg.mode {
@@ -776,24 +771,15 @@ impl Agent {
         let plan = self.plan.as_ref()?;
         self.bid_now = false;
         self.last_bid = Some(now);
-        let mut best: Vec<&Scored> = plan
-            .scored
-            .iter()
-            .filter(|s| {
-                s.cost.is_finite() && s.ig >= self.cfg.ig_floor && !self.declined(s.viewpoint)
-            })
-            .collect();
         // Targets given up on (unreachable on this map, stalled three times, or visited without
         // gaining anything) are reported as unreachable, first, so the coordinator cannot assign
         // them to this robot again through an estimate.
-        let refused: Vec<&Scored> = plan
+        let (mut refused, mut best): (Vec<&Scored>, Vec<&Scored>) = plan
             .scored
             .iter()
-            .filter(|s| {
-                s.cost.is_finite() && s.ig >= self.cfg.ig_floor && self.declined(s.viewpoint)
-            })
-            .take(self.cfg.bid_targets / 2)
-            .collect();
+            .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor)
+            .partition(|s| self.declined(s.viewpoint));
+        refused.truncate(self.cfg.bid_targets / 2);
         // The cheapest targets: the coordinator weighs gains against path costs in metres, where
         // a far target cannot win against a near one by more than the gain weight, so the
         // near ones are the ones it needs exact costs for. (Ranking by `IG − α·cost` would

@@ -173,14 +173,13 @@ fn reachable_on(
     radius: f64,
 ) -> Option<((i64, i64), f64)> {
     let g = field.geometry();
-    let w = i64::from(g.width);
     let stride = t.cells.len().div_ceil(FRONTIER_SAMPLES).max(1);
     t.cells
         .iter()
         .step_by(stride)
         .filter_map(|&i| {
-            let (x, y) = (i64::from(i) % w, i64::from(i) / w);
-            reachable_near(field, g.cell_center(x, y), 2.0 * radius)
+            let (x, y) = g.coords(i as usize);
+            reachable_near(field, g.cell_center(x.into(), y.into()), 2.0 * radius)
         })
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
 }

@@ -169,10 +169,10 @@ fn table_threads(rows: usize, cols: usize) -> usize {
     if rows.saturating_mul(cols) < PARALLEL_CELLS {
         return 1;
     }
-    std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(MAX_TABLE_THREADS)
-        .min(rows)
+    // Asked once: on Linux the answer reads cgroup files, not something to do every round.
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    cores.min(MAX_TABLE_THREADS).min(rows)
 }
 
 /// What filling a row needs, shared by the threads.

@@ -517,13 +517,7 @@ impl Coordinator {
             .map(|b| {
                 let prev = self.robots.get(&b.robot)?.assigned.as_ref()?;
                 index
-                    .nearest_within(
-                        prev.centroid,
-                        std::env::var("XP_KEEPR")
-                            .ok()
-                            .and_then(|v| v.parse().ok())
-                            .unwrap_or(2.0 * cfg.merge_radius),
-                    )
+                    .nearest_within(prev.centroid, 2.0 * cfg.merge_radius)
                     .map(|j| targets[j].id as usize)
             })
             .collect();

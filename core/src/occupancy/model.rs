@@ -39,7 +39,6 @@ pub(crate) fn logit(p: f64) -> f64 {
 /// each beam that hit something stops `2·σ·r / tan α` before its end (α from the neighbouring
 /// beams' end points), so a heading error within two sigma never clears the surface; the hit
 /// itself is still marked. Beams meeting a surface head-on lose nothing.
-
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorModel {
     /// Log-odds added at a hit, nats (> 0).
