@@ -27,7 +27,8 @@ pub enum UnreportedCost {
 pub struct RoundTable {
     /// The robots, sorted by id.
     pub robots: Vec<RobotId>,
-    /// Row-major `robots.len() × gains.len()` path costs, metres; +∞ = forbidden.
+    /// Row-major `robots.len() × gains.len()` path costs, metres; +∞ = forbidden (or, in a
+    /// [`build_table_pruned`](super::build_table_pruned) table, not needed).
     pub path_cost: Vec<f64>,
     /// Each target's information gain, bits.
     pub gains: Vec<f64>,
@@ -106,9 +107,40 @@ fn build_table_on(
         m,
         "the index must be built over the same targets"
     );
-    // Which targets each robot reported: (robot, column), sorted, one entry per pair whose
-    // report `MergedTarget::report_of` finds.
-    let mut reported: Vec<(RobotId, u32)> = Vec::with_capacity(m);
+    let reported = reported_pairs(targets);
+    let rows = Rows {
+        targets,
+        index,
+        unreported,
+        reported: &reported,
+    };
+    let none: &mut Vec<u8> = &mut Vec::new();
+    fill_rows_on(
+        bids,
+        (m, &mut path_cost, 0.0),
+        (0, none, 0),
+        threads,
+        |_, b, out, _| rows.fill(b, out),
+    );
+    RoundTable {
+        robots: bids.iter().map(|b| b.robot).collect(),
+        path_cost,
+        gains: gains(targets),
+    }
+}
+
+/// Each target's gain as the table holds it, bits (negative gains are 0).
+pub(super) fn gains(targets: &[MergedTarget]) -> Vec<f64> {
+    targets
+        .iter()
+        .map(|t| t.information_gain.max(0.0))
+        .collect()
+}
+
+/// Which targets each robot reported: `(robot, column)`, sorted, one entry per pair whose
+/// report `MergedTarget::report_of` finds.
+pub(super) fn reported_pairs(targets: &[MergedTarget]) -> Vec<(RobotId, u32)> {
+    let mut reported: Vec<(RobotId, u32)> = Vec::with_capacity(targets.len());
     for (j, t) in targets.iter().enumerate() {
         for r in &t.reports {
             if t.report_of(r.robot).is_some() {
@@ -118,41 +150,66 @@ fn build_table_on(
     }
     reported.sort_unstable();
     reported.dedup();
-    path_cost.clear();
-    path_cost.resize(bids.len() * m, 0.0);
-    if m > 0 {
-        let rows = Rows {
-            targets,
-            index,
-            unreported,
-            reported: &reported,
-        };
-        if threads <= 1 {
-            rows.fill(bids, &mut path_cost);
-        } else {
-            // Rows are independent: each thread fills its own block of whole rows, so the
-            // table is the same bit for bit whatever the split.
-            let per = bids.len().div_ceil(threads);
-            std::thread::scope(|s| {
-                let mut blocks = bids.chunks(per).zip(path_cost.chunks_mut(per * m));
-                let first = blocks.next();
-                for (b, out) in blocks {
-                    let rows = &rows;
-                    s.spawn(move || rows.fill(b, out));
-                }
-                if let Some((b, out)) = first {
-                    rows.fill(b, out);
-                }
-            });
-        }
+    reported
+}
+
+/// Sizes two row-major outputs to `bids.len()` rows (`(width, storage, initial value)` each; a
+/// width may be 0), each block of rows set to its initial value by the thread that fills it,
+/// then fills them with `fill(first row, bids, rows of a, rows of b)` on `threads` threads,
+/// each its own block of whole rows, so the result is the same bit for bit whatever the split.
+pub(super) fn fill_rows_on<A, B, F>(
+    bids: &[&Bid],
+    (wa, a, ia): (usize, &mut Vec<A>, A),
+    (wb, b, ib): (usize, &mut Vec<B>, B),
+    threads: usize,
+    fill: F,
+) where
+    A: Copy + Send + Sync,
+    B: Copy + Send + Sync,
+    F: Fn(usize, &[&Bid], &mut [A], &mut [B]) + Sync,
+{
+    // Storage kept from the last round keeps its length; only growth is written here, the
+    // rest is set in the threads below (a 100 × 5000 matrix is 4 MB).
+    a.truncate(bids.len() * wa);
+    a.resize(bids.len() * wa, ia);
+    b.truncate(bids.len() * wb);
+    b.resize(bids.len() * wb, ib);
+    if wa == 0 && wb == 0 {
+        return;
     }
-    RoundTable {
-        robots: bids.iter().map(|b| b.robot).collect(),
-        path_cost,
-        gains: targets
-            .iter()
-            .map(|t| t.information_gain.max(0.0))
-            .collect(),
+    let fill = |first: usize, bs: &[&Bid], oa: &mut [A], ob: &mut [B]| {
+        oa.fill(ia);
+        ob.fill(ib);
+        fill(first, bs, oa, ob);
+    };
+    if threads <= 1 || bids.len() <= 1 {
+        fill(0, bids, a, b);
+        return;
+    }
+    let per = bids.len().div_ceil(threads);
+    let (ra, rb) = (
+        row_blocks(a, wa, per, threads),
+        row_blocks(b, wb, per, threads),
+    );
+    std::thread::scope(|s| {
+        let mut blocks = bids.chunks(per).zip(ra).zip(rb).enumerate();
+        let first = blocks.next();
+        for (k, ((bs, oa), ob)) in blocks {
+            let fill = &fill;
+            s.spawn(move || fill(k * per, bs, oa, ob));
+        }
+        if let Some((_, ((bs, oa), ob))) = first {
+            fill(0, bs, oa, ob);
+        }
+    });
+}
+
+/// `v` in blocks of `per` rows of `width`; a zero width gives `count` empty blocks.
+fn row_blocks<T>(v: &mut [T], width: usize, per: usize, count: usize) -> Vec<&mut [T]> {
+    if width == 0 {
+        (0..count).map(|_| &mut [][..]).collect()
+    } else {
+        v.chunks_mut(per * width).collect()
     }
 }
 
@@ -165,7 +222,7 @@ const MAX_TABLE_THREADS: usize = 4;
 
 /// Threads for a `rows × cols` table: one below [`PARALLEL_CELLS`], else up to the machine's
 /// parallelism (at most [`MAX_TABLE_THREADS`], at most one per row).
-fn table_threads(rows: usize, cols: usize) -> usize {
+pub(super) fn table_threads(rows: usize, cols: usize) -> usize {
     if rows.saturating_mul(cols) < PARALLEL_CELLS {
         return 1;
     }
@@ -173,6 +230,17 @@ fn table_threads(rows: usize, cols: usize) -> usize {
     static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     cores.min(MAX_TABLE_THREADS).min(rows)
+}
+
+/// A path cost as the table holds it: NaN is +∞ and a negative cost is 0 (nonsense from a
+/// sender; free travel rather than something that outweighs everything).
+#[inline]
+pub(super) fn sanitize(c: f64) -> f64 {
+    if c.is_nan() {
+        f64::INFINITY
+    } else {
+        c.max(0.0)
+    }
 }
 
 /// What filling a row needs, shared by the threads.
@@ -215,14 +283,8 @@ impl Rows<'_> {
             for (j, r) in mine() {
                 row[j] = r.path_cost;
             }
-            // Negative path costs are nonsense from a sender; treat them as free travel rather
-            // than let them outweigh everything.
             for c in row.iter_mut() {
-                *c = if c.is_nan() {
-                    f64::INFINITY
-                } else {
-                    c.max(0.0)
-                };
+                *c = sanitize(*c);
             }
         }
     }

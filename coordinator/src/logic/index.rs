@@ -107,14 +107,14 @@ impl OwnReports {
         self.x.is_empty()
     }
 
-    fn all_finite(&self) -> bool {
+    pub(crate) fn all_finite(&self) -> bool {
         self.x.iter().chain(&self.y).all(|v| v.is_finite())
     }
 
     /// The estimate through report `k` to a target with viewpoint `(vx, vy)`: the report's path
     /// cost plus the straight line between the two viewpoints.
     #[inline]
-    fn via(&self, k: usize, vx: f64, vy: f64) -> f64 {
+    pub(crate) fn via(&self, k: usize, vx: f64, vy: f64) -> f64 {
         let (dx, dy) = (self.vx[k] - vx, self.vy[k] - vy);
         self.cost[k] + (dx * dx + dy * dy).sqrt()
     }
@@ -124,6 +124,35 @@ impl OwnReports {
         let (dx, dy) = (self.x[k] - q[0], self.y[k] - q[1]);
         dx * dx + dy * dy
     }
+}
+
+/// [`nearest_scan`] for finite reports and a finite `q` (then no distance is NaN): the same
+/// first nearest report, found with a vectorisable minimum over the squared distances (in
+/// `d2`, reused storage) and a short second pass for its first position. About half the time
+/// of the scan's branchy loop.
+pub(crate) fn nearest_finite(own: &OwnReports, q: [f64; 2], d2: &mut Vec<f64>) -> Option<usize> {
+    const LANES: usize = 8;
+    let lt_min = |a: f64, b: f64| if a < b { a } else { b };
+    d2.clear();
+    d2.extend(own.x.iter().zip(&own.y).map(|(&x, &y)| {
+        let (dx, dy) = (x - q[0], y - q[1]);
+        dx * dx + dy * dy
+    }));
+    let mut acc = [f64::INFINITY; LANES];
+    let mut chunks = d2.chunks_exact(LANES);
+    for c in &mut chunks {
+        for l in 0..LANES {
+            acc[l] = lt_min(c[l], acc[l]);
+        }
+    }
+    let best = chunks
+        .remainder()
+        .iter()
+        .copied()
+        .chain(acc)
+        .fold(f64::INFINITY, lt_min);
+    // A lone +inf distance is still the nearest, as in the scan.
+    d2.iter().position(|&d| d == best)
 }
 
 /// `(|nearest|, |farthest|)` of `fl(p − t)` over `t` in `[lo, hi]`, as computed.
@@ -547,6 +576,22 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn nearest_finite_is_the_scans_first_nearest(
+            pts in prop::collection::vec((-12i32..12, -12i32..12), 0..70),
+            q in (-20i32..20, -20i32..20),
+            step in prop_oneof![Just(1.0f64), Just(0.1), Just(1e5)],
+        ) {
+            // Lattices make exact ties common; the first of them must win in both.
+            let mut own = OwnReports::default();
+            for &(x, y) in &pts {
+                own.push([f64::from(x) * step, f64::from(y) * step], 1.0, [0.0, 0.0]);
+            }
+            let q = [f64::from(q.0) * step, f64::from(q.1) * step];
+            let mut d2 = Vec::new();
+            prop_assert_eq!(nearest_finite(&own, q, &mut d2), nearest_scan(&own, q));
+        }
+
         #[test]
         fn nearest_within_equals_the_scan(
             pts in prop::collection::vec((-30i32..30, -30i32..30), 0..200),

@@ -11,7 +11,9 @@
 //!    left out, so a lost robot's target is free again in the next round.
 //! 2. The fresh bids' frontier reports are merged into one target set ([`targets`]).
 //! 3. A robot × target table of path costs is built; targets a robot did not report are
-//!    estimated or forbidden ([`UnreportedCost`]).
+//!    estimated or forbidden ([`UnreportedCost`]). For the Hungarian strategy only the entries
+//!    that can be among a robot's `robots` cheapest options are filled ([`prune`]; the
+//!    assignment's optimum is that of the full table).
 //! 4. The strategy decides:
 //!    - [`Strategy::Hungarian`]: exact minimum-cost assignment (`cairn_core::assign`) of the matrix
 //!      `cost_ij = path_ij − β·IG_j / max_k IG_k` (metres; [`CostModel::NormalizedGain`], the
@@ -24,6 +26,10 @@
 //!      on the same normalised gains (utility `β·IG_j/max IG − path_ij`, metres).
 //!    - [`Strategy::Nearest`] / [`Strategy::Utility`]: uncoordinated; the agents decide alone and
 //!      `tick` never returns a round.
+//!
+//!    The Hungarian strategy sends at most one robot to each exclusion group of targets that
+//!    would show much the same cells ([`exclusion_groups`],
+//!    [`CoordinatorConfig::exclusion_radius`]), as Burgard's discount spreads robots greedily.
 //!
 //!    Both coordinated strategies give a robot a bonus of [`CoordinatorConfig::keep_bonus`]
 //!    metres for the target it was assigned last round (a switching cost), so two nearly equal
@@ -44,6 +50,7 @@
 pub mod burgard;
 pub mod costs;
 pub mod index;
+mod prune;
 pub mod targets;
 
 mod hungarian;
@@ -57,7 +64,7 @@ pub use costs::{
     RoundTable, UnreportedCost, build_table, build_table_indexed, build_table_reusing,
 };
 pub use index::TargetIndex;
-pub use targets::{MergedTarget, merge_targets};
+pub use targets::{MergedTarget, exclusion_groups, merge_targets};
 
 use targets::dist;
 
@@ -193,6 +200,11 @@ pub struct CoordinatorConfig {
     /// 59.8 s and maze 473 → 301 s (5 seeds before, 10 after); 12 and 24 were each worse on one
     /// of the three maps.
     pub gain_weight: f64,
+    /// Targets whose centroids are within this many metres of a more informative one form an
+    /// exclusion group, and the Hungarian strategy sends at most one robot to each group (more
+    /// only when robots outnumber groups); see [`exclusion_groups`]. 0 = every target its own
+    /// group.
+    pub exclusion_radius: f64,
     /// Cap on merged targets per round (largest gains kept). Default 256.
     pub max_targets: usize,
     /// Cost of targets a robot did not report.
@@ -213,6 +225,7 @@ impl Default for CoordinatorConfig {
             reach_radius: 0.5,
             keep_bonus: 3.0,
             gain_weight: 16.0,
+            exclusion_radius: 0.0,
             max_targets: 256,
             unreported: UnreportedCost::ViaNearestOwn,
         }
@@ -243,6 +256,7 @@ impl CoordinatorConfig {
             ("reach_radius", self.reach_radius),
             ("keep_bonus", self.keep_bonus),
             ("gain_weight", self.gain_weight),
+            ("exclusion_radius", self.exclusion_radius),
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
@@ -316,6 +330,8 @@ pub struct Coordinator {
     solver: hungarian::Solver,
     /// The last round's cost table storage, reused by the next round.
     table_storage: Vec<f64>,
+    /// The last Hungarian round's matrix storage, reused by the next round.
+    matrix_storage: hungarian::GroupCosts,
 }
 
 impl Coordinator {
@@ -333,6 +349,7 @@ impl Coordinator {
             stats: CoordinatorStats::default(),
             solver: hungarian::Solver::default(),
             table_storage: Vec::new(),
+            matrix_storage: hungarian::GroupCosts::default(),
         })
     }
 
@@ -456,21 +473,27 @@ impl Coordinator {
         if !due {
             return None;
         }
-        // Cloned so that deciding may update the solver state (warm start) and counters.
+        // Taken out for the round (deciding updates the solver's storage and counters) and put
+        // back after it; a round of 100 bids used to copy 300 kB of reports here.
         let owned: Vec<Bid> = self
             .robots
-            .values()
+            .values_mut()
             .filter(|s| s.up)
-            .filter_map(|s| s.bid.clone())
+            .filter_map(|s| s.bid.take())
             .collect();
         if owned.is_empty() {
             return None;
         }
         let bids: Vec<&Bid> = owned.iter().collect();
         let decision = self.decide(&bids);
+        let robots: Vec<RobotId> = owned.iter().map(|b| b.robot).collect();
+        for b in owned {
+            if let Some(state) = self.robots.get_mut(&b.robot) {
+                state.bid = Some(b);
+            }
+        }
         let targets = decision.targets;
         self.stats.last_targets = targets.len();
-        let robots: Vec<RobotId> = bids.iter().map(|b| b.robot).collect();
         self.round += 1;
         self.last_round_at = Some(now);
         self.pending = None;
@@ -507,8 +530,6 @@ impl Coordinator {
         let cfg = &self.config;
         let targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
         let index = TargetIndex::new(&targets);
-        let storage = std::mem::take(&mut self.table_storage);
-        let table = build_table_reusing(bids, &targets, &index, cfg.unreported, storage);
         // The column of each robot's previous target, if it is still in the set: the nearest
         // centroid (ties to the first target). A frontier shrinks and shifts as it is explored,
         // so the match allows twice the merge radius.
@@ -521,28 +542,67 @@ impl Coordinator {
                     .map(|j| targets[j].id as usize)
             })
             .collect();
-        let choice = if targets.is_empty() {
-            vec![None; bids.len()]
-        } else {
-            match cfg.strategy {
-                Strategy::Hungarian => {
-                    let ig_scale = match cfg.cost_model {
-                        CostModel::NormalizedGain => cfg.gain_weight / max_gain(&table),
-                        CostModel::Utility => 1.0 / cfg.alpha,
-                        CostModel::PathCost => 1e-6,
-                    };
-                    match self.solver.assign(&table, ig_scale, &keep, cfg.keep_bonus) {
-                        Ok(c) => c,
-                        Err(_) => {
-                            self.stats.solver_fallbacks += 1;
-                            self.burgard(&table, &targets, &keep)
-                        }
+        let storage = std::mem::take(&mut self.table_storage);
+        if targets.is_empty() {
+            self.table_storage = storage;
+            return Decision {
+                targets,
+                choice: vec![None; bids.len()],
+            };
+        }
+        let choice = match cfg.strategy {
+            Strategy::Hungarian => {
+                let ig_scale = match cfg.cost_model {
+                    CostModel::NormalizedGain => {
+                        cfg.gain_weight / max_gain(targets.iter().map(|t| t.information_gain))
                     }
-                }
-                _ => self.burgard(&table, &targets, &keep),
+                    CostModel::Utility => 1.0 / cfg.alpha,
+                    CostModel::PathCost => 1e-6,
+                };
+                let (group, groups) = exclusion_groups(&targets, cfg.exclusion_radius);
+                let objective = hungarian::Objective {
+                    ig_scale,
+                    keep: &keep,
+                    keep_bonus: cfg.keep_bonus,
+                    group: &group,
+                    groups,
+                };
+                let matrix = std::mem::take(&mut self.matrix_storage);
+                let mut matrix =
+                    match prune::pruned_costs(bids, &targets, cfg.unreported, &objective, matrix) {
+                        Ok(m) => m,
+                        Err(matrix) => {
+                            let table = build_table_reusing(
+                                bids,
+                                &targets,
+                                &index,
+                                cfg.unreported,
+                                storage,
+                            );
+                            let m = hungarian::GroupCosts::from_table(&table, &objective, matrix);
+                            self.table_storage = table.path_cost;
+                            m
+                        }
+                    };
+                let choice = match self.solver.assign(&mut matrix) {
+                    Ok(c) => c,
+                    Err(_) => {
+                        self.stats.solver_fallbacks += 1;
+                        let table =
+                            build_table_reusing(bids, &targets, &index, cfg.unreported, Vec::new());
+                        self.burgard(&table, &targets, &keep)
+                    }
+                };
+                self.matrix_storage = matrix;
+                choice
+            }
+            _ => {
+                let table = build_table_reusing(bids, &targets, &index, cfg.unreported, storage);
+                let choice = self.burgard(&table, &targets, &keep);
+                self.table_storage = table.path_cost;
+                choice
             }
         };
-        self.table_storage = table.path_cost;
         Decision { targets, choice }
     }
 
@@ -559,7 +619,7 @@ impl Coordinator {
             .collect();
         // Utilities in metres, like the Hungarian costs: the best target is worth
         // `gain_weight` metres of path before discounting.
-        let scale = cfg.gain_weight / max_gain(table);
+        let scale = cfg.gain_weight / max_gain(table.gains.iter().copied());
         let mut scaled = table.clone();
         for g in &mut scaled.gains {
             *g *= scale;
@@ -569,8 +629,8 @@ impl Coordinator {
 }
 
 /// The round's largest information gain, bits (1 when there is none, so scaling by it is safe).
-fn max_gain(table: &RoundTable) -> f64 {
-    let m = table.gains.iter().copied().fold(0.0, f64::max);
+fn max_gain(gains: impl Iterator<Item = f64>) -> f64 {
+    let m = gains.fold(0.0, f64::max);
     if m > 0.0 { m } else { 1.0 }
 }
 

@@ -136,11 +136,28 @@ pub fn merge_targets<'a>(
     // Duplicate local ids within one robot's bid are a sender bug; keep the first.
     reports.dedup_by(|b, a| a.robot == b.robot && a.target.local_id == b.target.local_id);
 
-    // Anchors are bucketed in cells of `merge_radius`, so the anchors within reach of a report
-    // are in its cell's 3 × 3 neighbourhood; candidates are tried in cluster order, which keeps
-    // the rule (nearest anchor, ties to the older cluster) of a scan over every cluster.
-    let cell = merge_radius.max(1e-3);
+    // Anchors are bucketed in cells of twice the merge radius, so the anchors within reach of
+    // a report are in the 2 × 2 block of cells nearest to it (four lookups, not nine); candidates
+    // are tried in cluster order, which keeps the rule (nearest anchor, ties to the older
+    // cluster) of a scan over every cluster.
+    let cell = 2.0 * merge_radius.max(1e-3);
     let key = |p: [f64; 2]| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
+    // The block's cells along one axis: the point's cell and the one on the side of the half
+    // it lies in; both neighbours within a hair of the middle, so an anchor whose computed
+    // distance rounds to the radius is never missed.
+    let block = |v: f64| {
+        let u = v / cell;
+        let k = u.floor();
+        let f = u - k;
+        let (lo, hi) = if f < 0.5 - 1e-6 {
+            (k - 1.0, k)
+        } else if f > 0.5 + 1e-6 {
+            (k, k + 1.0)
+        } else {
+            (k - 1.0, k + 1.0)
+        };
+        (lo as i64, hi as i64)
+    };
     let mut buckets: std::collections::HashMap<(i64, i64), Vec<usize>, CellHash> =
         std::collections::HashMap::with_capacity_and_hasher(reports.len(), CellHash);
     let mut clusters: Vec<([f64; 2], Vec<Report>)> = Vec::new();
@@ -148,13 +165,13 @@ pub fn merge_targets<'a>(
     for report in reports {
         let c = report.target.centroid;
         let (kx, ky) = key(c);
+        let ((x0, x1), (y0, y1)) = (block(c[0]), block(c[1]));
         candidates.clear();
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                // Saturating: keys of huge coordinates saturate (`as i64`), and their
-                // neighbours must not overflow; a cell seen twice is deduplicated below.
-                let cell = (kx.saturating_add(dx), ky.saturating_add(dy));
-                if let Some(v) = buckets.get(&cell) {
+        // Keys of huge coordinates saturate (`as i64`, also for the block's ends); a cell seen
+        // twice is deduplicated below.
+        for x in x0..=x1 {
+            for y in y0..=y1 {
+                if let Some(v) = buckets.get(&(x, y)) {
                     candidates.extend_from_slice(v);
                 }
             }
@@ -226,6 +243,66 @@ pub fn merge_targets<'a>(
         m.id = i as u32;
     }
     merged
+}
+
+/// Groups targets that would show a robot much the same cells: the pieces of one large
+/// frontier (robots chop them up, and the merge keeps a robot's own pieces apart) and frontiers
+/// within a few metres of each other. The Hungarian strategy sends at most one robot to each
+/// group (more only when robots outnumber groups), which is what Burgard's discount of targets
+/// near chosen ones achieves greedily; a linear assignment cannot discount, but it can exclude.
+///
+/// Rule (deterministic): targets are visited by decreasing gain (ties by id); each joins the
+/// group whose founding target's centroid is nearest within `radius` (ties to the older group),
+/// else founds a group. Returns each target's group and the number of groups; groups are
+/// numbered in founding order. `radius` 0 (or not finite and positive) gives every target its
+/// own group.
+pub fn exclusion_groups(targets: &[MergedTarget], radius: f64) -> (Vec<u32>, usize) {
+    if !(radius.is_finite() && radius > 0.0) {
+        return ((0..targets.len() as u32).collect(), targets.len());
+    }
+    let mut order: Vec<usize> = (0..targets.len()).collect();
+    order.sort_by(|&a, &b| {
+        targets[b]
+            .information_gain
+            .total_cmp(&targets[a].information_gain)
+            .then(a.cmp(&b))
+    });
+    let key = |p: [f64; 2]| {
+        (
+            (p[0] / radius).floor() as i64,
+            (p[1] / radius).floor() as i64,
+        )
+    };
+    let mut buckets: std::collections::HashMap<(i64, i64), Vec<u32>, CellHash> =
+        std::collections::HashMap::with_capacity_and_hasher(targets.len(), CellHash);
+    let mut seeds: Vec<[f64; 2]> = Vec::new();
+    let mut group = vec![0u32; targets.len()];
+    for j in order {
+        let c = targets[j].centroid;
+        let (kx, ky) = key(c);
+        let mut best: Option<(f64, u32)> = None;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                let cell = (kx.saturating_add(dx), ky.saturating_add(dy));
+                for &g in buckets.get(&cell).map_or(&[][..], |v| v.as_slice()) {
+                    let d = dist(seeds[g as usize], c);
+                    if d <= radius && best.is_none_or(|(bd, bg)| d < bd || (d == bd && g < bg)) {
+                        best = Some((d, g));
+                    }
+                }
+            }
+        }
+        group[j] = match best {
+            Some((_, g)) => g,
+            None => {
+                let g = seeds.len() as u32;
+                buckets.entry((kx, ky)).or_default().push(g);
+                seeds.push(c);
+                g
+            }
+        };
+    }
+    (group, seeds.len())
 }
 
 #[cfg(test)]
@@ -304,6 +381,84 @@ mod tests {
             want.sort_by(order);
             prop_assert_eq!(got, want);
         }
+    }
+
+    /// The grouping rule as a scan over every group.
+    fn reference_groups(targets: &[MergedTarget], radius: f64) -> Vec<u32> {
+        let mut order: Vec<usize> = (0..targets.len()).collect();
+        order.sort_by(|&a, &b| {
+            targets[b]
+                .information_gain
+                .total_cmp(&targets[a].information_gain)
+                .then(a.cmp(&b))
+        });
+        let mut seeds: Vec<[f64; 2]> = Vec::new();
+        let mut group = vec![0; targets.len()];
+        for j in order {
+            let c = targets[j].centroid;
+            let mut best: Option<(f64, usize)> = None;
+            for (g, s) in seeds.iter().enumerate() {
+                let d = dist(*s, c);
+                if d <= radius && best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, g));
+                }
+            }
+            group[j] = match best {
+                Some((_, g)) => g as u32,
+                None => {
+                    seeds.push(c);
+                    (seeds.len() - 1) as u32
+                }
+            };
+        }
+        group
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn bucketed_groups_equal_the_full_scan(
+            pts in prop::collection::vec((-30i32..30, -30i32..30, 0u8..4), 0..150),
+            radius in prop_oneof![Just(0.5f64), Just(1.0), Just(2.5), Just(7.0)],
+        ) {
+            // Half-metre lattice and four gain levels: exact ties in distance and gain abound.
+            let targets: Vec<BidTarget> = pts
+                .iter()
+                .enumerate()
+                .map(|(k, &(x, y, g))| {
+                    let c = [f64::from(x) * 0.5, f64::from(y) * 0.5];
+                    target(k as u32, c, f64::from(g) * 10.0, 1.0)
+                })
+                .collect();
+            let merged = merge_targets(&[bid(0, targets)], 0.0, usize::MAX);
+            let (got, n) = exclusion_groups(&merged, radius);
+            let want = reference_groups(&merged, radius);
+            prop_assert_eq!(n, want.iter().map(|&g| g + 1).max().unwrap_or(0) as usize);
+            prop_assert_eq!(got, want);
+        }
+    }
+
+    #[test]
+    fn pieces_of_one_frontier_form_one_group_and_far_ones_their_own() {
+        let merged = merge_targets(
+            &[bid(
+                0,
+                vec![
+                    target(0, [0.0, 0.0], 50.0, 1.0),
+                    target(1, [1.5, 0.0], 80.0, 1.0),
+                    target(2, [3.0, 0.0], 60.0, 1.0),
+                    target(3, [10.0, 0.0], 10.0, 1.0),
+                ],
+            )],
+            1.0,
+            usize::MAX,
+        );
+        assert_eq!(merged.len(), 4, "one robot's pieces are not merged");
+        // Target 1 (most informative) founds group 0 and takes both neighbours within 2 m;
+        // target 3 is 8.5 m away.
+        assert_eq!(exclusion_groups(&merged, 2.0), (vec![0, 0, 0, 1], 2));
+        assert_eq!(exclusion_groups(&merged, 0.0), (vec![0, 1, 2, 3], 4));
+        assert_eq!(exclusion_groups(&merged, f64::NAN), (vec![0, 1, 2, 3], 4));
     }
 
     pub(crate) fn target(local_id: u32, c: [f64; 2], ig: f64, cost: f64) -> BidTarget {

@@ -370,3 +370,90 @@ fn a_target_reported_unreachable_is_released_early_and_not_assigned_again() {
         "robot 1 takes the released target"
     );
 }
+
+#[test]
+fn an_exclusion_group_gets_one_robot_and_the_other_goes_elsewhere() {
+    // Two robots side by side in front of a large frontier chopped into three pieces, and a
+    // smaller room 12 m away. Without exclusion both take a piece; with it one takes the room.
+    let report = |robot: u32, dx: f64| {
+        bid(
+            robot,
+            0.0,
+            [dx, -2.0],
+            vec![
+                target(0, [-1.0, 0.0], 900.0, 2.0 + dx.abs()),
+                target(1, [0.0, 0.0], 1000.0, 2.0),
+                target(2, [1.0, 0.0], 900.0, 2.0 + dx.abs()),
+                target(3, [0.0, 12.0], 600.0, 14.0),
+            ],
+        )
+    };
+    let run = |radius: f64| {
+        let mut c = Coordinator::new(
+            1,
+            CoordinatorConfig {
+                exclusion_radius: radius,
+                ..CoordinatorConfig::default()
+            },
+        )
+        .unwrap();
+        c.on_bid(0.0, report(0, -0.5));
+        c.on_bid(0.0, report(1, 0.5));
+        let a = c.tick(0.0).unwrap();
+        let mut got: Vec<(u32, [f64; 2])> =
+            a.entries.iter().map(|e| (e.robot.0, e.centroid)).collect();
+        got.sort_by_key(|g| g.0);
+        got
+    };
+    let near = |p: [f64; 2]| p[1].abs() < 1e-9;
+    let apart = run(0.0);
+    assert!(apart.iter().all(|(_, c)| near(*c)), "{apart:?}");
+    let spread = run(3.0);
+    assert_eq!(spread.len(), 2);
+    assert_eq!(
+        spread.iter().filter(|(_, c)| near(*c)).count(),
+        1,
+        "{spread:?}"
+    );
+    assert!(spread.iter().any(|(_, c)| c[1] == 12.0), "{spread:?}");
+    let rejected = CoordinatorConfig {
+        exclusion_radius: -1.0,
+        ..CoordinatorConfig::default()
+    };
+    assert!(rejected.validate().is_err());
+}
+
+#[test]
+fn robots_outnumbering_groups_share_them_each_at_its_cheapest_member() {
+    // Three robots, one group of two targets: capacity 3 per group, each robot its own
+    // cheapest member.
+    let mut c = Coordinator::new(
+        1,
+        CoordinatorConfig {
+            exclusion_radius: 5.0,
+            ..CoordinatorConfig::default()
+        },
+    )
+    .unwrap();
+    for (r, costs) in [(0u32, [1.0, 4.0]), (1, [4.0, 1.0]), (2, [1.5, 2.0])] {
+        c.on_bid(
+            0.0,
+            bid(
+                r,
+                0.0,
+                [0.0, -2.0],
+                vec![
+                    target(0, [0.0, 0.0], 100.0, costs[0]),
+                    target(1, [2.0, 0.0], 100.0, costs[1]),
+                ],
+            ),
+        );
+    }
+    let a = c.tick(0.0).unwrap();
+    let got: Vec<(u32, [f64; 2])> = a.entries.iter().map(|e| (e.robot.0, e.centroid)).collect();
+    assert_eq!(
+        got,
+        vec![(0, [0.0, 0.0]), (1, [2.0, 0.0]), (2, [0.0, 0.0])],
+        "{a:?}"
+    );
+}

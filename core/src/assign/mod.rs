@@ -123,12 +123,16 @@ impl CostMatrix {
         let mut has_forbidden = false;
         const CHUNK: usize = 64;
         for (c, chunk) in data.chunks(CHUNK).enumerate() {
-            // One branch-free test per chunk for the common case (it vectorises); the slow
-            // path below names the first problem, in order.
-            if chunk
-                .iter()
-                .fold(true, |ok, x| ok & (x.abs() <= MAX_ABS_COST))
-            {
+            // Branch-free tests per chunk for the common cases (they vectorise): all finite, or
+            // finite and forbidden (sparse matrices are mostly +inf); the slow path below names
+            // the first problem, in order.
+            let usable = chunk.iter().fold(true, |ok, &x| {
+                ok & ((x.abs() <= MAX_ABS_COST) | (x == f64::INFINITY))
+            });
+            if usable {
+                if !has_forbidden {
+                    has_forbidden = chunk.iter().fold(false, |f, &x| f | (x == f64::INFINITY));
+                }
                 continue;
             }
             for (i, &x) in chunk.iter().enumerate() {
