@@ -203,7 +203,10 @@ pub struct CoordinatorConfig {
     /// Targets whose centroids are within this many metres of a more informative one form an
     /// exclusion group, and the Hungarian strategy sends at most one robot to each group (more
     /// only when robots outnumber groups); see [`exclusion_groups`]. 0 = every target its own
-    /// group.
+    /// group. Default 3.0: without it three robots started for three pieces of one frontier
+    /// 0.4 m apart. Hungarian t99 with 4 robots, radius 0 → 3 m: office 59.8 → 52.0 s (median
+    /// of 10 → 20 seeds), house 35.9 → 32.9 s, maze 300.8 → 229.7 s (10 seeds); 1.5, 4, 5 and
+    /// 8 m were each worse on at least one map.
     pub exclusion_radius: f64,
     /// Cap on merged targets per round (largest gains kept). Default 256.
     pub max_targets: usize,
@@ -225,7 +228,7 @@ impl Default for CoordinatorConfig {
             reach_radius: 0.5,
             keep_bonus: 3.0,
             gain_weight: 16.0,
-            exclusion_radius: 0.0,
+            exclusion_radius: 3.0,
             max_targets: 256,
             unreported: UnreportedCost::ViaNearestOwn,
         }

@@ -21,7 +21,7 @@
 //! to that ring), the row is done: nothing unvisited can enter its `n` cheapest.
 //!
 //! A target is also left out when its own lower bound is no less than the `n`-th cheapest group
-//! seen so far (that only falls as the row fills). Every target that is filled is computed bit
+//! seen so far (that only falls as the row fills) or than its group's cheapest member so far. Every target that is filled is computed bit
 //! for bit as in [`build_table_reusing`] (the same report: the first nearest own report by
 //! centroid, [`nearest_scan`], which the k-d tree equals; the same arithmetic), and the matrix
 //! is written directly, without the robots × targets table: for 100 robots × 5000 targets
@@ -360,18 +360,19 @@ impl Ctx<'_> {
         // Far below any rounding of the sums compared (metres, |values| <= ~1e7).
         let margin = |d: f64| 1e-9 * (1.0 + d.abs() + delta.abs() + reach);
         // The n-th cheapest group cost so far: it only falls as the row fills, so a target
-        // whose lower bound is no less can be left out now (it cannot enter the n cheapest).
+        // whose lower bound is no less can be left out now (it cannot enter the n cheapest);
+        // so can one whose group already has a member no dearer (it cannot lower the group).
         let mut cap = f64::INFINITY;
         loop {
             self.grid.ring(at, r, |j| {
                 if acc.seen(j) {
                     return;
                 }
-                if cap < f64::INFINITY {
+                if prunable {
                     let v = targets[j].viewpoint;
                     let d = dist(p, v);
                     let lower = (d + delta).max(0.0) - ig_scale * gains[j] - margin(d);
-                    if lower >= cap {
+                    if lower >= cap || lower >= acc.group_best(j) {
                         return;
                     }
                 }
@@ -412,6 +413,11 @@ struct Acc<'c, 's> {
 impl Acc<'_, '_> {
     fn seen(&self, j: usize) -> bool {
         self.seen[j] == self.generation
+    }
+
+    /// The cheapest cost so far of target `j`'s group.
+    fn group_best(&self, j: usize) -> f64 {
+        self.best[self.ctx.objective.group[j] as usize]
     }
 
     /// Counts target `j`, at path cost `path`, towards its group.

@@ -225,13 +225,7 @@ pub fn merge_targets<'a>(
         })
         .collect();
     if merged.len() > max_targets {
-        let mut order: Vec<usize> = (0..merged.len()).collect();
-        order.sort_by(|&a, &b| {
-            merged[b]
-                .information_gain
-                .total_cmp(&merged[a].information_gain)
-                .then(a.cmp(&b))
-        });
+        let order = by_gain(&merged);
         let mut keep = vec![false; merged.len()];
         for &i in order.iter().take(max_targets) {
             keep[i] = true;
@@ -243,6 +237,18 @@ pub fn merge_targets<'a>(
         m.id = i as u32;
     }
     merged
+}
+
+/// Indices of `targets` by decreasing information gain, ties by index.
+pub(crate) fn by_gain(targets: &[MergedTarget]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..targets.len()).collect();
+    order.sort_by(|&a, &b| {
+        targets[b]
+            .information_gain
+            .total_cmp(&targets[a].information_gain)
+            .then(a.cmp(&b))
+    });
+    order
 }
 
 /// Groups targets that would show a robot much the same cells: the pieces of one large
@@ -260,13 +266,7 @@ pub fn exclusion_groups(targets: &[MergedTarget], radius: f64) -> (Vec<u32>, usi
     if !(radius.is_finite() && radius > 0.0) {
         return ((0..targets.len() as u32).collect(), targets.len());
     }
-    let mut order: Vec<usize> = (0..targets.len()).collect();
-    order.sort_by(|&a, &b| {
-        targets[b]
-            .information_gain
-            .total_cmp(&targets[a].information_gain)
-            .then(a.cmp(&b))
-    });
+    let order = by_gain(targets);
     let key = |p: [f64; 2]| {
         (
             (p[0] / radius).floor() as i64,
@@ -385,16 +385,9 @@ mod tests {
 
     /// The grouping rule as a scan over every group.
     fn reference_groups(targets: &[MergedTarget], radius: f64) -> Vec<u32> {
-        let mut order: Vec<usize> = (0..targets.len()).collect();
-        order.sort_by(|&a, &b| {
-            targets[b]
-                .information_gain
-                .total_cmp(&targets[a].information_gain)
-                .then(a.cmp(&b))
-        });
         let mut seeds: Vec<[f64; 2]> = Vec::new();
         let mut group = vec![0; targets.len()];
-        for j in order {
+        for j in by_gain(targets) {
             let c = targets[j].centroid;
             let mut best: Option<(f64, usize)> = None;
             for (g, s) in seeds.iter().enumerate() {
