@@ -63,43 +63,107 @@ pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
-/// Hashing of grid cells for the merge's buckets: a multiply-rotate mix (as rustc's FxHash)
-/// instead of the default SipHash (nine lookups per report). Only lookups use the
-/// map (never its iteration order), so the hash cannot change a result; keys come from the
-/// coordinator's own bucketing, so hash flooding is not a concern beyond what the target cap
-/// already bounds.
-#[derive(Debug, Clone, Copy, Default)]
-struct CellHash;
-
-impl std::hash::BuildHasher for CellHash {
-    type Hasher = CellHasher;
-    fn build_hasher(&self) -> CellHasher {
-        CellHasher(0)
-    }
+/// Seeds (anchors, group founders) in a dense grid over the extent of the points that may
+/// become seeds, for "nearest seed within the radius" while seeds are still being added: cells
+/// of at least the radius (a hair more, so the 3 × 3 cells around a point hold every seed
+/// within the radius whatever the rounding), enlarged if that would make more than about twice
+/// as many cells as points; each cell keeps its seeds as a linked list. It replaced hash-map
+/// buckets (nine lookups a point), the larger part of a 5000-target round's merge.
+struct SeedGrid {
+    lo: [f64; 2],
+    cell: f64,
+    nx: i64,
+    ny: i64,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    seeds: Vec<[f64; 2]>,
 }
 
-#[derive(Debug)]
-struct CellHasher(u64);
+impl SeedGrid {
+    const NONE: u32 = u32::MAX;
 
-impl CellHasher {
-    #[inline]
-    fn add(&mut self, v: u64) {
-        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-}
-
-impl std::hash::Hasher for CellHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.add(u64::from(b));
+    /// A grid for `points` (finite) and `radius`.
+    fn new(points: impl Iterator<Item = [f64; 2]>, radius: f64) -> Self {
+        let (mut lo, mut hi, mut n) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2], 0usize);
+        for p in points {
+            for a in 0..2 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+            n += 1;
+        }
+        let m = n.max(1) as f64;
+        let (w, h) = ((hi[0] - lo[0]).max(0.0), (hi[1] - lo[1]).max(0.0));
+        let cell = (radius * (1.0 + 1e-9))
+            .max((w * h / (2.0 * m)).sqrt())
+            .max(w.max(h) / (2.0 * m))
+            .max(1e-9);
+        // Non-finite extents (no points) give one cell.
+        let count = |e: f64| {
+            if e.is_finite() {
+                (e / cell).floor() as i64 + 1
+            } else {
+                1
+            }
+        };
+        let (nx, ny) = (count(w), count(h));
+        Self {
+            lo: if lo[0].is_finite() && lo[1].is_finite() {
+                lo
+            } else {
+                [0.0; 2]
+            },
+            cell,
+            nx,
+            ny,
+            head: vec![Self::NONE; (nx * ny) as usize],
+            next: Vec::new(),
+            seeds: Vec::new(),
         }
     }
-    fn write_i64(&mut self, v: i64) {
-        self.add(v as u64);
+
+    fn key(&self, p: [f64; 2]) -> (i64, i64) {
+        let k = |a: usize, n: i64| {
+            (((p[a] - self.lo[a]) / self.cell)
+                .floor()
+                .clamp(-1.0, n as f64) as i64)
+                .clamp(0, n - 1)
+        };
+        (k(0, self.nx), k(1, self.ny))
     }
-    fn finish(&self) -> u64 {
-        // Fold the well-mixed high half into the low bits the table indexes by.
-        self.0 ^ (self.0 >> 29)
+
+    /// The nearest seed to `p` within `radius` (by [`dist`]; ties to the older seed) that
+    /// `accept` takes.
+    fn nearest(&self, p: [f64; 2], radius: f64, accept: impl Fn(u32) -> bool) -> Option<u32> {
+        let (kx, ky) = self.key(p);
+        let mut best: Option<(f64, u32)> = None;
+        for iy in (ky - 1).max(0)..=(ky + 1).min(self.ny - 1) {
+            for ix in (kx - 1).max(0)..=(kx + 1).min(self.nx - 1) {
+                let mut g = self.head[(iy * self.nx + ix) as usize];
+                while g != Self::NONE {
+                    let d = dist(self.seeds[g as usize], p);
+                    if d <= radius
+                        && best.is_none_or(|(bd, bg)| d < bd || (d == bd && g < bg))
+                        && accept(g)
+                    {
+                        best = Some((d, g));
+                    }
+                    g = self.next[g as usize];
+                }
+            }
+        }
+        best.map(|(_, g)| g)
+    }
+
+    /// Adds a seed at `p` (one of the points the grid was made for); returns its index.
+    fn push(&mut self, p: [f64; 2]) -> u32 {
+        let (kx, ky) = self.key(p);
+        let at = (ky * self.nx + kx) as usize;
+        let g = self.seeds.len() as u32;
+        self.next.push(self.head[at]);
+        self.head[at] = g;
+        self.seeds.push(p);
+        g
     }
 }
 
@@ -136,72 +200,37 @@ pub fn merge_targets<'a>(
     // Duplicate local ids within one robot's bid are a sender bug; keep the first.
     reports.dedup_by(|b, a| a.robot == b.robot && a.target.local_id == b.target.local_id);
 
-    // Anchors are bucketed in cells of twice the merge radius, so the anchors within reach of
-    // a report are in the 2 × 2 block of cells nearest to it (four lookups, not nine); candidates
-    // are tried in cluster order, which keeps the rule (nearest anchor, ties to the older
-    // cluster) of a scan over every cluster.
-    let cell = 2.0 * merge_radius.max(1e-3);
-    let key = |p: [f64; 2]| ((p[0] / cell).floor() as i64, (p[1] / cell).floor() as i64);
-    // The block's cells along one axis: the point's cell and the one on the side of the half
-    // it lies in; both neighbours within a hair of the middle, so an anchor whose computed
-    // distance rounds to the radius is never missed.
-    let block = |v: f64| {
-        let u = v / cell;
-        let k = u.floor();
-        let f = u - k;
-        let (lo, hi) = if f < 0.5 - 1e-6 {
-            (k - 1.0, k)
-        } else if f > 0.5 + 1e-6 {
-            (k, k + 1.0)
-        } else {
-            (k - 1.0, k + 1.0)
-        };
-        (lo as i64, hi as i64)
-    };
-    let mut buckets: std::collections::HashMap<(i64, i64), Vec<usize>, CellHash> =
-        std::collections::HashMap::with_capacity_and_hasher(reports.len(), CellHash);
-    let mut clusters: Vec<([f64; 2], Vec<Report>)> = Vec::new();
-    let mut candidates: Vec<usize> = Vec::new();
-    for report in reports {
-        let c = report.target.centroid;
-        let (kx, ky) = key(c);
-        let ((x0, x1), (y0, y1)) = (block(c[0]), block(c[1]));
-        candidates.clear();
-        // Keys of huge coordinates saturate (`as i64`, also for the block's ends); a cell seen
-        // twice is deduplicated below.
-        for x in x0..=x1 {
-            for y in y0..=y1 {
-                if let Some(v) = buckets.get(&(x, y)) {
-                    candidates.extend_from_slice(v);
-                }
-            }
-        }
-        candidates.sort_unstable();
-        candidates.dedup();
-        let mut best: Option<(f64, usize)> = None;
-        for &i in &candidates {
-            let (anchor, members) = &clusters[i];
-            let d = dist(*anchor, c);
-            if d <= merge_radius
-                && !members.iter().any(|m| m.robot == report.robot)
-                && best.is_none_or(|(bd, _)| d < bd)
-            {
-                best = Some((d, i));
-            }
-        }
-        match best {
-            Some((_, i)) => clusters[i].1.push(report),
+    // Reports come robot by robot, so a cluster holds a report of the current robot exactly
+    // when its latest member is that robot's.
+    let mut grid = SeedGrid::new(reports.iter().map(|r| r.target.centroid), merge_radius);
+    let mut last: Vec<RobotId> = Vec::new();
+    let mut cluster_of: Vec<u32> = Vec::with_capacity(reports.len());
+    for report in &reports {
+        let (c, robot) = (report.target.centroid, report.robot);
+        let k = match grid.nearest(c, merge_radius, |k| last[k as usize] != robot) {
+            Some(k) => k,
             None => {
-                buckets.entry((kx, ky)).or_default().push(clusters.len());
-                clusters.push((c, vec![report]));
+                last.push(robot);
+                grid.push(c)
             }
-        }
+        };
+        last[k as usize] = robot;
+        cluster_of.push(k);
     }
-
-    let mut merged: Vec<MergedTarget> = clusters
-        .into_iter()
-        .map(|(anchor, mut reports)| {
-            reports.sort_by_key(|r| r.robot);
+    let mut sizes = vec![0usize; grid.seeds.len()];
+    for &k in &cluster_of {
+        sizes[k as usize] += 1;
+    }
+    let mut members: Vec<Vec<Report>> = sizes.iter().map(|&n| Vec::with_capacity(n)).collect();
+    // In report order, so each cluster's members are sorted by robot.
+    for (report, &k) in reports.into_iter().zip(&cluster_of) {
+        members[k as usize].push(report);
+    }
+    let mut merged: Vec<MergedTarget> = grid
+        .seeds
+        .iter()
+        .zip(members)
+        .map(|(&anchor, reports)| {
             let n = reports.len() as f64;
             let centroid = [
                 reports.iter().map(|r| r.target.centroid[0]).sum::<f64>() / n,
@@ -266,43 +295,16 @@ pub fn exclusion_groups(targets: &[MergedTarget], radius: f64) -> (Vec<u32>, usi
     if !(radius.is_finite() && radius > 0.0) {
         return ((0..targets.len() as u32).collect(), targets.len());
     }
-    let order = by_gain(targets);
-    let key = |p: [f64; 2]| {
-        (
-            (p[0] / radius).floor() as i64,
-            (p[1] / radius).floor() as i64,
-        )
-    };
-    let mut buckets: std::collections::HashMap<(i64, i64), Vec<u32>, CellHash> =
-        std::collections::HashMap::with_capacity_and_hasher(targets.len(), CellHash);
-    let mut seeds: Vec<[f64; 2]> = Vec::new();
+    let mut grid = SeedGrid::new(targets.iter().map(|t| t.centroid), radius);
     let mut group = vec![0u32; targets.len()];
-    for j in order {
+    for j in by_gain(targets) {
         let c = targets[j].centroid;
-        let (kx, ky) = key(c);
-        let mut best: Option<(f64, u32)> = None;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                let cell = (kx.saturating_add(dx), ky.saturating_add(dy));
-                for &g in buckets.get(&cell).map_or(&[][..], |v| v.as_slice()) {
-                    let d = dist(seeds[g as usize], c);
-                    if d <= radius && best.is_none_or(|(bd, bg)| d < bd || (d == bd && g < bg)) {
-                        best = Some((d, g));
-                    }
-                }
-            }
-        }
-        group[j] = match best {
-            Some((_, g)) => g,
-            None => {
-                let g = seeds.len() as u32;
-                buckets.entry((kx, ky)).or_default().push(g);
-                seeds.push(c);
-                g
-            }
+        group[j] = match grid.nearest(c, radius, |_| true) {
+            Some(g) => g,
+            None => grid.push(c),
         };
     }
-    (group, seeds.len())
+    (group, grid.seeds.len())
 }
 
 #[cfg(test)]
