@@ -27,8 +27,7 @@ pub enum UnreportedCost {
 pub struct RoundTable {
     /// The robots, sorted by id.
     pub robots: Vec<RobotId>,
-    /// Row-major `robots.len() × gains.len()` path costs, metres; +∞ = forbidden (or, in a
-    /// [`build_table_pruned`](super::build_table_pruned) table, not needed).
+    /// Row-major `robots.len() × gains.len()` path costs, metres; +∞ = forbidden.
     pub path_cost: Vec<f64>,
     /// Each target's information gain, bits.
     pub gains: Vec<f64>,

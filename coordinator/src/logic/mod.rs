@@ -11,9 +11,9 @@
 //!    left out, so a lost robot's target is free again in the next round.
 //! 2. The fresh bids' frontier reports are merged into one target set ([`targets`]).
 //! 3. A robot × target table of path costs is built; targets a robot did not report are
-//!    estimated or forbidden ([`UnreportedCost`]). For the Hungarian strategy only the entries
-//!    that can be among a robot's `robots` cheapest options are filled ([`prune`]; the
-//!    assignment's optimum is that of the full table).
+//!    estimated or forbidden ([`UnreportedCost`]). For the Hungarian strategy the matrix it
+//!    solves is built directly, and only where an entry can be among a robot's `robots`
+//!    cheapest options (module `prune`: the optimum is that of the full table).
 //! 4. The strategy decides:
 //!    - [`Strategy::Hungarian`]: exact minimum-cost assignment (`cairn_core::assign`) of the matrix
 //!      `cost_ij = path_ij − β·IG_j / max_k IG_k` (metres; [`CostModel::NormalizedGain`], the

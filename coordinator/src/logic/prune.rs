@@ -21,11 +21,14 @@
 //! to that ring), the row is done: nothing unvisited can enter its `n` cheapest.
 //!
 //! A target is also left out when its own lower bound is no less than the `n`-th cheapest group
-//! seen so far (that only falls as the row fills) or than its group's cheapest member so far. Every target that is filled is computed bit
-//! for bit as in [`build_table_reusing`] (the same report: the first nearest own report by
-//! centroid, [`nearest_scan`], which the k-d tree equals; the same arithmetic), and the matrix
-//! is written directly, without the robots × targets table: for 100 robots × 5000 targets
-//! about 4 % of the targets of each row are filled.
+//! seen so far (that only falls as the row fills) or than its group's cheapest member so far.
+//! Every target that is filled is computed bit for bit as in [`build_table_reusing`] (the same
+//! report: the first nearest own report by centroid, found by [`nearest_finite`] as
+//! [`nearest_scan`] and the k-d tree find it; the same arithmetic), and the matrix is written
+//! directly, without the robots × targets table. In the test's round of 60 robots × 2400
+//! targets, 4 % of the matrix is filled without exclusion groups and 14 % of the smaller matrix
+//! of 3 m groups (a row needs as many groups as there are robots, and groups of about five
+//! targets reach further).
 
 use cairn_core::fleet::Bid;
 
