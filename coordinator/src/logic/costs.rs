@@ -1,6 +1,6 @@
 //! The robot × target table a round decides on: path costs (reported or estimated) and gains.
 
-use cairn_core::fleet::{Bid, RobotId};
+use cairn_core::fleet::{Bid, BidTarget, RobotId};
 
 use super::index::{OwnReports, SearchScratch, TargetIndex};
 use super::targets::MergedTarget;
@@ -152,6 +152,21 @@ pub(super) fn reported_pairs(targets: &[MergedTarget]) -> Vec<(RobotId, u32)> {
     reported
 }
 
+/// The reports of `robot` as `(column, report)`, in column order, from `reported`
+/// ([`reported_pairs`] of `targets`).
+pub(super) fn reports_of<'a>(
+    targets: &'a [MergedTarget],
+    reported: &'a [(RobotId, u32)],
+    robot: RobotId,
+) -> impl Iterator<Item = (usize, &'a BidTarget)> + Clone + 'a {
+    let lo = reported.partition_point(|&(r, _)| r < robot);
+    let hi = reported.partition_point(|&(r, _)| r <= robot);
+    reported[lo..hi].iter().filter_map(move |&(_, j)| {
+        let j = j as usize;
+        targets[j].report_of(robot).map(|r| (j, r))
+    })
+}
+
 /// Sizes two row-major outputs to `bids.len()` rows (`(width, storage, initial value)` each; a
 /// width may be 0), each block of rows set to its initial value by the thread that fills it,
 /// then fills them with `fill(first row, bids, rows of a, rows of b)` on `threads` threads,
@@ -259,27 +274,20 @@ impl Rows<'_> {
         let mut own = OwnReports::default();
         let mut scratch = SearchScratch::default();
         for (bid, row) in bids.iter().zip(out.chunks_exact_mut(m)) {
-            let lo = reported.partition_point(|&(r, _)| r < bid.robot);
-            let hi = reported.partition_point(|&(r, _)| r <= bid.robot);
-            let mine = || {
-                reported[lo..hi].iter().filter_map(|&(_, j)| {
-                    let j = j as usize;
-                    targets[j].report_of(bid.robot).map(|r| (j, r))
-                })
-            };
+            let mine = reports_of(targets, reported, bid.robot);
             match self.unreported {
                 UnreportedCost::Forbidden => row.fill(f64::INFINITY),
                 UnreportedCost::ViaNearestOwn => {
                     // The robot's own finite reports, in target order (ties go to the first).
                     own.clear();
-                    for (_, r) in mine().filter(|(_, r)| r.path_cost.is_finite()) {
+                    for (_, r) in mine.clone().filter(|(_, r)| r.path_cost.is_finite()) {
                         own.push(r.centroid, r.path_cost, r.viewpoint);
                     }
                     self.index
                         .fill_via_nearest_own(&own, targets, row, &mut scratch);
                 }
             }
-            for (j, r) in mine() {
+            for (j, r) in mine {
                 row[j] = r.path_cost;
             }
             for c in row.iter_mut() {

@@ -1,15 +1,12 @@
 //! A k-d tree over a round's merged targets, built once per round and shared by every robot's
 //! row of the cost table.
 //!
-//! Its one job is to make two exact searches cheap:
-//! - [`TargetIndex::fill_via_nearest_own`]: for every target, the robot's own report whose
-//!   centroid is nearest to the target's centroid (the first of equally near ones, by the
-//!   squared distance computed exactly as the brute-force scan computes it), and the
-//!   [`UnreportedCost::ViaNearestOwn`](super::UnreportedCost::ViaNearestOwn) estimate through it;
-//! - [`TargetIndex::nearest_within`]: the nearest target within a radius of a point.
-//!
-//! Both give bit-for-bit the result of the scan over everything (proptests in `costs.rs` and
-//! here); the tree only skips work that provably cannot change it.
+//! Its one job is to make one exact search cheap: [`TargetIndex::fill_via_nearest_own`], for
+//! every target, the robot's own report whose centroid is nearest to the target's centroid (the
+//! first of equally near ones, by the squared distance computed exactly as the brute-force scan
+//! computes it), and the [`UnreportedCost::ViaNearestOwn`](super::UnreportedCost::ViaNearestOwn)
+//! estimate through it. It gives bit-for-bit the result of the scan over everything
+//! (proptests in `costs.rs`); the tree only skips work that provably cannot change it.
 //!
 //! # Why pruning keeps the result exact
 //! A node's box is the exact min/max of its targets' centroids. For a report `p` the scan
@@ -109,6 +106,22 @@ impl OwnReports {
 
     pub(crate) fn all_finite(&self) -> bool {
         self.x.iter().chain(&self.y).all(|v| v.is_finite())
+    }
+
+    /// The [`UnreportedCost::ViaNearestOwn`](super::UnreportedCost::ViaNearestOwn) estimate of
+    /// `t` by the scan: through the first report nearest to its centroid, +∞ without reports.
+    /// `d2` is reused storage for the vectorised search, used when the reports and the centroid
+    /// are finite (`finite` says the reports are, [`OwnReports::all_finite`]).
+    pub(crate) fn via_nearest(&self, t: &MergedTarget, finite: bool, d2: &mut Vec<f64>) -> f64 {
+        let c = t.centroid;
+        let k = if finite && c[0].is_finite() && c[1].is_finite() {
+            nearest_finite(self, c, d2)
+        } else {
+            nearest_scan(self, c)
+        };
+        k.map_or(f64::INFINITY, |k| {
+            self.via(k, t.viewpoint[0], t.viewpoint[1])
+        })
     }
 
     /// The estimate through report `k` to a target with viewpoint `(vx, vy)`: the report's path
@@ -235,12 +248,7 @@ impl TargetIndex {
             row.fill(f64::INFINITY);
             return;
         }
-        let via_scan = |j: usize| {
-            let t = &targets[j];
-            nearest_scan(own, t.centroid).map_or(f64::INFINITY, |k| {
-                own.via(k, t.viewpoint[0], t.viewpoint[1])
-            })
-        };
+        let via_scan = |j: usize| own.via_nearest(&targets[j], false, &mut Vec::new());
         if !own.all_finite() {
             for (j, c) in row.iter_mut().enumerate() {
                 *c = via_scan(j);
@@ -352,48 +360,6 @@ impl TargetIndex {
                 s.stack.push((nd.kids[1], to as u32, end as u32));
                 s.stack.push((nd.kids[0], to as u32, end as u32));
             }
-        }
-    }
-
-    /// The target whose centroid is nearest to `p` among those within `radius` (Euclidean
-    /// distance as [`super::targets::dist`] computes it; ties to the lower target index), as a
-    /// scan over every target would find it.
-    pub fn nearest_within(&self, p: [f64; 2], radius: f64) -> Option<usize> {
-        let mut best: Option<(f64, usize)> = None;
-        if !self.nodes.is_empty() {
-            self.within(0, p, radius, &mut best);
-        }
-        // Targets with a non-finite centroid are scanned (only an infinite radius takes them).
-        for &(j, c) in &self.odd {
-            let (dx, dy) = (c[0] - p[0], c[1] - p[1]);
-            let d = (dx * dx + dy * dy).sqrt();
-            let j = j as usize;
-            if d <= radius && best.is_none_or(|(bd, bj)| d < bd || (d == bd && j < bj)) {
-                best = Some((d, j));
-            }
-        }
-        best.map(|(_, j)| j)
-    }
-
-    fn within(&self, node: usize, p: [f64; 2], radius: f64, best: &mut Option<(f64, usize)>) {
-        let nd = self.nodes[node];
-        let (nx, _) = span(p[0], nd.lo[0], nd.hi[0]);
-        let (ny, _) = span(p[1], nd.lo[1], nd.hi[1]);
-        if (nx * nx + ny * ny).sqrt() > radius {
-            return;
-        }
-        if nd.kids[0] == NONE {
-            for i in nd.start as usize..nd.end as usize {
-                let (dx, dy) = (self.cx[i] - p[0], self.cy[i] - p[1]);
-                let d = (dx * dx + dy * dy).sqrt();
-                let j = self.perm[i] as usize;
-                if d <= radius && best.is_none_or(|(bd, bj)| d < bd || (d == bd && j < bj)) {
-                    *best = Some((d, j));
-                }
-            }
-        } else {
-            self.within(nd.kids[0] as usize, p, radius, best);
-            self.within(nd.kids[1] as usize, p, radius, best);
         }
     }
 }
@@ -542,37 +508,8 @@ fn build(nodes: &mut Vec<Node>, pts: &mut [([f64; 2], u32)], start: usize, end: 
 
 #[cfg(test)]
 mod tests {
-    use super::super::targets::{Report, dist};
     use super::*;
-    use cairn_core::fleet::{BidTarget, RobotId};
     use proptest::prelude::*;
-
-    fn merged(centroids: &[[f64; 2]]) -> Vec<MergedTarget> {
-        centroids
-            .iter()
-            .enumerate()
-            .map(|(j, &c)| MergedTarget {
-                id: j as u32,
-                anchor: c,
-                centroid: c,
-                viewpoint: c,
-                information_gain: 1.0,
-                size: 1,
-                reports: vec![Report {
-                    robot: RobotId(0),
-                    target: BidTarget {
-                        local_id: j as u32,
-                        centroid: c,
-                        viewpoint: c,
-                        size: 1,
-                        information_gain: 1.0,
-                        path_cost: 1.0,
-                        utility: 0.0,
-                    },
-                }],
-            })
-            .collect()
-    }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
@@ -591,38 +528,11 @@ mod tests {
             let mut d2 = Vec::new();
             prop_assert_eq!(nearest_finite(&own, q, &mut d2), nearest_scan(&own, q));
         }
-
-        #[test]
-        fn nearest_within_equals_the_scan(
-            pts in prop::collection::vec((-30i32..30, -30i32..30), 0..200),
-            odd in prop::collection::vec(0usize..200, 0..3),
-            p in (-70i32..70, -70i32..70),
-            radius in prop_oneof![Just(0.0f64), Just(0.5), Just(2.0), Just(7.5), Just(f64::INFINITY)],
-        ) {
-            // A quarter-metre lattice: exact ties and distances exactly at the radius are common.
-            let mut cs: Vec<[f64; 2]> =
-                pts.iter().map(|&(x, y)| [f64::from(x) * 0.25, f64::from(y) * 0.25]).collect();
-            for (k, &i) in odd.iter().enumerate() {
-                if let Some(c) = cs.get_mut(i) {
-                    *c = [[f64::INFINITY, 0.0], [f64::NAN, 1.0], [0.0, f64::NEG_INFINITY]][k];
-                }
-            }
-            let targets = merged(&cs);
-            let p = [f64::from(p.0) * 0.25, f64::from(p.1) * 0.25];
-            let want = targets
-                .iter()
-                .map(|t| (dist(t.centroid, p), t.id as usize))
-                .filter(|(d, _)| *d <= radius)
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .map(|(_, j)| j);
-            prop_assert_eq!(TargetIndex::new(&targets).nearest_within(p, radius), want);
-        }
     }
 
     #[test]
     fn an_empty_index_finds_nothing() {
         let index = TargetIndex::new(&[]);
         assert!(index.is_empty());
-        assert_eq!(index.nearest_within([0.0, 0.0], 1.0), None);
     }
 }

@@ -64,7 +64,7 @@ pub use costs::{
     RoundTable, UnreportedCost, build_table, build_table_indexed, build_table_reusing,
 };
 pub use index::TargetIndex;
-pub use targets::{MergedTarget, exclusion_groups, merge_targets};
+pub use targets::{MergedTarget, exclusion_groups, merge_targets, nearest_targets_within};
 
 use targets::dist;
 
@@ -532,27 +532,25 @@ impl Coordinator {
     fn decide(&mut self, bids: &[&Bid]) -> Decision {
         let cfg = &self.config;
         let targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
-        let index = TargetIndex::new(&targets);
         // The column of each robot's previous target, if it is still in the set: the nearest
         // centroid (ties to the first target). A frontier shrinks and shifts as it is explored,
         // so the match allows twice the merge radius.
-        let keep: Vec<Option<usize>> = bids
-            .iter()
-            .map(|b| {
-                let prev = self.robots.get(&b.robot)?.assigned.as_ref()?;
-                index
-                    .nearest_within(prev.centroid, 2.0 * cfg.merge_radius)
-                    .map(|j| targets[j].id as usize)
-            })
-            .collect();
-        let storage = std::mem::take(&mut self.table_storage);
+        let previous = bids.iter().map(|b| {
+            let prev = self.robots.get(&b.robot)?.assigned.as_ref()?;
+            Some(prev.centroid)
+        });
+        let keep = nearest_targets_within(&targets, previous, 2.0 * cfg.merge_radius);
         if targets.is_empty() {
-            self.table_storage = storage;
             return Decision {
                 targets,
                 choice: vec![None; bids.len()],
             };
         }
+        // The full table (and the k-d tree it needs) only where a strategy reads it.
+        let table = |storage: Vec<f64>| {
+            let index = TargetIndex::new(&targets);
+            build_table_reusing(bids, &targets, &index, cfg.unreported, storage)
+        };
         let choice = match cfg.strategy {
             Strategy::Hungarian => {
                 let ig_scale = match cfg.cost_model {
@@ -575,15 +573,9 @@ impl Coordinator {
                     match prune::pruned_costs(bids, &targets, cfg.unreported, &objective, matrix) {
                         Ok(m) => m,
                         Err(matrix) => {
-                            let table = build_table_reusing(
-                                bids,
-                                &targets,
-                                &index,
-                                cfg.unreported,
-                                storage,
-                            );
-                            let m = hungarian::GroupCosts::from_table(&table, &objective, matrix);
-                            self.table_storage = table.path_cost;
+                            let t = table(std::mem::take(&mut self.table_storage));
+                            let m = hungarian::GroupCosts::from_table(&t, &objective, matrix);
+                            self.table_storage = t.path_cost;
                             m
                         }
                     };
@@ -591,18 +583,17 @@ impl Coordinator {
                     Ok(c) => c,
                     Err(_) => {
                         self.stats.solver_fallbacks += 1;
-                        let table =
-                            build_table_reusing(bids, &targets, &index, cfg.unreported, Vec::new());
-                        self.burgard(&table, &targets, &keep)
+                        let t = table(Vec::new());
+                        self.burgard(&t, &targets, &keep)
                     }
                 };
                 self.matrix_storage = matrix;
                 choice
             }
             _ => {
-                let table = build_table_reusing(bids, &targets, &index, cfg.unreported, storage);
-                let choice = self.burgard(&table, &targets, &keep);
-                self.table_storage = table.path_cost;
+                let t = table(std::mem::take(&mut self.table_storage));
+                let choice = self.burgard(&t, &targets, &keep);
+                self.table_storage = t.path_cost;
                 choice
             }
         };

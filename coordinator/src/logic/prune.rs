@@ -34,9 +34,13 @@ use cairn_core::fleet::Bid;
 
 #[cfg(doc)]
 use super::costs::build_table_reusing;
-use super::costs::{UnreportedCost, fill_rows_on, gains, reported_pairs, sanitize, table_threads};
+use super::costs::{
+    UnreportedCost, fill_rows_on, gains, reported_pairs, reports_of, sanitize, table_threads,
+};
 use super::hungarian::{GroupCosts, Objective};
-use super::index::{OwnReports, nearest_finite, nearest_scan};
+use super::index::OwnReports;
+#[cfg(doc)]
+use super::index::{nearest_finite, nearest_scan};
 use super::targets::{MergedTarget, dist};
 
 /// The matrix of a Hungarian round of `bids` (sorted by robot) against `targets`, in the
@@ -291,16 +295,9 @@ impl Ctx<'_> {
         s: &mut Scratch,
     ) {
         let targets = self.targets;
-        let lo = self.reported.partition_point(|&(r, _)| r < bid.robot);
-        let hi = self.reported.partition_point(|&(r, _)| r <= bid.robot);
-        let mine = || {
-            self.reported[lo..hi].iter().filter_map(|&(_, j)| {
-                let j = j as usize;
-                targets[j].report_of(bid.robot).map(|r| (j, r))
-            })
-        };
+        let mine = reports_of(targets, self.reported, bid.robot);
         s.own.clear();
-        for (_, r) in mine().filter(|(_, r)| r.path_cost.is_finite()) {
+        for (_, r) in mine.clone().filter(|(_, r)| r.path_cost.is_finite()) {
             s.own.push(r.centroid, r.path_cost, r.viewpoint);
         }
         s.generation = s.generation.wrapping_add(1);
@@ -319,18 +316,7 @@ impl Ctx<'_> {
         } = s;
         let own = &*own;
         let finite = own.all_finite();
-        let mut via = |j: usize| {
-            let t = &targets[j];
-            let c = t.centroid;
-            let k = if finite && c[0].is_finite() && c[1].is_finite() {
-                nearest_finite(own, c, d2)
-            } else {
-                nearest_scan(own, c)
-            };
-            sanitize(k.map_or(f64::INFINITY, |k| {
-                own.via(k, t.viewpoint[0], t.viewpoint[1])
-            }))
-        };
+        let mut via = |j: usize| sanitize(own.via_nearest(&targets[j], finite, d2));
         let mut acc = Acc {
             ctx: self,
             keep,
@@ -341,7 +327,7 @@ impl Ctx<'_> {
             touched,
         };
         // Exact first: the robot's reports, then its kept target.
-        for (j, r) in mine() {
+        for (j, r) in mine {
             acc.record(j, sanitize(r.path_cost));
         }
         if let Some(j) = keep.filter(|&j| j < targets.len() && !acc.seen(j)) {

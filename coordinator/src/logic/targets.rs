@@ -167,6 +167,27 @@ impl SeedGrid {
     }
 }
 
+/// For each of `points`, the target whose centroid is nearest to it within `radius` (distance
+/// as [`dist`] computes it; ties to the lower index), as a scan over every target finds it;
+/// `None` for a point that is `None` or has no target in reach.
+pub fn nearest_targets_within(
+    targets: &[MergedTarget],
+    points: impl IntoIterator<Item = Option<[f64; 2]>>,
+    radius: f64,
+) -> Vec<Option<usize>> {
+    let mut grid = SeedGrid::new(targets.iter().map(|t| t.centroid), radius);
+    for t in targets {
+        grid.push(t.centroid);
+    }
+    points
+        .into_iter()
+        .map(|p| {
+            p.and_then(|p| grid.nearest(p, radius, |_| true))
+                .map(|j| j as usize)
+        })
+        .collect()
+}
+
 /// Merges the targets of `bids` (any order) into clusters; see the module docs for the rule.
 ///
 /// Targets with non-finite coordinates or gain are skipped (the wire layer validates, but the
@@ -454,6 +475,60 @@ mod tests {
         assert_eq!(exclusion_groups(&merged, 2.0), (vec![0, 0, 0, 1], 2));
         assert_eq!(exclusion_groups(&merged, 0.0), (vec![0, 1, 2, 3], 4));
         assert_eq!(exclusion_groups(&merged, f64::NAN), (vec![0, 1, 2, 3], 4));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn nearest_targets_within_equal_the_scan(
+            pts in prop::collection::vec((-30i32..30, -30i32..30), 0..200),
+            odd in prop::collection::vec(0usize..200, 0..3),
+            queries in prop::collection::vec((-70i32..70, -70i32..70), 1..8),
+            radius in prop_oneof![Just(0.0f64), Just(0.5), Just(2.0), Just(7.5), Just(f64::INFINITY)],
+        ) {
+            // A quarter-metre lattice: exact ties and distances exactly at the radius are
+            // common; a few non-finite centroids must neither panic nor be found in reach.
+            let mut targets: Vec<MergedTarget> = merge_targets(
+                &[bid(0, pts.iter().enumerate().map(|(k, &(x, y))| {
+                    target(k as u32, [f64::from(x) * 0.25, f64::from(y) * 0.25], 1.0, 1.0)
+                }).collect())],
+                0.0,
+                usize::MAX,
+            );
+            for (k, &i) in odd.iter().enumerate() {
+                if let Some(t) = targets.get_mut(i) {
+                    t.centroid = [[f64::INFINITY, 0.0], [f64::NAN, 1.0], [0.0, f64::NEG_INFINITY]][k];
+                }
+            }
+            let points: Vec<[f64; 2]> = queries
+                .iter()
+                .map(|&(x, y)| [f64::from(x) * 0.25, f64::from(y) * 0.25])
+                .collect();
+            let got = nearest_targets_within(&targets, points.iter().map(|&p| Some(p)), radius);
+            for (p, got) in points.iter().zip(got) {
+                let want = targets
+                    .iter()
+                    .enumerate()
+                    .map(|(j, t)| (dist(t.centroid, *p), j))
+                    .filter(|(d, _)| *d <= radius)
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(_, j)| j);
+                prop_assert_eq!(got, want, "p {:?}", p);
+            }
+        }
+    }
+
+    #[test]
+    fn no_targets_or_no_point_finds_nothing() {
+        assert_eq!(
+            nearest_targets_within(&[], [Some([0.0, 0.0])], 1.0),
+            vec![None]
+        );
+        let t = merge_targets(&[bid(0, vec![target(0, [0.0, 0.0], 1.0, 1.0)])], 1.0, 9);
+        assert_eq!(
+            nearest_targets_within(&t, [None, Some([0.5, 0.0]), Some([3.0, 0.0])], 1.0),
+            vec![None, Some(0), None]
+        );
     }
 
     pub(crate) fn target(local_id: u32, c: [f64; 2], ig: f64, cost: f64) -> BidTarget {
