@@ -480,26 +480,13 @@ mod tests {
     #[test]
     fn a_target_whose_viewpoint_lies_beyond_a_gap_is_reached_from_its_near_cells() {
         // Free on the left (x < 10), a wall at x = 10 with a one-cell gap at y = 5, a strip of
-        // free cells beyond it seen through the gap; unknown elsewhere.
-        let g = GridGeometry {
-            width: 20,
-            height: 10,
-            resolution: 0.1,
-            origin: [0.0, 0.0],
-        };
-        let mut grid = Grid::filled(g, Cell::Unknown);
-        for y in 0..10 {
-            for x in 0..20 {
-                let c = match x {
-                    0..10 => Cell::Free,
-                    10 if y == 5 => Cell::Free,
-                    10 => Cell::Occupied,
-                    11..16 if (4..=6).contains(&y) => Cell::Free,
-                    _ => continue,
-                };
-                *grid.get_mut(x, y).unwrap() = c;
-            }
-        }
+        // free cells beyond it seen through the gap; unknown elsewhere. Top row is y = 9.
+        let wall = "..........#?????????";
+        let strip = "..........#.....????";
+        let gap = "................????";
+        let rows = [wall, wall, wall, strip, gap, strip, wall, wall, wall, wall];
+        let grid = super::super::testsim::grid_from_rows(&rows, 0.1);
+        let g = grid.geometry();
         let trav = inflate(&grid, 0.15, UnknownPolicy::Blocked).unwrap();
         let field = CostField::compute(&trav, (2, 5)).unwrap();
         // One cluster: the strip's cells and the left side's cells by the gap.
