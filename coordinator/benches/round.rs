@@ -5,10 +5,13 @@
 //! and the fleet's (a client holding one bid publisher per robot and one assignment subscriber
 //! per robot). Each round, every robot publishes a `BidReport` with its own targets (100 robots ×
 //! 50 targets = 5000 merged targets by default; the other robots' costs are estimated, as in
-//! the daemon), the coordinator side decodes and validates each bid as the daemon does, runs the
-//! round as soon as the last bid of the round is in, and publishes the assignment; the clock
-//! stops when the last of the robots' subscribers has received it. Printed: p50, p99 and max,
-//! and where the time goes (decode, logic, transfer).
+//! the daemon). The coordinator side decodes and validates each bid in the subscriber callback
+//! and takes it into the round as it arrives, as the daemon does; a bid counts as received when
+//! its decode ends. The round runs as soon as the last bid of the round is in, and the
+//! assignment is published. The clock stops when the last of the robots' subscribers has the
+//! round's bytes, plus one robot's decode and validation of them, timed apart: the 100
+//! subscribers share this one session's callback thread, where 100 robots would each decode
+//! their own copy at the same time. Printed: p50, p99 and max, and where the time goes.
 //!
 //! `cargo bench -p cairn-coordinator --bench round` (100 × 5000, 40 rounds);
 //! `-- ROBOTS TARGETS_PER_ROBOT ROUNDS` to change it. Under `cargo test --benches` it runs one
@@ -107,28 +110,33 @@ async fn main() {
         .unwrap();
     let fleet_link = Link::new(fleet_session, Counters::default(), SenderKind::Tool, 0, 1);
 
-    // Coordinator side: raw bytes to a channel, decoded on the loop as the daemon does.
-    let (bid_tx, mut bid_rx) = mpsc::unbounded_channel::<(String, Vec<u8>, Instant)>();
+    // Coordinator side: each bid decoded and validated in the subscriber's callback, as the
+    // daemon's transport does (`Link::subscribe`), then handed to the loop; "received" is when
+    // its decode ends.
+    let (bid_tx, mut bid_rx) = mpsc::unbounded_channel::<(v1::BidReport, Instant)>();
     let _bids = coord_link
         .session()
         .declare_subscriber(keys::all_robots(&fleet, RobotTopic::Bid))
         .callback(move |s| {
-            let _ = bid_tx.send((
-                s.key_expr().as_str().to_owned(),
-                s.payload().to_bytes().into_owned(),
-                Instant::now(),
-            ));
+            let key = s.key_expr().as_str().to_owned();
+            let b = cairn_proto::decode_at::<v1::BidReport>(&key, &s.payload().to_bytes())
+                .expect("the bench's bids are valid")
+                .into_inner();
+            let _ = bid_tx.send((b, Instant::now()));
         })
         .await
         .unwrap();
-    // Fleet side: one subscriber per robot; the last one to hear a round stops the clock.
+    // Fleet side: one subscriber per robot; the last one to hear a round stops the clock. All
+    // of them run in this one session's callback thread, one after another, where 100 robots
+    // would each decode their own copy at the same time: so a subscriber only checks that the
+    // bytes are the round's, and one agent's decode of them is timed on its own and added.
     let heard = Arc::new(AtomicUsize::new(0));
+    let expected: Arc<std::sync::Mutex<Vec<u8>>> = Arc::default();
     let (done_tx, mut done_rx) = mpsc::unbounded_channel::<Instant>();
     let mut subs = Vec::new();
-    let probing = Arc::new(std::sync::atomic::AtomicBool::new(true));
     for _ in 0..robots {
         let heard = heard.clone();
-        let probing = probing.clone();
+        let expected = expected.clone();
         let done_tx = done_tx.clone();
         let key = keys::assignment(&fleet);
         subs.push(
@@ -136,11 +144,7 @@ async fn main() {
                 .session()
                 .declare_subscriber(&key)
                 .callback(move |s| {
-                    let k = s.key_expr().as_str().to_owned();
-                    // Probes (no entries) count only while probing, rounds only after.
-                    let counts =
-                        cairn_proto::decode_at::<v1::Assignment>(&k, &s.payload().to_bytes())
-                            .is_ok_and(|a| a.entries.is_empty() == probing.load(Ordering::SeqCst));
+                    let counts = *s.payload().to_bytes() == **expected.lock().unwrap();
                     if counts && heard.fetch_add(1, Ordering::SeqCst) + 1 == robots {
                         let _ = done_tx.send(Instant::now());
                     }
@@ -178,6 +182,7 @@ async fn main() {
         0,
         &[],
     );
+    *expected.lock().unwrap() = cairn_proto::encode_checked(&probe).unwrap();
     loop {
         heard.store(0, Ordering::SeqCst);
         coord_link
@@ -195,7 +200,6 @@ async fn main() {
             "assignments never reached every subscriber"
         );
     }
-    probing.store(false, Ordering::SeqCst);
     while done_rx.try_recv().is_ok() {}
 
     let cfg = CoordinatorConfig {
@@ -212,42 +216,50 @@ async fn main() {
         .map(|r| keys::robot(&fleet, r as u32, RobotTopic::Bid))
         .collect();
     let akey = keys::assignment(&fleet);
-    let (mut total, mut decode, mut logic) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut total, mut decode, mut logic, mut after) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut matrix = (0, 0);
+    let fleet_link = Arc::new(fleet_link);
     for round in 1..=rounds as u64 {
         let now = round as f64 * 10.0;
         heard.store(0, Ordering::SeqCst);
-        for (r, key) in bid_keys.iter().enumerate() {
-            let b = bid(r as u32, per as u32, round, now, 7);
-            // One session stands in for 100 robots here, so its 100 bids leave in one burst;
-            // with the key's `Drop` congestion control zenoh may drop part of such a burst
-            // (100 real robots publish from 100 sessions). Block instead, so no bid is lost.
-            fleet_link
-                .session()
-                .put(key, cairn_proto::encode_checked(&b).unwrap())
-                .congestion_control(zenoh::qos::CongestionControl::Block)
-                .await
-                .unwrap();
-        }
-        // Coordinator loop: take the round's bids as they arrive.
+        // The robots publish from their own task while the coordinator loop takes bids as
+        // they arrive, as the daemon's loop does.
+        let publisher = {
+            let (fleet_link, bid_keys) = (fleet_link.clone(), bid_keys.clone());
+            tokio::spawn(async move {
+                for (r, key) in bid_keys.iter().enumerate() {
+                    let b = bid(r as u32, per as u32, round, now, 7);
+                    // One session stands in for 100 robots here, so its 100 bids leave in one
+                    // burst; with the key's `Drop` congestion control zenoh may drop part of
+                    // such a burst (100 real robots publish from 100 sessions). Block instead,
+                    // so no bid is lost.
+                    fleet_link
+                        .session()
+                        .put(key, cairn_proto::encode_checked(&b).unwrap())
+                        .congestion_control(zenoh::qos::CongestionControl::Block)
+                        .await
+                        .unwrap();
+                }
+            })
+        };
         let mut got = 0;
         let mut last_bid = Instant::now();
-        let mut dec = Duration::ZERO;
+        let mut tail = Duration::ZERO;
         while got < robots {
-            let (key, bytes, at) = tokio::time::timeout(Duration::from_secs(10), bid_rx.recv())
+            let (b, at) = tokio::time::timeout(Duration::from_secs(10), bid_rx.recv())
                 .await
                 .expect("bids stopped arriving")
                 .unwrap();
-            let t0 = Instant::now();
-            let b = cairn_proto::decode_at::<v1::BidReport>(&key, &bytes).unwrap();
             if b.header.as_ref().is_some_and(|h| h.seq == 0) {
                 continue; // a late probe, not this round's bid
             }
             coord.on_bid(now, wire::bid_from_wire(&b));
-            dec += t0.elapsed();
             got += 1;
             last_bid = at;
+            tail = at.elapsed();
         }
+        publisher.await.unwrap();
         let t0 = Instant::now();
         let a = coord.tick(now).expect("a round is due");
         logic.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -258,42 +270,56 @@ async fn main() {
             0,
             &[],
         );
+        let bytes = cairn_proto::encode_checked(&msg).unwrap();
+        *expected.lock().unwrap() = bytes.clone();
         coord_link.put(&akey, &msg).await.unwrap();
         let done = tokio::time::timeout(Duration::from_secs(10), done_rx.recv())
             .await
             .expect("the assignment did not reach every robot")
             .unwrap();
-        total.push(done.duration_since(last_bid).as_secs_f64() * 1e3);
+        // One agent's decode and validation of what it received, timed apart (every robot
+        // does its own at the same time).
+        let t1 = Instant::now();
+        let got = cairn_proto::decode_at::<v1::Assignment>(&akey, &bytes).unwrap();
+        let dec = t1.elapsed();
+        assert_eq!(got.entries.len(), a.entries.len());
+        let total_ms = (done.duration_since(last_bid) + dec).as_secs_f64() * 1e3;
+        total.push(total_ms);
         decode.push(dec.as_secs_f64() * 1e3);
+        after.push(tail.as_secs_f64() * 1e3);
     }
     let sorted = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v.clone()
     };
-    let (t, d, l) = (sorted(&mut total), sorted(&mut decode), sorted(&mut logic));
+    let (t, l) = (sorted(&mut total), sorted(&mut logic));
+    let (d, w) = (sorted(&mut decode), sorted(&mut after));
     println!(
         "coordination round over zenoh, {robots} robots x {} targets ({per} reported per robot), {rounds} rounds",
         robots * per
     );
     println!("| stage | p50 ms | p99 ms | max ms |");
     println!("|---|---|---|---|");
-    println!(
-        "| last bid received -> assignment received by every robot | {:.2} | {:.2} | {:.2} |",
-        pct(&t, 0.5),
-        pct(&t, 0.99),
-        t[t.len() - 1]
+    let row = |name: &str, v: &[f64]| {
+        println!(
+            "| {name} | {:.2} | {:.2} | {:.2} |",
+            pct(v, 0.5),
+            pct(v, 0.99),
+            v[v.len() - 1]
+        );
+    };
+    row(
+        "last bid received -> assignment received by every robot",
+        &t,
     );
-    println!(
-        "| of which: round (merge, cost matrix, exact assignment) | {:.2} | {:.2} | {:.2} |",
-        pct(&l, 0.5),
-        pct(&l, 0.99),
-        l[l.len() - 1]
+    row(
+        "of which: taking in the bids still queued at the last one",
+        &w,
     );
-    println!(
-        "| (before it: decoding + validating all bids of the round) | {:.2} | {:.2} | {:.2} |",
-        pct(&d, 0.5),
-        pct(&d, 0.99),
-        d[d.len() - 1]
+    row("of which: round (merge, cost matrix, exact assignment)", &l);
+    row(
+        "of which: one robot decoding + validating the assignment",
+        &d,
     );
     println!(
         "assigned {} of {} robots in the last round",
