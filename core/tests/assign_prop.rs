@@ -209,3 +209,51 @@ proptest! {
         prop_assert_eq!(solver.solve_warm(&m).unwrap().total_cost, cold.total_cost);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    /// What `Solver::column_duals` promises, on wide matrices with forbidden pairs: with each
+    /// matched row's dual taken from its edge, no reduced cost of a matched row is negative,
+    /// and every free column carries the largest dual. Tall matrices have no duals to show.
+    #[test]
+    fn column_duals_certify_the_optimum(
+        (r, c, data, _ints) in wide_matrix(),
+        p_inf in prop_oneof![Just(0.0f64), 0.0f64..0.6],
+        warm in any::<bool>(),
+    ) {
+        let costs: Vec<f64> = data.iter().enumerate().map(|(k, &x)| {
+            let h = ((k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40) as f64 / (1u64 << 24) as f64;
+            if h < p_inf { f64::INFINITY } else { x }
+        }).collect();
+        let m = CostMatrix::new(r, c, costs.clone()).unwrap();
+        let mut s = Solver::new();
+        if warm {
+            s.solve_warm(&m).unwrap();
+        }
+        let a = if warm { s.solve_warm(&m).unwrap() } else { s.solve(&m).unwrap() };
+        let Some(v) = s.column_duals() else {
+            prop_assert!(r > c);
+            return Ok(());
+        };
+        prop_assert!(r <= c);
+        prop_assert_eq!(v.len(), c);
+        let vmax = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let mut used = vec![false; c];
+        for (i, j) in a.pairs() {
+            used[j] = true;
+            let u = costs[i * c + j] - v[j];
+            for (k, &x) in costs[i * c..(i + 1) * c].iter().enumerate() {
+                prop_assert!(x - u - v[k] >= -1e-9, "row {} col {}: {}", i, k, x - u - v[k]);
+            }
+        }
+        for (j, &taken) in used.iter().enumerate() {
+            if !taken {
+                prop_assert_eq!(v[j], vmax, "free column {}", j);
+            }
+        }
+        // After a solve with capacities there are none.
+        s.solve_with_capacities(&m, &vec![2; c]).unwrap();
+        prop_assert!(s.column_duals().is_none());
+    }
+}

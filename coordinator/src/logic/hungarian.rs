@@ -52,6 +52,10 @@ pub struct GroupCosts {
     /// Row-major: the target column each entry came from; empty when every group is the one
     /// target of the same index.
     pub member: Vec<u32>,
+    /// Per row, what the entries left at +∞ for want of filling (by [`super::prune`]) are
+    /// worth at least in the full matrix, and every filled entry at least the lesser of itself
+    /// and this; +∞ for a complete row. Empty: every row is complete.
+    pub bound: Vec<f64>,
 }
 
 impl GroupCosts {
@@ -71,10 +75,12 @@ impl GroupCosts {
         let GroupCosts {
             mut costs,
             mut member,
+            mut bound,
             ..
         } = storage;
         costs.clear();
         member.clear();
+        bound.clear();
         let ungrouped = objective.ungrouped();
         let cols = if ungrouped { m } else { objective.groups };
         costs.reserve(n * cols);
@@ -123,6 +129,7 @@ impl GroupCosts {
             cols,
             costs,
             member,
+            bound,
         }
     }
 }
@@ -133,6 +140,8 @@ impl GroupCosts {
 #[derive(Debug, Clone, Default)]
 pub(super) struct Solver {
     core: cairn_core::assign::Solver,
+    /// The last solve's group of each row.
+    last: Vec<Option<usize>>,
 }
 
 impl Solver {
@@ -161,13 +170,64 @@ impl Solver {
             self.core.solve(&m)
         };
         matrix.costs = m.into_data();
-        let chosen = solution
+        self.last = solution
             .map_err(|e| LogicError::Solver(e.to_string()))?
             .row_to_col;
-        Ok(chosen
-            .into_iter()
+        Ok(self
+            .last
+            .iter()
             .enumerate()
             .map(|(i, c)| c.and_then(|g| matrix.column(i, g)))
             .collect())
+    }
+
+    /// Whether the last [`Solver::assign`] of `matrix` is also an optimum of the full matrix
+    /// its rows were cut from ([`GroupCosts::bound`]), by linear-programming duality. Needed:
+    /// every row matched; the solver's column duals `v`, with every free column's at least
+    /// every matched one's (checked here); row duals `u_i = c[i][g(i)] − v[g(i)]`, so that
+    /// `u_i + v_g ≤ c[i][g]` for every entry (the solver's invariant) and `u_i + max v ≤ b_i`
+    /// (checked here). Then `u_i + v_g ≤ min(c[i][g], b_i) ≤` the full entry everywhere, so any
+    /// assignment of every row costs at least `Σ u_i + Σ v` over its columns in the full
+    /// matrix, which is at least that sum over the chosen columns (the columns it adds were
+    /// free, with the largest duals): the chosen total, on entries that are exact there. False
+    /// whenever that cannot be shown; rounding counts against the certificate.
+    pub(super) fn certifies(&self, matrix: &GroupCosts) -> bool {
+        let (n, cols) = (matrix.rows, matrix.cols);
+        let Some(v) = self.core.column_duals() else {
+            return false;
+        };
+        if self.last.len() != n || v.len() != cols || matrix.costs.len() != n * cols {
+            return false;
+        }
+        if matrix.bound.is_empty() {
+            return true; // every row complete: the matrix is the full one
+        }
+        if matrix.bound.len() != n {
+            return false;
+        }
+        let mut used = vec![false; cols];
+        let mut u = Vec::with_capacity(n);
+        for (i, c) in self.last.iter().enumerate() {
+            let Some(g) = *c else {
+                return false;
+            };
+            used[g] = true;
+            u.push(matrix.costs[i * cols + g] - v[g]);
+        }
+        let (mut matched_max, mut free_min) = (f64::NEG_INFINITY, f64::INFINITY);
+        for (&d, &taken) in v.iter().zip(&used) {
+            if taken {
+                matched_max = matched_max.max(d);
+            } else {
+                free_min = free_min.min(d);
+            }
+        }
+        let top = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !(matched_max <= free_min && top.is_finite()) {
+            return false;
+        }
+        u.iter().zip(&matrix.bound).all(|(&u, &b)| {
+            b == f64::INFINITY || u + top <= b - 1e-9 * (1.0 + u.abs() + top.abs() + b.abs())
+        })
     }
 }

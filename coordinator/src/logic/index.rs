@@ -112,10 +112,10 @@ impl OwnReports {
     /// `t` by the scan: through the first report nearest to its centroid, +∞ without reports.
     /// `d2` is reused storage for the vectorised search, used when the reports and the centroid
     /// are finite (`finite` says the reports are, [`OwnReports::all_finite`]).
-    pub(crate) fn via_nearest(&self, t: &MergedTarget, finite: bool, d2: &mut Vec<f64>) -> f64 {
+    pub(crate) fn via_nearest(&self, t: &MergedTarget, finite: bool) -> f64 {
         let c = t.centroid;
         let k = if finite && c[0].is_finite() && c[1].is_finite() {
-            nearest_finite(self, c, d2)
+            nearest_finite(self, c)
         } else {
             nearest_scan(self, c)
         };
@@ -140,32 +140,34 @@ impl OwnReports {
 }
 
 /// [`nearest_scan`] for finite reports and a finite `q` (then no distance is NaN): the same
-/// first nearest report, found with a vectorisable minimum over the squared distances (in
-/// `d2`, reused storage) and a short second pass for its first position. About half the time
-/// of the scan's branchy loop.
-pub(crate) fn nearest_finite(own: &OwnReports, q: [f64; 2], d2: &mut Vec<f64>) -> Option<usize> {
+/// first nearest report, by a vectorisable minimum of the squared distances in eight lanes and
+/// a second pass that recomputes them (the same arithmetic) up to the first one equal to it.
+/// About half the time of the scan's branchy loop.
+pub(crate) fn nearest_finite(own: &OwnReports, q: [f64; 2]) -> Option<usize> {
     const LANES: usize = 8;
     let lt_min = |a: f64, b: f64| if a < b { a } else { b };
-    d2.clear();
-    d2.extend(own.x.iter().zip(&own.y).map(|(&x, &y)| {
+    let d2 = |x: f64, y: f64| {
         let (dx, dy) = (x - q[0], y - q[1]);
         dx * dx + dy * dy
-    }));
+    };
+    let (xs, ys) = (&own.x, &own.y);
     let mut acc = [f64::INFINITY; LANES];
-    let mut chunks = d2.chunks_exact(LANES);
-    for c in &mut chunks {
+    let mut xc = xs.chunks_exact(LANES);
+    let mut yc = ys.chunks_exact(LANES);
+    for (x, y) in (&mut xc).zip(&mut yc) {
         for l in 0..LANES {
-            acc[l] = lt_min(c[l], acc[l]);
+            acc[l] = lt_min(d2(x[l], y[l]), acc[l]);
         }
     }
-    let best = chunks
+    let best = xc
         .remainder()
         .iter()
-        .copied()
+        .zip(yc.remainder())
+        .map(|(&x, &y)| d2(x, y))
         .chain(acc)
         .fold(f64::INFINITY, lt_min);
     // A lone +inf distance is still the nearest, as in the scan.
-    d2.iter().position(|&d| d == best)
+    xs.iter().zip(ys).position(|(&x, &y)| d2(x, y) == best)
 }
 
 /// `(|nearest|, |farthest|)` of `fl(p − t)` over `t` in `[lo, hi]`, as computed.
@@ -248,7 +250,7 @@ impl TargetIndex {
             row.fill(f64::INFINITY);
             return;
         }
-        let via_scan = |j: usize| own.via_nearest(&targets[j], false, &mut Vec::new());
+        let via_scan = |j: usize| own.via_nearest(&targets[j], false);
         if !own.all_finite() {
             for (j, c) in row.iter_mut().enumerate() {
                 *c = via_scan(j);
@@ -517,16 +519,16 @@ mod tests {
         fn nearest_finite_is_the_scans_first_nearest(
             pts in prop::collection::vec((-12i32..12, -12i32..12), 0..70),
             q in (-20i32..20, -20i32..20),
-            step in prop_oneof![Just(1.0f64), Just(0.1), Just(1e5)],
+            step in prop_oneof![Just(1.0f64), Just(0.1), Just(1e5), Just(1e160)],
         ) {
-            // Lattices make exact ties common; the first of them must win in both.
+            // Lattices make exact ties common; the first of them must win in both. At 1e160
+            // apart, distances overflow to +inf, and the first report must still win.
             let mut own = OwnReports::default();
             for &(x, y) in &pts {
                 own.push([f64::from(x) * step, f64::from(y) * step], 1.0, [0.0, 0.0]);
             }
             let q = [f64::from(q.0) * step, f64::from(q.1) * step];
-            let mut d2 = Vec::new();
-            prop_assert_eq!(nearest_finite(&own, q, &mut d2), nearest_scan(&own, q));
+            prop_assert_eq!(nearest_finite(&own, q), nearest_scan(&own, q));
         }
     }
 

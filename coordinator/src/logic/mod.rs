@@ -307,6 +307,9 @@ pub struct CoordinatorStats {
     pub bids_stale: u64,
     /// Rounds in which the exact solver failed and Burgard's greedy stood in.
     pub solver_fallbacks: u64,
+    /// Hungarian rounds whose optimum over each robot's few cheapest targets could not be
+    /// certified, so every robot's row was filled to as many targets as there are robots.
+    pub full_fills: u64,
     /// Distinct targets of the latest round (after merging the robots' reports).
     pub last_targets: usize,
 }
@@ -336,6 +339,11 @@ pub struct Coordinator {
     /// The last Hungarian round's matrix storage, reused by the next round.
     matrix_storage: hungarian::GroupCosts,
 }
+
+/// Groups a Hungarian row is first filled with (when there are at least that many robots):
+/// enough that the optimum is certified in most rounds, few enough that filling them is a small
+/// part of a round.
+const FIRST_FILL: usize = 8;
 
 impl Coordinator {
     /// A coordinator for `epoch` (strictly greater than any earlier run's: agents ignore older
@@ -568,27 +576,47 @@ impl Coordinator {
                     group: &group,
                     groups,
                 };
-                let matrix = std::mem::take(&mut self.matrix_storage);
-                let mut matrix =
-                    match prune::pruned_costs(bids, &targets, cfg.unreported, &objective, matrix) {
+                // First each row's few cheapest groups, whose optimum the solver's duals
+                // certify against everything left out; failing that, rows of `n`, whose optimum
+                // is the full table's by the exchange argument (`prune`'s docs).
+                let n = bids.len();
+                let mut need = if groups >= n { n.min(FIRST_FILL) } else { n };
+                let mut storage = std::mem::take(&mut self.matrix_storage);
+                loop {
+                    let mut matrix = match prune::pruned_costs(
+                        bids,
+                        &targets,
+                        cfg.unreported,
+                        &objective,
+                        storage,
+                        need,
+                    ) {
                         Ok(m) => m,
                         Err(matrix) => {
+                            need = n;
                             let t = table(std::mem::take(&mut self.table_storage));
                             let m = hungarian::GroupCosts::from_table(&t, &objective, matrix);
                             self.table_storage = t.path_cost;
                             m
                         }
                     };
-                let choice = match self.solver.assign(&mut matrix) {
-                    Ok(c) => c,
-                    Err(_) => {
-                        self.stats.solver_fallbacks += 1;
-                        let t = table(Vec::new());
-                        self.burgard(&t, &targets, &keep)
+                    let choice = match self.solver.assign(&mut matrix) {
+                        Ok(c) => c,
+                        Err(_) => {
+                            self.stats.solver_fallbacks += 1;
+                            self.matrix_storage = matrix;
+                            let t = table(Vec::new());
+                            break self.burgard(&t, &targets, &keep);
+                        }
+                    };
+                    if need >= n || self.solver.certifies(&matrix) {
+                        self.matrix_storage = matrix;
+                        break choice;
                     }
-                };
-                self.matrix_storage = matrix;
-                choice
+                    self.stats.full_fills += 1;
+                    storage = matrix;
+                    need = n;
+                }
             }
             _ => {
                 let t = table(std::mem::take(&mut self.table_storage));

@@ -21,14 +21,28 @@
 //! to that ring), the row is done: nothing unvisited can enter its `n` cheapest.
 //!
 //! A target is also left out when its own lower bound is no less than the `n`-th cheapest group
-//! seen so far (that only falls as the row fills) or than its group's cheapest member so far.
-//! Every target that is filled is computed bit for bit as in [`build_table_reusing`] (the same
-//! report: the first nearest own report by centroid, found by [`nearest_finite`] as
-//! [`nearest_scan`] and the k-d tree find it; the same arithmetic), and the matrix is written
-//! directly, without the robots × targets table. In the test's round of 60 robots × 2400
-//! targets, 4 % of the matrix is filled without exclusion groups and 14 % of the smaller matrix
-//! of 3 m groups (a row needs as many groups as there are robots, and groups of about five
-//! targets reach further).
+//! seen so far (that only falls as the row fills) or than its group's cheapest member so far,
+//! and a whole grid cell when its bound (its distance, its largest gain) is. Every target that is
+//! filled is computed bit for bit as in [`build_table_reusing`] (the same report: the first
+//! nearest own report by centroid, found by [`nearest_finite`] as [`nearest_scan`] and the k-d
+//! tree find it; the same arithmetic), and the matrix is written directly, without the robots ×
+//! targets table. What a row reads of each target is stored by grid slot, so its ring sweep
+//! reads memory in order. In the test's round of 60 robots × 2400 targets, 4 % of the matrix is
+//! filled without exclusion groups and 14 % of the smaller matrix of 3 m groups (a row needs as
+//! many groups as there are robots, and groups of about five targets reach further).
+//!
+//! Rows of fewer groups. The same rule with `need < n` keeps each row's `need` cheapest groups
+//! exactly and gives the row a bound `b_i`, the `need`-th cheapest when its rings stop: every
+//! group left out costs at least `b_i` in the full table, and every filled one at least the
+//! lesser of its entry and `b_i`. The optimum of such a matrix is the full one's when the
+//! solver's duals price everything left out (`u_i + max v ≤ b_i`; see
+//! [`super::hungarian::Solver::certifies`]); the round tries rows of 8 first and fills rows of
+//! `n` only when that fails. Robots spread over a site mostly want their own targets, so the
+//! short rows usually hold the optimum: in the test's round of 60 robots they do, with 1.7 %
+//! of the matrix filled instead of 3.9 % (a robot's own reports are always filled), and in the
+//! round benchmark's 100 × 5000 rounds no round needed rows of 100.
+
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use cairn_core::fleet::Bid;
 
@@ -38,57 +52,62 @@ use super::costs::{
     UnreportedCost, fill_rows_on, gains, reported_pairs, reports_of, sanitize, table_threads,
 };
 use super::hungarian::{GroupCosts, Objective};
-use super::index::OwnReports;
 #[cfg(doc)]
-use super::index::{nearest_finite, nearest_scan};
-use super::targets::{MergedTarget, dist};
+use super::index::nearest_scan;
+use super::index::{OwnReports, nearest_finite};
+use super::targets::{MergedTarget, cell_index, dist};
 
 /// The matrix of a Hungarian round of `bids` (sorted by robot) against `targets`, in the
-/// storage of `matrix`, with the entries that cannot be among a row's `bids.len()` cheapest
-/// groups left at +∞ (module docs). Hands the storage back as `Err` when pruning cannot apply
-/// (estimates forbidden, no targets, a non-finite viewpoint, an objective that does not fit):
-/// then the full table is the way.
+/// storage of `matrix`, with the entries that cannot be among a row's `need` cheapest groups
+/// left at +∞ (module docs), and each row's bound on what it left out
+/// ([`GroupCosts::bound`]). With `need = bids.len()` its optimum is the full table's; with
+/// fewer, [`super::hungarian::Solver::certifies`] says whether it is. Hands the storage back as
+/// `Err` when pruning cannot apply (estimates forbidden, no targets, a non-finite viewpoint, an
+/// objective that does not fit): then the full table is the way.
 pub(super) fn pruned_costs(
     bids: &[&Bid],
     targets: &[MergedTarget],
     unreported: UnreportedCost,
     objective: &Objective<'_>,
     matrix: GroupCosts,
+    need: usize,
 ) -> Result<GroupCosts, GroupCosts> {
     let m = targets.len();
     if unreported != UnreportedCost::ViaNearestOwn || !objective.fits(bids.len(), m) {
         return Err(matrix);
     }
-    let Some(grid) = ViewGrid::new(targets) else {
+    let gains = gains(targets);
+    let Some(grid) = ViewGrid::new(targets, &gains, objective.group) else {
         return Err(matrix);
     };
     let GroupCosts {
         mut costs,
         mut member,
+        mut bound,
         ..
     } = matrix;
-    let gains = gains(targets);
     let reported = reported_pairs(targets);
     let ctx = Ctx {
         targets,
-        gains: &gains,
         gain_max: gains.iter().copied().fold(0.0, f64::max),
         reported: &reported,
         objective,
         grid: &grid,
-        need: bids.len(),
+        need: need.clamp(1, bids.len().max(1)),
     };
     let cols = objective.groups;
     let grouped = !objective.ungrouped();
     let threads = table_threads(bids.len(), m);
-    // Entries start at +∞ (not needed); a row writes only what it fills.
+    // Entries start at +∞ (not needed); a row writes only what it fills. Bounds as bits, so
+    // the threads can write their rows' through a shared slice.
+    let bounds: Vec<AtomicU64> = bids.iter().map(|_| AtomicU64::new(0)).collect();
     fill_rows_on(
         bids,
         (cols, &mut costs, f64::INFINITY),
         (if grouped { cols } else { 0 }, &mut member, u32::MAX),
         threads,
         |first, b, out, arg| {
-            let mut s = Scratch::new(m);
+            let mut s = Scratch::new(&grid);
             let args = arg
                 .chunks_exact_mut(cols)
                 .map(Some)
@@ -99,35 +118,57 @@ pub(super) fn pruned_costs(
                 .zip(args)
                 .enumerate()
             {
-                ctx.fill_row(bid, objective.keep[first + k], row, arg, &mut s);
+                let b = ctx.fill_row(bid, objective.keep[first + k], row, arg, &mut s);
+                bounds[first + k].store(b.to_bits(), Ordering::Relaxed);
             }
         },
     );
     if !grouped {
         member.clear();
     }
+    bound.clear();
+    bound.extend(
+        bounds
+            .iter()
+            .map(|b| f64::from_bits(b.load(Ordering::Relaxed))),
+    );
     Ok(GroupCosts {
         rows: bids.len(),
         cols,
         costs,
         member,
+        bound,
     })
 }
 
 /// The targets bucketed by viewpoint in square cells (compressed rows, targets in index order
-/// within a cell).
+/// within a cell), with what a row reads of each target stored by slot, in grid order, so a
+/// row's ring sweep reads memory in sequence.
 struct ViewGrid {
     origin: [f64; 2],
     cell: f64,
     nx: i64,
     ny: i64,
+    /// Per cell, its first slot (and one past the last cell's end).
     start: Vec<u32>,
+    /// Per slot: the target.
     items: Vec<u32>,
+    /// Per target: its slot.
+    slot: Vec<u32>,
+    /// Per slot: viewpoint, centroid, gain (as in the table: clamped at 0) and group.
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    cx: Vec<f64>,
+    cy: Vec<f64>,
+    gain: Vec<f64>,
+    group: Vec<u32>,
+    /// Per cell: the largest gain in it (0 when empty).
+    cell_gain: Vec<f64>,
 }
 
 impl ViewGrid {
     /// `None` without targets or with a non-finite viewpoint.
-    fn new(targets: &[MergedTarget]) -> Option<Self> {
+    fn new(targets: &[MergedTarget], gains: &[f64], group: &[u32]) -> Option<Self> {
         if targets.is_empty() || targets.len() >= u32::MAX as usize {
             return None;
         }
@@ -150,8 +191,8 @@ impl ViewGrid {
         let nx = (w / cell).floor() as i64 + 1;
         let ny = (h / cell).floor() as i64 + 1;
         let key = |v: [f64; 2]| {
-            let ix = (((v[0] - lo[0]) / cell).floor() as i64).clamp(0, nx - 1);
-            let iy = (((v[1] - lo[1]) / cell).floor() as i64).clamp(0, ny - 1);
+            let ix = cell_index((v[0] - lo[0]) / cell, nx);
+            let iy = cell_index((v[1] - lo[1]) / cell, ny);
             (iy * nx + ix) as usize
         };
         let cells = (nx * ny) as usize;
@@ -164,11 +205,28 @@ impl ViewGrid {
         }
         let mut fill = start.clone();
         let mut items = vec![0u32; targets.len()];
+        let mut slot = vec![0u32; targets.len()];
         for (j, t) in targets.iter().enumerate() {
             let c = key(t.viewpoint);
             items[fill[c] as usize] = j as u32;
+            slot[j] = fill[c];
             fill[c] += 1;
         }
+        let by_slot = |f: &dyn Fn(usize) -> f64| -> Vec<f64> {
+            items.iter().map(|&j| f(j as usize)).collect()
+        };
+        let vx = by_slot(&|j| targets[j].viewpoint[0]);
+        let vy = by_slot(&|j| targets[j].viewpoint[1]);
+        let cx = by_slot(&|j| targets[j].centroid[0]);
+        let cy = by_slot(&|j| targets[j].centroid[1]);
+        let gain = by_slot(&|j| gains[j]);
+        let group = items.iter().map(|&j| group[j as usize]).collect();
+        let cell_gain = (0..cells)
+            .map(|c| {
+                let slots = start[c] as usize..start[c + 1] as usize;
+                gain[slots].iter().copied().fold(0.0, f64::max)
+            })
+            .collect();
         Some(Self {
             origin: lo,
             cell,
@@ -176,7 +234,32 @@ impl ViewGrid {
             ny,
             start,
             items,
+            slot,
+            vx,
+            vy,
+            cx,
+            cy,
+            gain,
+            group,
+            cell_gain,
         })
+    }
+
+    /// The slots of cell `c`.
+    fn slots(&self, c: usize) -> std::ops::Range<usize> {
+        self.start[c] as usize..self.start[c + 1] as usize
+    }
+
+    /// The distance from `p` to cell `c`'s square, as the ring bounds compute it.
+    fn cell_distance(&self, p: [f64; 2], c: usize) -> f64 {
+        let k = [c as i64 % self.nx, c as i64 / self.nx];
+        let gap = |a: usize| {
+            let lo = self.origin[a] + k[a] as f64 * self.cell;
+            let hi = self.origin[a] + (k[a] + 1) as f64 * self.cell;
+            (lo - p[a]).max(p[a] - hi).max(0.0)
+        };
+        let (dx, dy) = (gap(0), gap(1));
+        (dx * dx + dy * dy).sqrt()
     }
 
     /// The cell of `p`, possibly outside the grid.
@@ -203,28 +286,21 @@ impl ViewGrid {
         edge(kx, 0).min(edge(ky, 1)).max(0.0)
     }
 
-    /// Calls `f` with the targets of every grid cell at Chebyshev distance exactly `r` from
-    /// `(kx, ky)`.
+    /// Calls `f` with every grid cell at Chebyshev distance exactly `r` from `(kx, ky)`.
     fn ring(&self, (kx, ky): (i64, i64), r: i64, mut f: impl FnMut(usize)) {
         let (y0, y1) = ((ky - r).max(0), (ky + r).min(self.ny - 1));
         let (x0, x1) = ((kx - r).max(0), (kx + r).min(self.nx - 1));
-        let mut cell = |ix: i64, iy: i64| {
-            let c = (iy * self.nx + ix) as usize;
-            let (a, b) = (self.start[c] as usize, self.start[c + 1] as usize);
-            for &j in &self.items[a..b] {
-                f(j as usize);
-            }
-        };
+        let cell = |ix: i64, iy: i64| (iy * self.nx + ix) as usize;
         for iy in y0..=y1 {
             if iy == ky - r || iy == ky + r {
                 for ix in x0..=x1 {
-                    cell(ix, iy);
+                    f(cell(ix, iy));
                 }
             } else {
                 // r > 0 here: row ky ± r took the r = 0 case.
                 for ix in [kx - r, kx + r] {
                     if (0..self.nx).contains(&ix) {
-                        cell(ix, iy);
+                        f(cell(ix, iy));
                     }
                 }
             }
@@ -248,25 +324,22 @@ impl ViewGrid {
 /// Per-thread storage for filling rows.
 struct Scratch {
     own: OwnReports,
-    /// Row generation that last filled each column.
+    /// Row generation that last filled each slot.
     seen: Vec<u32>,
     generation: u32,
     /// The groups with a finite cost this row.
     touched: Vec<u32>,
     select: Vec<f64>,
-    /// Squared distances to the own reports.
-    d2: Vec<f64>,
 }
 
 impl Scratch {
-    fn new(m: usize) -> Self {
+    fn new(grid: &ViewGrid) -> Self {
         Self {
             own: OwnReports::default(),
-            seen: vec![0; m],
+            seen: vec![0; grid.items.len()],
             generation: 0,
             touched: Vec::new(),
             select: Vec::new(),
-            d2: Vec::new(),
         }
     }
 }
@@ -274,18 +347,21 @@ impl Scratch {
 /// What every row needs.
 struct Ctx<'a> {
     targets: &'a [MergedTarget],
-    gains: &'a [f64],
     gain_max: f64,
     reported: &'a [(cairn_core::fleet::RobotId, u32)],
     objective: &'a Objective<'a>,
     grid: &'a ViewGrid,
-    /// Groups each row must keep exactly: the number of rows.
+    /// Groups each row must keep exactly (at least 1).
     need: usize,
 }
 
 impl Ctx<'_> {
     /// Fills `row` (one entry per group, all +∞ on entry) and, for grouped objectives, `arg`
-    /// (the member behind each entry).
+    /// (the member behind each entry). Returns the row's bound: every group left at +∞ costs
+    /// at least that much in the full table, and every filled group at least the lesser of
+    /// its entry and it. It is the `need`-th cheapest group when the rows stop (+∞ if none
+    /// was left out against it): every target left out had a lower bound no less than that,
+    /// or than its group's entry.
     fn fill_row(
         &self,
         bid: &Bid,
@@ -293,8 +369,8 @@ impl Ctx<'_> {
         row: &mut [f64],
         arg: Option<&mut [u32]>,
         s: &mut Scratch,
-    ) {
-        let targets = self.targets;
+    ) -> f64 {
+        let (targets, grid) = (self.targets, self.grid);
         let mine = reports_of(targets, self.reported, bid.robot);
         s.own.clear();
         for (_, r) in mine.clone().filter(|(_, r)| r.path_cost.is_finite()) {
@@ -312,15 +388,14 @@ impl Ctx<'_> {
             generation,
             touched,
             select,
-            d2,
         } = s;
         let own = &*own;
+        let generation = *generation;
         let finite = own.all_finite();
-        let mut via = |j: usize| sanitize(own.via_nearest(&targets[j], finite, d2));
         let mut acc = Acc {
             ctx: self,
             keep,
-            generation: *generation,
+            generation,
             seen,
             best: row,
             arg,
@@ -328,47 +403,72 @@ impl Ctx<'_> {
         };
         // Exact first: the robot's reports, then its kept target.
         for (j, r) in mine {
-            acc.record(j, sanitize(r.path_cost));
+            acc.record(grid.slot[j] as usize, sanitize(r.path_cost));
         }
-        if let Some(j) = keep.filter(|&j| j < targets.len() && !acc.seen(j)) {
-            acc.record(j, via(j));
+        if let Some(j) = keep.filter(|&j| j < targets.len()) {
+            let k = grid.slot[j] as usize;
+            if !acc.seen(k) {
+                acc.record(k, sanitize(own.via_nearest(&targets[j], finite)));
+            }
         }
         if own.is_empty() {
-            return; // nothing can be estimated: every other entry is +∞ in the full table too
+            // Nothing can be estimated: every other entry is +∞ in the full table too.
+            return f64::INFINITY;
         }
+        // The estimate of slot `k`: through the first nearest own report, by the vectorised
+        // search when everything is finite, else by the table's scan.
+        let via = |k: usize| {
+            let q = [grid.cx[k], grid.cy[k]];
+            if !(finite && q[0].is_finite() && q[1].is_finite()) {
+                let j = grid.items[k] as usize;
+                return sanitize(own.via_nearest(&targets[j], finite));
+            }
+            let near = nearest_finite(own, q);
+            sanitize(near.map_or(f64::INFINITY, |n| own.via(n, grid.vx[k], grid.vy[k])))
+        };
         let p = bid.position;
         let mut delta = f64::INFINITY;
         for k in 0..own.len() {
             delta = delta.min(own.cost[k] - dist(p, [own.vx[k], own.vy[k]]));
         }
         let prunable = p.iter().all(|v| v.is_finite()) && delta.is_finite();
-        let at = self.grid.cell_of(if prunable { p } else { [0.0, 0.0] });
-        let mut r = self.grid.first_ring(at);
-        let (ig_scale, gains) = (self.objective.ig_scale, self.gains);
+        let at = grid.cell_of(if prunable { p } else { [0.0, 0.0] });
+        let mut r = grid.first_ring(at);
+        let ig_scale = self.objective.ig_scale;
         let reach = ig_scale * self.gain_max;
         // Far below any rounding of the sums compared (metres, |values| <= ~1e7).
         let margin = |d: f64| 1e-9 * (1.0 + d.abs() + delta.abs() + reach);
         // The n-th cheapest group cost so far: it only falls as the row fills, so a target
         // whose lower bound is no less can be left out now (it cannot enter the n cheapest);
-        // so can one whose group already has a member no dearer (it cannot lower the group).
+        // so can one whose group already has a member no dearer (it cannot lower the group),
+        // and a whole cell whose bound (its distance, its largest gain) is no less.
         let mut cap = f64::INFINITY;
         loop {
-            self.grid.ring(at, r, |j| {
-                if acc.seen(j) {
-                    return;
-                }
-                if prunable {
-                    let v = targets[j].viewpoint;
-                    let d = dist(p, v);
-                    let lower = (d + delta).max(0.0) - ig_scale * gains[j] - margin(d);
-                    if lower >= cap || lower >= acc.group_best(j) {
+            grid.ring(at, r, |c| {
+                if prunable && cap < f64::INFINITY {
+                    let d = grid.cell_distance(p, c);
+                    let lower = (d + delta).max(0.0) - ig_scale * grid.cell_gain[c] - margin(d);
+                    if lower >= cap {
                         return;
                     }
                 }
-                acc.record(j, via(j));
+                for k in grid.slots(c) {
+                    if acc.seen(k) {
+                        continue;
+                    }
+                    if prunable {
+                        let d = dist(p, [grid.vx[k], grid.vy[k]]);
+                        let lower = (d + delta).max(0.0) - ig_scale * grid.gain[k] - margin(d);
+                        if lower >= cap || lower >= acc.best[grid.group[k] as usize] {
+                            continue;
+                        }
+                    }
+                    acc.record(k, via(k));
+                }
             });
-            if self.grid.covered(at, r) {
-                break;
+            if grid.covered(at, r) {
+                // Every target was visited; those left out against `cap` cost at least that.
+                return cap;
             }
             r += 1;
             if !prunable || acc.touched.len() < self.need {
@@ -378,9 +478,9 @@ impl Ctx<'_> {
             select.extend(acc.touched.iter().map(|&g| acc.best[g as usize]));
             let (_, nth, _) = select.select_nth_unstable_by(self.need - 1, f64::total_cmp);
             cap = *nth;
-            let d = self.grid.ring_distance(p, at, r);
+            let d = grid.ring_distance(p, at, r);
             if cap <= (d + delta).max(0.0) - reach - margin(d) {
-                break;
+                return cap;
             }
         }
     }
@@ -400,27 +500,23 @@ struct Acc<'c, 's> {
 }
 
 impl Acc<'_, '_> {
-    fn seen(&self, j: usize) -> bool {
-        self.seen[j] == self.generation
+    fn seen(&self, k: usize) -> bool {
+        self.seen[k] == self.generation
     }
 
-    /// The cheapest cost so far of target `j`'s group.
-    fn group_best(&self, j: usize) -> f64 {
-        self.best[self.ctx.objective.group[j] as usize]
-    }
-
-    /// Counts target `j`, at path cost `path`, towards its group.
-    fn record(&mut self, j: usize, path: f64) {
-        self.seen[j] = self.generation;
+    /// Counts the target in slot `k`, at path cost `path`, towards its group.
+    fn record(&mut self, k: usize, path: f64) {
+        self.seen[k] = self.generation;
         if !path.is_finite() {
             return;
         }
-        let obj = self.ctx.objective;
-        let mut c = path - obj.ig_scale * self.ctx.gains[j];
+        let (obj, grid) = (self.ctx.objective, self.ctx.grid);
+        let j = grid.items[k] as usize;
+        let mut c = path - obj.ig_scale * grid.gain[k];
         if self.keep == Some(j) {
             c -= obj.keep_bonus;
         }
-        let g = obj.group[j] as usize;
+        let g = grid.group[k] as usize;
         if self.best[g] == f64::INFINITY {
             self.touched.push(g as u32);
         }
@@ -500,9 +596,15 @@ mod tests {
         c
     }
 
-    /// The full table's matrix and the pruned one for the same round; checks what the pruning
-    /// argument needs and that both solve to the same total. Returns the filled fraction.
-    fn check(bids: &[Bid], obj: &Objective<'_>) -> Result<f64, TestCaseError> {
+    /// The full table's matrix and the pruned one (rows of `need`) for the same round; checks
+    /// what the pruning argument and the rows' bounds promise, and that both solve to the same
+    /// total: always with rows of every robot, when the duals certify it with fewer. Returns
+    /// the filled fraction and, for fewer, whether the optimum was certified.
+    fn check(
+        bids: &[Bid],
+        obj: &Objective<'_>,
+        need: usize,
+    ) -> Result<(f64, Option<bool>), TestCaseError> {
         let refs: Vec<&Bid> = bids.iter().collect();
         let targets = merge_targets(refs.iter().copied(), 1.0, usize::MAX);
         let index = TargetIndex::new(&targets);
@@ -520,13 +622,16 @@ mod tests {
             UnreportedCost::ViaNearestOwn,
             obj,
             GroupCosts::default(),
+            need,
         )
         .map_err(|_| TestCaseError::fail("pruning did not apply"))?;
         prop_assert_eq!((p.rows, p.cols), (f.rows, f.cols));
         let n = refs.len();
+        prop_assert_eq!(p.bound.len(), n);
         for i in 0..n {
             let row = |m: &GroupCosts| m.costs[i * m.cols..(i + 1) * m.cols].to_vec();
             let (pr, fr) = (row(&p), row(&f));
+            let bound = p.bound[i];
             for (g, (&pc, &fc)) in pr.iter().zip(&fr).enumerate() {
                 // A pruned entry is a group minimum over fewer members: never below the full
                 // one, and exactly the full table's objective of the member behind it.
@@ -536,11 +641,22 @@ mod tests {
                     prop_assert_eq!(obj.group[j] as usize, g);
                     prop_assert_eq!(pc.to_bits(), cost(&full, obj, i, j).to_bits());
                 }
+                // What the certificate needs: nothing left out is below the row's bound.
+                prop_assert!(
+                    fc >= pc.min(bound),
+                    "row {} group {}: full {} below entry {} and bound {}",
+                    i,
+                    g,
+                    fc,
+                    pc,
+                    bound
+                );
             }
-            // What the argument needs: each row's n cheapest group costs are the full ones.
+            // What the argument needs: each row's `need` cheapest group costs are the full
+            // ones.
             let cheapest = |mut v: Vec<f64>| {
                 v.sort_by(f64::total_cmp);
-                v.truncate(n);
+                v.truncate(need.min(n));
                 v
             };
             prop_assert_eq!(cheapest(pr), cheapest(fr), "row {}", i);
@@ -549,6 +665,12 @@ mod tests {
         let (mut f, mut p) = (f, p);
         let a = solver.assign(&mut f).unwrap();
         let b = solver.assign(&mut p).unwrap();
+        let certified = (need < n).then(|| solver.certifies(&p));
+        let filled = p.costs.iter().filter(|c| c.is_finite()).count();
+        let filled = filled as f64 / p.costs.len().max(1) as f64;
+        if certified == Some(false) {
+            return Ok((filled, certified));
+        }
         // The same robots get something, at the same total cost on the full table.
         prop_assert_eq!(
             a.iter().map(Option::is_some).collect::<Vec<_>>(),
@@ -568,8 +690,7 @@ mod tests {
             ta,
             tb
         );
-        let filled = p.costs.iter().filter(|c| c.is_finite()).count();
-        Ok(filled as f64 / p.costs.len().max(1) as f64)
+        Ok((filled, certified))
     }
 
     proptest! {
@@ -581,6 +702,7 @@ mod tests {
             radius in prop_oneof![Just(0.0f64), Just(3.0), 0.5f64..12.0],
             keep_bonus in prop_oneof![Just(0.0f64), Just(3.0)],
             keep_pick in prop::collection::vec(prop::option::of(0usize..400), 12),
+            need in prop_oneof![Just(usize::MAX), 1usize..4],
         ) {
             let targets = merge_targets(bids.iter(), 1.0, usize::MAX);
             prop_assume!(!targets.is_empty());
@@ -597,7 +719,7 @@ mod tests {
                 group: &group,
                 groups,
             };
-            check(&bids, &obj)?;
+            check(&bids, &obj, need.min(bids.len()))?;
         }
     }
 
@@ -642,10 +764,18 @@ mod tests {
                 group: &group,
                 groups,
             };
-            let filled = check(&bids, &obj).unwrap();
+            let (filled, _) = check(&bids, &obj, bids.len()).unwrap();
             assert!(
                 filled < 0.25,
                 "radius {radius}: {filled} of the matrix filled"
+            );
+            // Robots this far apart each keep to their own targets: rows of their 8 cheapest
+            // groups already hold the optimum, and the duals show it.
+            let (few, certified) = check(&bids, &obj, 8).unwrap();
+            assert_eq!(certified, Some(true), "radius {radius}");
+            assert!(
+                few < filled / 2.0,
+                "radius {radius}: {few} filled with 8 a row, {filled} with 60"
             );
         }
     }

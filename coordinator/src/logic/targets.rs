@@ -63,6 +63,13 @@ pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
+/// `floor(x)` clamped to `0..n` (NaN to 0): truncation after clamping to `[0, n]` is the same
+/// and needs no libm call (`floor` is one on baseline x86-64, and this runs per report).
+#[inline]
+pub(crate) fn cell_index(x: f64, n: i64) -> i64 {
+    (x.max(0.0).min(n as f64) as i64).min(n - 1)
+}
+
 /// Seeds (anchors, group founders) in a dense grid over the extent of the points that may
 /// become seeds, for "nearest seed within the radius" while seeds are still being added: cells
 /// of at least the radius (a hair more, so the 3 × 3 cells around a point hold every seed
@@ -123,12 +130,7 @@ impl SeedGrid {
     }
 
     fn key(&self, p: [f64; 2]) -> (i64, i64) {
-        let k = |a: usize, n: i64| {
-            (((p[a] - self.lo[a]) / self.cell)
-                .floor()
-                .clamp(-1.0, n as f64) as i64)
-                .clamp(0, n - 1)
-        };
+        let k = |a: usize, n: i64| cell_index((p[a] - self.lo[a]) / self.cell, n);
         (k(0, self.nx), k(1, self.ny))
     }
 
@@ -291,14 +293,15 @@ pub fn merge_targets<'a>(
 
 /// Indices of `targets` by decreasing information gain, ties by index.
 pub(crate) fn by_gain(targets: &[MergedTarget]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..targets.len()).collect();
-    order.sort_by(|&a, &b| {
-        targets[b]
-            .information_gain
-            .total_cmp(&targets[a].information_gain)
-            .then(a.cmp(&b))
-    });
-    order
+    // Sorted as (gain, index) pairs rather than indices looked up in the targets: a total
+    // order, so the unstable sort is deterministic, and the comparisons stay in cache.
+    let mut keyed: Vec<(f64, usize)> = targets
+        .iter()
+        .enumerate()
+        .map(|(j, t)| (t.information_gain, j))
+        .collect();
+    keyed.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    keyed.into_iter().map(|(_, j)| j).collect()
 }
 
 /// Groups targets that would show a robot much the same cells: the pieces of one large

@@ -457,3 +457,55 @@ fn robots_outnumbering_groups_share_them_each_at_its_cheapest_member() {
         "{a:?}"
     );
 }
+
+#[test]
+fn short_rows_serve_spread_robots_and_crowded_ones_get_full_rows() {
+    // Twelve robots 30 m apart, each with its own targets: rows of each robot's few cheapest
+    // groups hold the optimum and the duals certify it (no full fill); every robot gets one of
+    // its own targets.
+    let mut c = coordinator(Strategy::Hungarian);
+    for r in 0..12u32 {
+        let p = [f64::from(r) * 30.0, 0.0];
+        let own = (0..10u32)
+            .map(|k| {
+                let a = f64::from(k) * 0.6;
+                let t = [p[0] + 6.0 * a.cos(), p[1] + 6.0 * a.sin()];
+                target(k, t, 100.0 + f64::from(k), 6.6)
+            })
+            .collect();
+        c.on_bid(0.0, bid(r, 0.0, p, own));
+    }
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(c.stats().full_fills, 0);
+    assert_eq!(a.entries.len(), 12);
+    for e in &a.entries {
+        assert!(
+            (e.centroid[0] - f64::from(e.robot.0) * 30.0).abs() < 7.0,
+            "{e:?}"
+        );
+    }
+    // Twelve robots in one spot that all report the same target, robot 0 eleven more in a
+    // row 5 m apart: the eleven others rank every group alike, so their eight cheapest cannot
+    // hold eleven robots, and the round falls back to rows of twelve. Everyone still gets a
+    // target of their own.
+    let mut c = coordinator(Strategy::Hungarian);
+    let shared = target(0, [0.0, 10.0], 500.0, 10.0);
+    for r in 0..12u32 {
+        let p = [0.1 * f64::from(r), 0.0];
+        let mut own = vec![shared.clone()];
+        if r == 0 {
+            own.extend((1..12u32).map(|k| {
+                let t = [5.0 * f64::from(k), 10.0];
+                target(k, t, 400.0, 10.0 + 5.0 * f64::from(k))
+            }));
+        }
+        c.on_bid(0.0, bid(r, 0.0, p, own));
+    }
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(c.stats().full_fills, 1);
+    assert_eq!(a.entries.len(), 12);
+    let mut taken: Vec<u32> = a.entries.iter().map(|e| e.target_id).collect();
+    taken.sort_unstable();
+    taken.dedup();
+    assert_eq!(taken.len(), 12, "{a:?}");
+}

@@ -25,6 +25,9 @@ pub struct Solver {
     queued: Vec<bool>,
     /// Shape `(rows, cols)` of the last unit-capacity solve, whose state is kept for warm starts.
     warm_shape: Option<(usize, usize)>,
+    /// Whether the engine's column duals are those of the last solve's columns (a unit-capacity
+    /// solve with no more rows than columns).
+    duals_current: bool,
 }
 
 /// How a solve starts.
@@ -72,6 +75,15 @@ impl Solver {
         Ok(())
     }
 
+    /// The column duals `v` of the last solve, when it was a unit-capacity solve of a matrix
+    /// with no more rows than columns (else `None`). With each matched row's dual
+    /// `u_i = c[i][col(i)] − v[col(i)]`, every reduced cost `c[i][j] − u_i − v_j` of a matched
+    /// row is non-negative up to rounding, and every free column carries the largest dual:
+    /// what a caller needs to certify the optimum against entries the matrix left out.
+    pub fn column_duals(&self) -> Option<&[f64]> {
+        self.duals_current.then_some(self.eng.v.as_slice())
+    }
+
     /// Solves with target capacities (see [`super::solve_with_capacities`]). Always cold.
     pub fn solve_with_capacities(
         &mut self,
@@ -102,6 +114,7 @@ impl Solver {
         }
         let (n, k) = (m.rows, m.cols);
         self.warm_shape = None;
+        self.duals_current = false;
         self.eng.reset(n, k);
         self.capc.reset(caps);
         if k > 0 {
@@ -116,6 +129,7 @@ impl Solver {
 
     fn solve_unit(&mut self, m: &CostMatrix, out: &mut Assignment, start: Start) {
         let (rows, cols) = (m.rows, m.cols);
+        self.duals_current = rows <= cols;
         if rows == 0 || cols == 0 {
             self.warm_shape = None;
             fill_result(m, out, |_| NONE);
