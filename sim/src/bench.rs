@@ -72,7 +72,8 @@ pub struct BenchConfig {
     pub out: PathBuf,
     /// Time limit per run, sim seconds.
     pub max_time: f64,
-    /// Worker threads (runs in parallel); 1 runs them one after the other.
+    /// Threads: runs in parallel (1 runs them one after the other), and the spare ones step a
+    /// run's agents side by side when there are fewer runs than threads.
     pub threads: usize,
     /// Show a progress bar on stderr.
     pub progress: bool,
@@ -146,6 +147,7 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
         Mutex::new((0..jobs.len()).map(|_| None).collect());
     let next = AtomicUsize::new(0);
     let threads = cfg.threads.clamp(1, jobs.len());
+    let per_run = (cfg.threads / threads).max(1);
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| {
@@ -156,6 +158,7 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
                     };
                     let sc = Scenario {
                         net: cfg.net.clone(),
+                        threads: per_run,
                         ..scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time)
                     };
                     let t0 = Instant::now();

@@ -143,6 +143,10 @@ pub struct Scenario {
     pub net: NetConfig,
     /// Coordinator epoch. Default 1.
     pub epoch: u64,
+    /// Threads the agents' steps run on each tick (each agent on one, in blocks of robots).
+    /// The result is the same for any count: an agent's step touches only that agent, and
+    /// everything they send goes out afterwards in robot order. Default 1.
+    pub threads: usize,
 }
 
 impl Scenario {
@@ -171,6 +175,7 @@ impl Scenario {
             coordinator,
             net: NetConfig::default(),
             epoch: 1,
+            threads: 1,
         }
     }
 
@@ -214,6 +219,42 @@ pub struct RunOutput {
     pub merged_map: Grid<Cell>,
     /// Free cells reachable from the start (the coverage denominator).
     pub reachable_cells: usize,
+}
+
+/// `f(i, &mut items[i])` for every item, on up to `threads` scoped threads (contiguous blocks;
+/// the first on the calling thread); the results in item order. A panic in a call is passed on.
+fn each_mut<T: Send, R: Send>(
+    items: &mut [T],
+    threads: usize,
+    f: impl Fn(usize, &mut T) -> R + Sync,
+) -> Vec<R> {
+    let threads = threads.clamp(1, items.len().max(1));
+    if threads == 1 {
+        return items.iter_mut().enumerate().map(|(i, x)| f(i, x)).collect();
+    }
+    let per = items.len().div_ceil(threads);
+    let f = &f;
+    let block = move |first: usize, xs: &mut [T]| -> Vec<R> {
+        xs.iter_mut()
+            .enumerate()
+            .map(|(k, x)| f(first + k, x))
+            .collect()
+    };
+    std::thread::scope(|s| {
+        let mut blocks = items.chunks_mut(per).enumerate();
+        let head = blocks.next();
+        let rest: Vec<_> = blocks
+            .map(|(b, xs)| s.spawn(move || block(b * per, xs)))
+            .collect();
+        let mut out = head.map_or_else(Vec::new, |(_, xs)| block(0, xs));
+        for h in rest {
+            match h.join() {
+                Ok(r) => out.extend(r),
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        }
+        out
+    })
 }
 
 fn to_agent_pose(p: world::Pose2) -> agent::Pose2 {
@@ -332,21 +373,14 @@ pub fn run_observed(
 
     for k in 0..=last_tick {
         let t = k as f64 * sc.dt;
-        // 1. Network.
+        // 1. Network: each robot's messages in delivery order, taken in by the agents side by
+        // side; bids to the coordinator in order.
+        let mut inbox: Vec<Vec<Message>> = (0..n).map(|_| Vec::new()).collect();
         for d in net.deliver(t)? {
             match (d.to, d.msg) {
                 (Endpoint::Robot(i), msg) => {
-                    let Some(a) = agents.get_mut(i as usize) else {
-                        continue;
-                    };
-                    match msg {
-                        Message::Delta(delta) => {
-                            a.on_peer_delta(&delta);
-                        }
-                        Message::Assignment(asg) => a.on_assignment(&asg),
-                        Message::Intent(intent) => a.on_intent(&intent),
-                        Message::Position { robot, position } => a.on_peer_pose(t, robot, position),
-                        Message::Bid(_) => {}
+                    if let Some(q) = inbox.get_mut(i as usize) {
+                        q.push(msg);
                     }
                 }
                 (Endpoint::Coordinator, Message::Bid(bid)) => {
@@ -357,21 +391,44 @@ pub fn run_observed(
                 (Endpoint::Coordinator, _) => {}
             }
         }
-        // 2. Sensing.
+        if inbox.iter().any(|q| !q.is_empty()) {
+            each_mut(&mut agents, sc.threads, |i, a| {
+                for msg in &inbox[i] {
+                    match msg {
+                        Message::Delta(delta) => {
+                            a.on_peer_delta(delta);
+                        }
+                        Message::Assignment(asg) => a.on_assignment(asg),
+                        Message::Intent(intent) => a.on_intent(intent),
+                        Message::Position { robot, position } => {
+                            a.on_peer_pose(t, *robot, *position);
+                        }
+                        Message::Bid(_) => {}
+                    }
+                }
+            });
+        }
+        // 2. Sensing: the world's scans one robot after the other (each from its own streams),
+        // the agents' mapping side by side.
         if k % scan_every == 0 {
+            let mut sensed = Vec::with_capacity(n);
             for i in 0..n {
                 let pose = world.pose_estimate(i, &mut pose_rng[i])?;
-                agents[i].on_pose(t, to_agent_pose(pose));
                 let scan = world.scan(i, &mut laser_rng[i])?;
-                agents[i].on_scan(t, &to_agent_scan(scan));
+                sensed.push((to_agent_pose(pose), to_agent_scan(scan)));
             }
+            each_mut(&mut agents, sc.threads, |i, a| {
+                let (pose, scan) = &sensed[i];
+                a.on_pose(t, *pose);
+                a.on_scan(t, scan);
+            });
         }
         // 3. Control.
         if k % control_every == 0 {
             let mut all_idle = true;
-            for i in 0..n {
+            let outs = each_mut(&mut agents, sc.threads, |_, a| a.tick(t));
+            for (i, out) in outs.into_iter().enumerate() {
                 let me = Endpoint::Robot(i as u32);
-                let out = agents[i].tick(t);
                 cmds[i] = to_world_cmd(out.cmd);
                 all_idle &= out.status.targets == 0;
                 for delta in out.deltas {

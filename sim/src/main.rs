@@ -178,7 +178,8 @@ struct BenchArgs {
     /// Time limit per run, sim seconds.
     #[arg(long, default_value_t = 900.0)]
     max_time: f64,
-    /// Runs in parallel (each run is deterministic on its own; the output does not depend on it).
+    /// Threads: runs in parallel, and the spare ones step a run's agents side by side when there
+    /// are fewer runs than threads (each run is deterministic; the output does not depend on it).
     #[arg(long, default_value_t = 2)]
     threads: usize,
     /// No progress bar.

@@ -1,5 +1,6 @@
 //! The lockstep simulator is deterministic: the same bench twice gives byte-identical
-//! `report.json` once the wall-clock field is removed, whatever the number of worker threads.
+//! `report.json` once the wall-clock field is removed, whatever the number of worker threads,
+//! runs side by side or one run's agents side by side.
 #![allow(clippy::unwrap_used)]
 
 use std::path::PathBuf;
@@ -15,13 +16,29 @@ fn repo_map(rel: &str) -> PathBuf {
 }
 
 fn bench_into(dir: &std::path::Path, threads: usize) -> String {
+    bench_of(
+        dir,
+        threads,
+        2,
+        vec![Strategy::Hungarian, Strategy::Nearest],
+        vec![3, 4],
+    )
+}
+
+fn bench_of(
+    dir: &std::path::Path,
+    threads: usize,
+    robots: usize,
+    strategies: Vec<Strategy>,
+    seeds: Vec<u64>,
+) -> String {
     let cfg = BenchConfig {
         // A real office map (384×384 at 0.05 m); 20 sim seconds keep the test fast.
         map: repo_map("maps/turtlebot3/maps/map_office_raw.yaml"),
         resolution: None,
-        robots: 2,
-        strategies: vec![Strategy::Hungarian, Strategy::Nearest],
-        seeds: vec![3, 4],
+        robots,
+        strategies,
+        seeds,
         out: dir.to_owned(),
         max_time: 20.0,
         threads,
@@ -48,5 +65,28 @@ fn same_bench_twice_gives_the_same_report() {
         assert!(r["coverage"].as_f64().unwrap() > 0.05, "{r}");
         assert!(r["distance"].as_f64().unwrap() > 0.1, "{r}");
     }
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn one_runs_agents_side_by_side_give_the_same_report() {
+    // One run and three threads: its three robots step in blocks of two and one.
+    let base =
+        std::env::temp_dir().join(format!("cairn-determinism-agents-{}", std::process::id()));
+    let one = |dir: &str, threads| {
+        bench_of(
+            &base.join(dir),
+            threads,
+            3,
+            vec![Strategy::Hungarian],
+            vec![5],
+        )
+    };
+    let (a, b) = (one("a", 1), one("b", 3));
+    let (a, b) = (strip_wall_clock(&a).unwrap(), strip_wall_clock(&b).unwrap());
+    assert_eq!(a, b);
+    let runs: Vec<serde_json::Value> = serde_json::from_str(&a).unwrap();
+    assert_eq!(runs.len(), 1);
+    assert!(runs[0]["distance"].as_f64().unwrap() > 0.1, "{}", runs[0]);
     std::fs::remove_dir_all(&base).unwrap();
 }
