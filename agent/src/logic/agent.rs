@@ -6,7 +6,7 @@ use cairn_core::fleet::{Assignment, Bid, BidTarget, Intent, RobotId};
 use cairn_core::occupancy::{OccupancyError, TileDelta};
 
 use super::avoid::{self, Envelope, Obstacles, Verdict};
-use super::config::{AgentConfig, ConfigError, DecisionMode};
+use super::config::{AgentConfig, ConfigError, DecisionMode, MotionConfig};
 use super::coord::{Assigned, AssignmentOutcome, CoordState};
 use super::follow::{Follow, PathFollower};
 use super::mapping::MapState;
@@ -884,6 +884,20 @@ impl Agent {
         pose: Pose2,
         desired: VelocityCommand,
     ) -> (VelocityCommand, Verdict) {
+        let (cmd, verdict) = self.envelope_check(now, pose, desired);
+        if verdict != Verdict::Clear {
+            self.status.envelope_interventions += 1;
+        }
+        (cmd, verdict)
+    }
+
+    /// [`avoid::safe_command`] against the scan, the map and fresh peers, not counted.
+    fn envelope_check(
+        &self,
+        now: f64,
+        pose: Pose2,
+        desired: VelocityCommand,
+    ) -> (VelocityCommand, Verdict) {
         let mut peers = self.fresh_peers(now);
         peers.retain(|p| dist(*p, pose.xy()) < self.cfg.avoid.peer_plan_radius);
         let env = Envelope {
@@ -898,11 +912,7 @@ impl Agent {
             peers: &peers,
             peer_radius: self.cfg.avoid.peer_radius,
         };
-        let (cmd, verdict) = avoid::safe_command(pose, desired, &env, &obs);
-        if verdict != Verdict::Clear {
-            self.status.envelope_interventions += 1;
-        }
-        (cmd, verdict)
+        avoid::safe_command(pose, desired, &env, &obs)
     }
 
     fn motion(&mut self, now: f64, pose: Pose2, active: ActiveMode) -> (VelocityCommand, Phase) {
@@ -949,7 +959,24 @@ impl Agent {
             self.progress = None;
             return (self.envelope(now, pose, c).0, Phase::Yielding);
         }
-        let (cmd, _) = self.envelope(now, pose, desired);
+        let (mut cmd, verdict) = self.envelope(now, pose, desired);
+        if verdict == Verdict::Stopped {
+            // Pure pursuit cuts a corner by up to its lookahead. Where that arc would graze the
+            // corner, steer for a point a quarter as far along the path instead: the robot
+            // turns to follow the path itself (whose cells keep the planner's clearance)
+            // rather than standing before the corner until the stall watchdog fires.
+            let tight = MotionConfig {
+                lookahead: 0.25 * self.cfg.motion.lookahead,
+                ..self.cfg.motion.clone()
+            };
+            let closer = self.follower.as_mut().map(|f| f.command(pose, &tight));
+            if let Some(Follow::Drive(c)) = closer {
+                let (c, v) = self.envelope_check(now, pose, c);
+                if v != Verdict::Stopped {
+                    cmd = c;
+                }
+            }
+        }
         self.check_stall(now, pose, goal);
         (cmd, Phase::Driving)
     }

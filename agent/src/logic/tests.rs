@@ -413,3 +413,58 @@ fn a_wall_the_merged_map_lost_is_planned_around_from_the_scan() {
     );
     assert_eq!(world.collisions[0], 0, "commanded into the wall");
 }
+
+/// An L-shaped corridor at 0.05 m cells (as the real maps): 0.75 m wide, east for 5 m from
+/// the start, then north for 6 m, every corner square.
+fn l_corridor() -> Grid<Cell> {
+    let (w, h) = (130usize, 140usize);
+    let (lo, hi) = (10usize, 25usize); // the east leg's free rows, and the north leg's columns
+    let (x_turn, y_end) = (100usize, 130usize);
+    let rows: Vec<String> = (0..h)
+        .map(|r| {
+            let y = h - 1 - r;
+            (0..w)
+                .map(|x| {
+                    let east =
+                        (lo..lo + hi - lo).contains(&y) && (lo..x_turn + (hi - lo)).contains(&x);
+                    let north =
+                        (x_turn..x_turn + (hi - lo)).contains(&x) && (lo..y_end).contains(&y);
+                    if east || north { '.' } else { '#' }
+                })
+                .collect()
+        })
+        .collect();
+    let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+    grid_from_rows(&refs, 0.05)
+}
+
+#[test]
+fn a_robot_follows_the_path_round_a_tight_corner_without_stalling() {
+    // The only frontier lies up the north leg. Pure pursuit steering for a point 0.5 m ahead
+    // cuts the inner corner by more than the corridor allows, which the safety envelope
+    // refuses; the robot must follow the path round the corner instead of standing there
+    // until the stall watchdog gives the corner up.
+    let mut cfg = test_config(DecisionMode::Nearest);
+    cfg.resolution = 0.05;
+    let mut robot = Agent::new(RobotId(0), cfg).expect("config");
+    let mut world = TestWorld::new(l_corridor(), vec![Pose2::new(1.0, 0.85, 0.0)], 0.2);
+    let mut up = None;
+    for k in 0..600 {
+        let now = k as f64 * DT;
+        let out = sense_and_tick(&world, 0, &mut robot, now);
+        world.step(DT, &[out.cmd]);
+        if world.poses[0].y > 3.0 {
+            up = Some(now);
+            break;
+        }
+    }
+    assert!(
+        up.is_some(),
+        "stuck at {:?} (stalls {}, envelope {})",
+        world.poses[0],
+        robot.status().stalls,
+        robot.status().envelope_interventions
+    );
+    assert_eq!(robot.status().stalls, 0);
+    assert_eq!(world.collisions[0], 0);
+}
