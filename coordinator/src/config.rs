@@ -56,13 +56,7 @@ impl Default for CoordinatorFile {
                 wait_for_router: false,
                 ..ZenohSettings::router("tcp/127.0.0.1:7447")
             },
-            // The agents' defaults (deploy/agent.toml: alpha, sensor.ig_range): the coordinator's
-            // costs and the agents' own utilities must weigh paths and gains the same way.
-            logic: CoordinatorConfig {
-                alpha: 5.0,
-                sensor_range: 6.0,
-                ..CoordinatorConfig::default()
-            },
+            logic: CoordinatorConfig::default(),
         }
     }
 }

@@ -84,6 +84,9 @@ pub struct BenchConfig {
     /// Also write `DIR/trace-<strategy>-seed<seed>.jsonl`: one line per simulated second with
     /// the coverage and every robot's true position and decision state, for diagnosing runs.
     pub trace: bool,
+    /// Coordinator logic settings for every run instead of the lockstep defaults (the
+    /// strategy is still each run's); from a coordinator config file's `[logic]`.
+    pub coordinator: Option<cairn_coordinator::logic::CoordinatorConfig>,
 }
 
 /// What a bench produced.
@@ -156,11 +159,14 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
                     let Some(&(strategy, seed)) = jobs.get(k) else {
                         break;
                     };
-                    let sc = Scenario {
+                    let mut sc = Scenario {
                         net: cfg.net.clone(),
                         threads: per_run,
                         ..scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time)
                     };
+                    if let Some(c) = &cfg.coordinator {
+                        sc.coordinator = c.clone();
+                    }
                     let t0 = Instant::now();
                     let out = run_one(&sc, cfg, strategy, seed).map(|mut o| {
                         o.record.summary.wall_seconds = t0.elapsed().as_secs_f64();

@@ -405,6 +405,7 @@ pub async fn run(
             command: std::env::args().collect::<Vec<_>>().join(" "),
             net: Default::default(),
             trace: false,
+            coordinator: None,
         };
         crate::bench::write_outputs(&bench_cfg, &map, std::slice::from_ref(&rec))?;
     }

@@ -193,6 +193,11 @@ struct BenchArgs {
     /// and every robot's position, phase, goal and target count (for diagnosing a run).
     #[arg(long)]
     trace: bool,
+    /// Coordinator logic for every run from this config file's `[logic]` section (format:
+    /// deploy/coordinator.toml; keys it leaves out keep their defaults); the strategy is still
+    /// each run's. Default: the lockstep defaults, which match the agents'.
+    #[arg(long, value_name = "FILE")]
+    coordinator_config: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -402,6 +407,10 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         command,
         net,
         trace: args.trace,
+        coordinator: match &args.coordinator_config {
+            Some(p) => Some(cairn_coordinator::config::CoordinatorFile::load(p)?.logic),
+            None => None,
+        },
     };
     let outcome = cairn_sim::bench::run(&cfg)?;
     for f in &outcome.files {

@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use cairn_coordinator::logic::Strategy;
+use cairn_coordinator::logic::{CoordinatorConfig, Strategy};
 use cairn_sim::bench::{BenchConfig, run};
 use cairn_sim::report::strip_wall_clock;
 
@@ -32,6 +32,17 @@ fn bench_of(
     strategies: Vec<Strategy>,
     seeds: Vec<u64>,
 ) -> String {
+    bench_with(dir, threads, robots, strategies, seeds, None)
+}
+
+fn bench_with(
+    dir: &std::path::Path,
+    threads: usize,
+    robots: usize,
+    strategies: Vec<Strategy>,
+    seeds: Vec<u64>,
+    coordinator: Option<CoordinatorConfig>,
+) -> String {
     let cfg = BenchConfig {
         // A real office map (384×384 at 0.05 m); 20 sim seconds keep the test fast.
         map: repo_map("maps/turtlebot3/maps/map_office_raw.yaml"),
@@ -46,6 +57,7 @@ fn bench_of(
         command: "determinism test".to_owned(),
         net: Default::default(),
         trace: false,
+        coordinator,
     };
     run(&cfg).unwrap();
     std::fs::read_to_string(dir.join("report.json")).unwrap()
@@ -88,5 +100,33 @@ fn one_runs_agents_side_by_side_give_the_same_report() {
     let runs: Vec<serde_json::Value> = serde_json::from_str(&a).unwrap();
     assert_eq!(runs.len(), 1);
     assert!(runs[0]["distance"].as_f64().unwrap() > 0.1, "{}", runs[0]);
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn a_coordinator_config_reaches_every_run() {
+    // `bench --coordinator-config`: rounds every 8 s instead of 2 (and no early ones) give a
+    // 20 s run fewer rounds.
+    let base =
+        std::env::temp_dir().join(format!("cairn-determinism-config-{}", std::process::id()));
+    let rounds = |dir: &str, coordinator| {
+        let r = bench_with(
+            &base.join(dir),
+            1,
+            2,
+            vec![Strategy::Hungarian],
+            vec![3],
+            coordinator,
+        );
+        let runs: Vec<serde_json::Value> = serde_json::from_str(&r).unwrap();
+        runs[0]["rounds"].as_u64().unwrap()
+    };
+    let slow = CoordinatorConfig {
+        round_period: 8.0,
+        min_round_interval: 8.0,
+        ..CoordinatorConfig::default()
+    };
+    let (default, slowed) = (rounds("a", None), rounds("b", Some(slow)));
+    assert!(slowed <= 3 && default > slowed, "{default} {slowed}");
     std::fs::remove_dir_all(&base).unwrap();
 }

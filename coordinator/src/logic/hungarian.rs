@@ -1,7 +1,10 @@
 //! The exact strategy: the round's cost matrix, solved by `cairn_core::assign`.
 
+use cairn_core::fleet::Bid;
+
 use super::LogicError;
 use super::costs::RoundTable;
+use super::targets::{MergedTarget, dist};
 
 /// What the assignment minimises, per robot `i` and target `j`:
 /// `path_ij − ig_scale · IG_j − keep_bonus · [j = keep_i]`, reduced to the cheapest member of
@@ -18,6 +21,8 @@ pub struct Objective<'a> {
     pub group: &'a [u32],
     /// Number of groups.
     pub groups: usize,
+    /// The second solve's discount of each robot's gains ([`Discount`]); `None` in the first.
+    pub discount: Option<&'a Discount>,
 }
 
 impl Objective<'_> {
@@ -27,15 +32,133 @@ impl Objective<'_> {
             && self.group.iter().enumerate().all(|(j, &g)| g as usize == j)
     }
 
+    /// Robot `i`'s gain of target `j`, given the target's gain `gain` (bits): discounted in the
+    /// second solve.
+    pub fn gain(&self, i: usize, j: usize, gain: f64) -> f64 {
+        self.discount.map_or(gain, |d| gain * d.factor(i, j))
+    }
+
     /// Whether the objective fits a round of `rows` robots and `cols` targets.
     pub fn fits(&self, rows: usize, cols: usize) -> bool {
-        self.group.len() == cols
+        self.discount.is_none_or(|d| d.fits(rows, cols))
+            && self.group.len() == cols
             && self.keep.len() == rows
             && self.ig_scale.is_finite()
             && self.ig_scale >= 0.0
             && self.keep_bonus.is_finite()
             && self.group.iter().all(|&g| (g as usize) < self.groups)
             && (cols == 0 || self.groups > 0)
+    }
+}
+
+/// Burgard's overlap discount, for the Hungarian round's second solve: robot `i`'s gain of
+/// target `t` is scaled by `min(1, d_k / r)` for every other robot `k` whose first-solve target
+/// lies within `r` of `t` (centroids), so the second solve weighs what is left for robot `i` once
+/// the others are where the first solve sends them, as Burgard's greedy does for the robots it
+/// has placed. A linear assignment cannot price that interaction; re-solving once against the
+/// first solve's placement is how the exact round gets it.
+///
+/// `d_k` is a lower bound on the path between the two targets: the larger of their straight
+/// distance and `|c_k(t) − c_k(j_k)|` when robot `k` reported both (its path costs; by the
+/// triangle inequality the path between them is no shorter). Two dead ends of a maze a wall
+/// apart are close in a straight line but far along the corridors, and one robot at one of
+/// them sees nothing of the other; the straight distance alone would discount it as if it did.
+#[derive(Debug, Clone, Default)]
+pub struct Discount {
+    rows: usize,
+    /// Per target, its first pair in `pairs` (and one past the last target's end).
+    start: Vec<u32>,
+    /// (robot row, factor in [0, 1)), grouped by target.
+    pairs: Vec<(u32, f64)>,
+}
+
+impl Discount {
+    /// The discount of `targets` around the targets `first` gives each of `bids`' robots
+    /// (columns of `targets`), radius `radius` metres (> 0).
+    pub fn new(
+        bids: &[&Bid],
+        targets: &[MergedTarget],
+        first: &[Option<usize>],
+        radius: f64,
+    ) -> Self {
+        let m = targets.len();
+        // Targets sorted by centroid x, so each placed target scans only its strip.
+        let mut by_x: Vec<(f64, u32)> = targets
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| t.centroid.iter().all(|v| v.is_finite()))
+            .map(|(j, t)| (t.centroid[0], j as u32))
+            .collect();
+        by_x.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut found: Vec<(u32, u32, f64)> = Vec::new();
+        for (k, (bid, choice)) in bids.iter().zip(first).enumerate() {
+            let Some(&j) = choice.as_ref().filter(|&&j| j < m) else {
+                continue;
+            };
+            let c = targets[j].centroid;
+            if !c.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            let base = targets[j]
+                .report_of(bid.robot)
+                .map(|r| r.path_cost)
+                .filter(|p| p.is_finite());
+            let from = by_x.partition_point(|&(x, _)| x < c[0] - radius);
+            for &(x, t) in &by_x[from..] {
+                if x > c[0] + radius {
+                    break;
+                }
+                let target = &targets[t as usize];
+                let mut d = dist(c, target.centroid);
+                if d >= radius {
+                    continue;
+                }
+                if let Some(b) = base {
+                    let p = target.report_of(bid.robot).map(|r| r.path_cost);
+                    if let Some(p) = p.filter(|p| p.is_finite()) {
+                        d = d.max((p - b).abs());
+                    }
+                }
+                if d < radius {
+                    found.push((t, k as u32, d / radius));
+                }
+            }
+        }
+        found.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut start = Vec::with_capacity(m + 1);
+        let mut at = 0;
+        for t in 0..m as u32 {
+            start.push(at as u32);
+            while at < found.len() && found[at].0 == t {
+                at += 1;
+            }
+        }
+        start.push(at as u32);
+        Self {
+            rows: bids.len(),
+            start,
+            pairs: found.into_iter().map(|(_, k, f)| (k, f)).collect(),
+        }
+    }
+
+    /// The fraction of target `j`'s gain left for robot row `i`: the product of the factors of
+    /// the other robots placed near it.
+    pub fn factor(&self, i: usize, j: usize) -> f64 {
+        let (a, b) = (self.start[j] as usize, self.start[j + 1] as usize);
+        self.pairs[a..b]
+            .iter()
+            .filter(|&&(k, _)| k as usize != i)
+            .fold(1.0, |f, &(_, d)| f * d)
+    }
+
+    /// Whether it was built for a round of `rows` robots and `cols` targets.
+    pub fn fits(&self, rows: usize, cols: usize) -> bool {
+        self.rows == rows && self.start.len() == cols + 1
+    }
+
+    /// Whether any robot's gain is discounted at all.
+    pub fn is_empty(&self) -> bool {
+        self.pairs.is_empty()
     }
 }
 
@@ -84,14 +207,14 @@ impl GroupCosts {
         let ungrouped = objective.ungrouped();
         let cols = if ungrouped { m } else { objective.groups };
         costs.reserve(n * cols);
-        let cost = |p: f64, g: f64| {
-            if p.is_finite() {
-                p - objective.ig_scale * g
-            } else {
-                f64::INFINITY
-            }
-        };
         for (i, row) in table.path_cost.chunks_exact(m.max(1)).enumerate().take(n) {
+            let cost = |j: usize, p: f64, g: f64| {
+                if p.is_finite() {
+                    p - objective.ig_scale * objective.gain(i, j, g)
+                } else {
+                    f64::INFINITY
+                }
+            };
             // `c − 0` is `c` exactly, so subtracting the bonus only where it applies gives the
             // same costs as subtracting `bonus·[j = keep_i]` everywhere.
             let kept = objective
@@ -102,7 +225,8 @@ impl GroupCosts {
                 .filter(|&j| row.get(j).is_some_and(|p| p.is_finite()));
             let at = costs.len();
             if ungrouped {
-                costs.extend(row.iter().zip(&table.gains).map(|(&p, &g)| cost(p, g)));
+                let cells = row.iter().zip(&table.gains).enumerate();
+                costs.extend(cells.map(|(j, (&p, &g))| cost(j, p, g)));
                 if let Some(j) = kept {
                     costs[at + j] -= objective.keep_bonus;
                 }
@@ -113,7 +237,7 @@ impl GroupCosts {
             let (best, arg) = (&mut costs[at..], &mut member[at..]);
             let cells = row.iter().zip(&table.gains).zip(objective.group);
             for (j, ((&p, &g), &gr)) in cells.enumerate() {
-                let mut c = cost(p, g);
+                let mut c = cost(j, p, g);
                 if kept == Some(j) {
                     c -= objective.keep_bonus;
                 }
@@ -229,5 +353,72 @@ impl Solver {
         u.iter().zip(&matrix.bound).all(|(&u, &b)| {
             b == f64::INFINITY || u + top <= b - 1e-9 * (1.0 + u.abs() + top.abs() + b.abs())
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logic::merge_targets;
+    use cairn_core::fleet::{BidTarget, RobotId};
+
+    fn report(local_id: u32, c: [f64; 2], path_cost: f64) -> BidTarget {
+        BidTarget {
+            local_id,
+            centroid: c,
+            viewpoint: c,
+            size: 5,
+            information_gain: 100.0,
+            path_cost,
+            utility: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_discount_follows_the_path_between_targets_where_a_robot_reported_both() {
+        // Robot 0 is sent to target A; B is 3.5 m from A in a straight line. Robot 0 reports B
+        // 20 m away (round a wall) and A 3 m away: the path between them is at least 17 m, so
+        // robot 1 keeps B's whole gain. C, which robot 0 did not report, is discounted on the
+        // straight distance; D, beyond the radius, is not at all.
+        let bid = |robot: u32, position: [f64; 2], targets: Vec<BidTarget>| Bid {
+            robot: RobotId(robot),
+            seen_round: 0,
+            stamp: 0.0,
+            position,
+            targets,
+        };
+        let bids = [
+            bid(
+                0,
+                [0.0, 0.0],
+                vec![report(0, [3.0, 0.0], 3.0), report(1, [3.0, 3.5], 20.0)],
+            ),
+            bid(
+                1,
+                [0.0, 9.0],
+                vec![report(0, [6.0, 0.0], 9.0), report(1, [3.0, 12.0], 5.0)],
+            ),
+        ];
+        let refs: Vec<&Bid> = bids.iter().collect();
+        let targets = merge_targets(refs.iter().copied(), 1.0, usize::MAX);
+        let at = |c: [f64; 2]| targets.iter().position(|t| t.centroid == c).unwrap();
+        let (a, b, c, d) = (
+            at([3.0, 0.0]),
+            at([3.0, 3.5]),
+            at([6.0, 0.0]),
+            at([3.0, 12.0]),
+        );
+        let first = [Some(a), Some(d)];
+        let discount = Discount::new(&refs, &targets, &first, 6.0);
+        assert!(discount.fits(2, targets.len()));
+        assert_eq!(discount.factor(1, a), 0.0);
+        assert_eq!(discount.factor(1, b), 1.0);
+        assert_eq!(discount.factor(1, c), 0.5);
+        // Nobody's own placement discounts its own gains; robot 1's target D is 12 m from A.
+        assert_eq!(discount.factor(0, a), 1.0);
+        assert_eq!(discount.factor(1, d), 1.0);
+        assert_eq!(discount.factor(0, d), 0.0);
+        // Nobody placed: nothing discounted.
+        assert!(Discount::new(&refs, &targets, &[None, None], 6.0).is_empty());
     }
 }

@@ -31,9 +31,21 @@
 //!    would show much the same cells ([`exclusion_groups`],
 //!    [`CoordinatorConfig::exclusion_radius`]), as Burgard's discount spreads robots greedily.
 //!
+//!    The Hungarian round then solves a second time, each robot's gains discounted by
+//!    Burgard's overlap model around the targets the first solve gave the *other* robots
+//!    ([`CoordinatorConfig::spread_radius`]; distances are lower bounds on the path between
+//!    targets, so a target behind a wall keeps its gain): the exclusion groups stop two
+//!    robots from taking the same frontier, the second solve stops them from taking two that
+//!    show the same room.
+//!
 //!    Both coordinated strategies give a robot a bonus of [`CoordinatorConfig::keep_bonus`]
 //!    metres for the target it was assigned last round (a switching cost), so two nearly equal
-//!    options do not make it oscillate between rounds.
+//!    options do not make it oscillate between rounds; a robot whose path cost to its target
+//!    has not fallen for [`CoordinatorConfig::keep_patience`] seconds loses the bonus.
+//!
+//!    A target that a robot reports as declined while standing at its viewpoint (it went
+//!    there and saw nothing new) is withheld from every robot for
+//!    [`CoordinatorConfig::withhold_ttl`] seconds.
 //!
 //! # When rounds happen
 //! Every [`CoordinatorConfig::round_period`] seconds, and early (but not more often than
@@ -181,9 +193,12 @@ pub struct CoordinatorConfig {
     /// Reports of different robots whose centroids are within this many metres are one target.
     /// Default 1.0.
     pub merge_radius: f64,
-    /// Information gain per metre of path, bits/m (the seed's α; match the agents'). Default 20.
+    /// Information gain per metre of path, bits/m (the seed's α). Default 5.0, the agents'
+    /// `alpha`: the coordinator's costs and the agents' own utilities must weigh paths and
+    /// gains the same way.
     pub alpha: f64,
-    /// Sensor range for Burgard's overlap discount, metres. Default 8.0.
+    /// Sensor range for Burgard's overlap discount, metres. Default 6.0, the agents'
+    /// `sensor.ig_range`.
     pub sensor_range: f64,
     /// A robot within this many metres of its assigned viewpoint has reached it. Default 0.5.
     pub reach_radius: f64,
@@ -192,6 +207,23 @@ pub struct CoordinatorConfig {
     /// per round, so a smaller bonus lets near-ties flip robots back and forth between targets
     /// that lie in opposite directions (the robot then explores nothing).
     pub keep_bonus: f64,
+    /// Seconds a robot's path cost to its target may go without falling by half a metre before
+    /// it loses the keep bonus (so a better assignment can take it elsewhere). Default 10.0;
+    /// 0 = never. Traced in the maze: two robots face to face in a 1.2 m corridor, each
+    /// assigned a target behind the other, stood there for 200 s while the bonus kept the
+    /// assignment that had them pass through each other.
+    pub keep_patience: f64,
+    /// Seconds a target is withheld from every robot after one robot, within `visited_radius`
+    /// of its viewpoint, reports it as declined (it went there and learned nothing: the cells
+    /// it promises cannot be seen from there). Default 120, the agents' `motion.visited_ttl`;
+    /// 0 = never. Each agent declines such a target only for itself, so without this every
+    /// robot in turn was sent to see the same nothing (traced in the maze: all four robots for
+    /// 240 s, coverage stuck at 95 %).
+    pub withhold_ttl: f64,
+    /// How near its viewpoint a robot declining its target must be for the target to be
+    /// withheld, metres. Default 1.5: robots stop at the reachable cell nearest the viewpoint
+    /// within 1 m (`motion.viewpoint_search_radius`), give or take their goal tolerance.
+    pub visited_radius: f64,
     /// β of [`CostModel::NormalizedGain`] (and of Burgard's utility): what the round's most
     /// informative target is worth, metres of path. Default 16.0. With 6 m (one sensor range)
     /// robots cleared every crumb of frontier beside them (a few bits, half a metre away)
@@ -208,6 +240,11 @@ pub struct CoordinatorConfig {
     /// of 10 → 20 seeds), house 35.9 → 32.9 s, maze 300.8 → 229.7 s (10 seeds); 1.5, 4, 5 and
     /// 8 m were each worse on at least one map.
     pub exclusion_radius: f64,
+    /// Radius of the Hungarian round's second solve, metres: after the exact assignment, each
+    /// robot's gains are discounted around the targets it gives the other robots (Burgard's
+    /// linear overlap model over this radius, on a lower bound of the path between targets)
+    /// and the matrix is solved again; see `hungarian::Discount`. 0 = one solve.
+    pub spread_radius: f64,
     /// Cap on merged targets per round (largest gains kept). Default 256.
     pub max_targets: usize,
     /// Cost of targets a robot did not report.
@@ -223,12 +260,16 @@ impl Default for CoordinatorConfig {
             min_round_interval: 0.3,
             bid_staleness: 5.0,
             merge_radius: 1.0,
-            alpha: 20.0,
-            sensor_range: 8.0,
+            alpha: 5.0,
+            sensor_range: 6.0,
             reach_radius: 0.5,
             keep_bonus: 3.0,
+            keep_patience: 10.0,
+            withhold_ttl: 120.0,
+            visited_radius: 1.5,
             gain_weight: 16.0,
             exclusion_radius: 3.0,
+            spread_radius: 6.0,
             max_targets: 256,
             unreported: UnreportedCost::ViaNearestOwn,
         }
@@ -258,8 +299,12 @@ impl CoordinatorConfig {
             ("merge_radius", self.merge_radius),
             ("reach_radius", self.reach_radius),
             ("keep_bonus", self.keep_bonus),
+            ("keep_patience", self.keep_patience),
+            ("withhold_ttl", self.withhold_ttl),
+            ("visited_radius", self.visited_radius),
             ("gain_weight", self.gain_weight),
             ("exclusion_radius", self.exclusion_radius),
+            ("spread_radius", self.spread_radius),
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {
@@ -310,6 +355,11 @@ pub struct CoordinatorStats {
     /// Hungarian rounds whose optimum over each robot's few cheapest targets could not be
     /// certified, so every robot's row was filled to as many targets as there are robots.
     pub full_fills: u64,
+    /// Targets withheld from every robot because one went there and declined it.
+    pub withheld: u64,
+    /// Hungarian rounds solved a second time with Burgard's discount
+    /// ([`CoordinatorConfig::spread_radius`]).
+    pub second_solves: u64,
     /// Distinct targets of the latest round (after merging the robots' reports).
     pub last_targets: usize,
 }
@@ -321,7 +371,30 @@ struct RobotState {
     down_at: Option<f64>,
     bid: Option<Bid>,
     assigned: Option<AssignmentEntry>,
+    /// How the robot is getting on towards its assigned target.
+    progress: Option<Progress>,
 }
+
+/// A robot's progress towards its assigned target, from the path costs it bids for it.
+#[derive(Debug, Clone, Copy)]
+struct Progress {
+    /// Centroid of the target it is for.
+    centroid: [f64; 2],
+    /// The lowest path cost bid for it so far, metres.
+    best: f64,
+    /// When that cost last fell by [`KEEP_PROGRESS`].
+    since: f64,
+}
+
+/// A target withheld from every robot: one went to it and declined it.
+#[derive(Debug, Clone, Copy)]
+struct Withheld {
+    centroid: [f64; 2],
+    until: f64,
+}
+
+/// Metres a robot's path cost to its target must fall by to count as progress.
+const KEEP_PROGRESS: f64 = 0.5;
 
 /// The coordinator state machine; see the module docs.
 #[derive(Debug, Clone)]
@@ -338,6 +411,8 @@ pub struct Coordinator {
     table_storage: Vec<f64>,
     /// The last Hungarian round's matrix storage, reused by the next round.
     matrix_storage: hungarian::GroupCosts,
+    /// Targets withheld from every robot for a while ([`CoordinatorConfig::withhold_ttl`]).
+    withheld: Vec<Withheld>,
 }
 
 /// Groups a Hungarian row is first filled with (when there are at least that many robots):
@@ -361,6 +436,7 @@ impl Coordinator {
             solver: hungarian::Solver::default(),
             table_storage: Vec::new(),
             matrix_storage: hungarian::GroupCosts::default(),
+            withheld: Vec::new(),
         })
     }
 
@@ -418,14 +494,43 @@ impl Coordinator {
         state.up = true;
         let mut why = first.then_some(RoundTrigger::RobotUp);
         if let Some(a) = &state.assigned {
-            if dist(bid.position, a.viewpoint) <= reach {
-                why.get_or_insert(RoundTrigger::Reached);
-            } else if !bid
+            let cost = bid
                 .targets
                 .iter()
-                .any(|t| t.path_cost.is_finite() && dist(t.centroid, a.centroid) <= merge)
-            {
+                .filter(|t| t.path_cost.is_finite() && dist(t.centroid, a.centroid) <= merge)
+                .map(|t| t.path_cost)
+                .reduce(f64::min);
+            if dist(bid.position, a.viewpoint) <= reach {
+                why.get_or_insert(RoundTrigger::Reached);
+            } else if cost.is_none() {
                 why.get_or_insert(RoundTrigger::TargetGone);
+            }
+            let declined = bid
+                .targets
+                .iter()
+                .any(|t| !t.path_cost.is_finite() && dist(t.centroid, a.centroid) <= merge);
+            if cost.is_none()
+                && declined
+                && dist(bid.position, a.viewpoint) <= self.config.visited_radius
+                && self.config.withhold_ttl > 0.0
+            {
+                // It went there and declines it: whatever the target promises cannot be seen
+                // from there (cells behind a gap the laser cannot resolve). Sending the next
+                // robot would only find the same.
+                self.withheld.push(Withheld {
+                    centroid: a.centroid,
+                    until: now + self.config.withhold_ttl,
+                });
+                self.stats.withheld += 1;
+            }
+            let p = state.progress.get_or_insert(Progress {
+                centroid: a.centroid,
+                best: f64::INFINITY,
+                since: now,
+            });
+            if let Some(c) = cost.filter(|&c| c < p.best - KEEP_PROGRESS) {
+                p.best = c;
+                p.since = now;
             }
         }
         state.bid = Some(bid);
@@ -496,7 +601,8 @@ impl Coordinator {
             return None;
         }
         let bids: Vec<&Bid> = owned.iter().collect();
-        let decision = self.decide(&bids);
+        let decision = self.decide(now, &bids);
+        let merge_radius = self.config.merge_radius;
         let robots: Vec<RobotId> = owned.iter().map(|b| b.robot).collect();
         for b in owned {
             if let Some(state) = self.robots.get_mut(&b.robot) {
@@ -522,6 +628,14 @@ impl Coordinator {
                 }
             });
             if let Some(state) = self.robots.get_mut(robot) {
+                let same = |p: &Progress| {
+                    entry
+                        .as_ref()
+                        .is_some_and(|e| dist(e.centroid, p.centroid) <= 2.0 * merge_radius)
+                };
+                if !state.progress.as_ref().is_some_and(same) {
+                    state.progress = None;
+                }
                 state.assigned = entry.clone();
             }
             match entry {
@@ -537,15 +651,30 @@ impl Coordinator {
         })
     }
 
-    fn decide(&mut self, bids: &[&Bid]) -> Decision {
-        let cfg = &self.config;
-        let targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
+    fn decide(&mut self, now: f64, bids: &[&Bid]) -> Decision {
+        let cfg = self.config.clone();
+        let mut targets = merge_targets(bids.iter().copied(), cfg.merge_radius, cfg.max_targets);
+        self.withheld.retain(|w| w.until > now);
+        if !self.withheld.is_empty() {
+            let near = 2.0 * cfg.merge_radius;
+            let withheld = &self.withheld;
+            targets.retain(|t| withheld.iter().all(|w| dist(w.centroid, t.centroid) > near));
+            for (j, t) in targets.iter_mut().enumerate() {
+                t.id = j as u32;
+            }
+        }
         // The column of each robot's previous target, if it is still in the set: the nearest
         // centroid (ties to the first target). A frontier shrinks and shifts as it is explored,
         // so the match allows twice the merge radius.
+        // A robot that has not got closer to its target for `keep_patience` keeps no bonus: two
+        // robots face to face in a corridor, each bound the other's way, stay stuck for good if
+        // a switching cost holds each to its target.
         let previous = bids.iter().map(|b| {
-            let prev = self.robots.get(&b.robot)?.assigned.as_ref()?;
-            Some(prev.centroid)
+            let state = self.robots.get(&b.robot)?;
+            let stuck = state
+                .progress
+                .is_some_and(|p| cfg.keep_patience > 0.0 && now - p.since > cfg.keep_patience);
+            (!stuck).then_some(state.assigned.as_ref()?.centroid)
         });
         let keep = nearest_targets_within(&targets, previous, 2.0 * cfg.merge_radius);
         if targets.is_empty() {
@@ -569,53 +698,32 @@ impl Coordinator {
                     CostModel::PathCost => 1e-6,
                 };
                 let (group, groups) = exclusion_groups(&targets, cfg.exclusion_radius);
-                let objective = hungarian::Objective {
+                let spread_radius = cfg.spread_radius;
+                let mut objective = hungarian::Objective {
                     ig_scale,
                     keep: &keep,
                     keep_bonus: cfg.keep_bonus,
                     group: &group,
                     groups,
+                    discount: None,
                 };
-                // First each row's few cheapest groups, whose optimum the solver's duals
-                // certify against everything left out; failing that, rows of `n`, whose optimum
-                // is the full table's by the exchange argument (`prune`'s docs).
-                let n = bids.len();
-                let mut need = if groups >= n { n.min(FIRST_FILL) } else { n };
-                let mut storage = std::mem::take(&mut self.matrix_storage);
-                loop {
-                    let mut matrix = match prune::pruned_costs(
-                        bids,
-                        &targets,
-                        cfg.unreported,
-                        &objective,
-                        storage,
-                        need,
-                    ) {
-                        Ok(m) => m,
-                        Err(matrix) => {
-                            need = n;
-                            let t = table(std::mem::take(&mut self.table_storage));
-                            let m = hungarian::GroupCosts::from_table(&t, &objective, matrix);
-                            self.table_storage = t.path_cost;
-                            m
+                match self.solve_exact(bids, &targets, &objective, &table) {
+                    Ok(first) if spread_radius > 0.0 && groups >= bids.len() => {
+                        // The second solve, with each robot's gains discounted around the
+                        // others' first-solve targets (`hungarian::Discount`).
+                        let discount =
+                            hungarian::Discount::new(bids, &targets, &first, spread_radius);
+                        if discount.is_empty() {
+                            first
+                        } else {
+                            objective.discount = Some(&discount);
+                            self.stats.second_solves += 1;
+                            self.solve_exact(bids, &targets, &objective, &table)
+                                .unwrap_or_else(|t| self.burgard(&t, &targets, &keep))
                         }
-                    };
-                    let choice = match self.solver.assign(&mut matrix) {
-                        Ok(c) => c,
-                        Err(_) => {
-                            self.stats.solver_fallbacks += 1;
-                            self.matrix_storage = matrix;
-                            let t = table(Vec::new());
-                            break self.burgard(&t, &targets, &keep);
-                        }
-                    };
-                    if need >= n || self.solver.certifies(&matrix) {
-                        self.matrix_storage = matrix;
-                        break choice;
                     }
-                    self.stats.full_fills += 1;
-                    storage = matrix;
-                    need = n;
+                    Ok(first) => first,
+                    Err(t) => self.burgard(&t, &targets, &keep),
                 }
             }
             _ => {
@@ -626,6 +734,55 @@ impl Coordinator {
             }
         };
         Decision { targets, choice }
+    }
+
+    /// The exact optimum of `objective`'s matrix: first each row's few cheapest groups, whose
+    /// optimum the solver's duals certify against everything left out; failing that, rows of
+    /// `n`, whose optimum is the full table's by the exchange argument (`prune`'s docs). `Err`
+    /// with the full table when the solver fails (Burgard's greedy stands in).
+    fn solve_exact(
+        &mut self,
+        bids: &[&Bid],
+        targets: &[MergedTarget],
+        objective: &hungarian::Objective<'_>,
+        table: &dyn Fn(Vec<f64>) -> RoundTable,
+    ) -> Result<Vec<Option<usize>>, RoundTable> {
+        let unreported = self.config.unreported;
+        let n = bids.len();
+        let mut need = if objective.groups >= n {
+            n.min(FIRST_FILL)
+        } else {
+            n
+        };
+        let mut storage = std::mem::take(&mut self.matrix_storage);
+        loop {
+            let mut matrix =
+                match prune::pruned_costs(bids, targets, unreported, objective, storage, need) {
+                    Ok(m) => m,
+                    Err(matrix) => {
+                        need = n;
+                        let t = table(std::mem::take(&mut self.table_storage));
+                        let m = hungarian::GroupCosts::from_table(&t, objective, matrix);
+                        self.table_storage = t.path_cost;
+                        m
+                    }
+                };
+            let choice = match self.solver.assign(&mut matrix) {
+                Ok(c) => c,
+                Err(_) => {
+                    self.stats.solver_fallbacks += 1;
+                    self.matrix_storage = matrix;
+                    return Err(table(Vec::new()));
+                }
+            };
+            if need >= n || self.solver.certifies(&matrix) {
+                self.matrix_storage = matrix;
+                return Ok(choice);
+            }
+            self.stats.full_fills += 1;
+            storage = matrix;
+            need = n;
+        }
     }
 
     fn burgard(

@@ -118,7 +118,7 @@ pub(super) fn pruned_costs(
                 .zip(args)
                 .enumerate()
             {
-                let b = ctx.fill_row(bid, objective.keep[first + k], row, arg, &mut s);
+                let b = ctx.fill_row(first + k, bid, objective.keep[first + k], row, arg, &mut s);
                 bounds[first + k].store(b.to_bits(), Ordering::Relaxed);
             }
         },
@@ -364,6 +364,7 @@ impl Ctx<'_> {
     /// or than its group's entry.
     fn fill_row(
         &self,
+        i: usize,
         bid: &Bid,
         keep: Option<usize>,
         row: &mut [f64],
@@ -394,6 +395,7 @@ impl Ctx<'_> {
         let finite = own.all_finite();
         let mut acc = Acc {
             ctx: self,
+            row: i,
             keep,
             generation,
             seen,
@@ -489,6 +491,8 @@ impl Ctx<'_> {
 /// One row's bookkeeping: which targets are filled and each group's cheapest cost.
 struct Acc<'c, 's> {
     ctx: &'c Ctx<'c>,
+    /// The row's index (for the second solve's discount).
+    row: usize,
     keep: Option<usize>,
     generation: u32,
     seen: &'s mut [u32],
@@ -512,7 +516,7 @@ impl Acc<'_, '_> {
         }
         let (obj, grid) = (self.ctx.objective, self.ctx.grid);
         let j = grid.items[k] as usize;
-        let mut c = path - obj.ig_scale * grid.gain[k];
+        let mut c = path - obj.ig_scale * obj.gain(self.row, j, grid.gain[k]);
         if self.keep == Some(j) {
             c -= obj.keep_bonus;
         }
@@ -532,6 +536,7 @@ impl Acc<'_, '_> {
 #[cfg(test)]
 mod tests {
     use super::super::costs::{RoundTable, build_table_reusing};
+    use super::super::hungarian::Discount;
     use super::super::hungarian::Solver;
     use super::super::index::TargetIndex;
     use super::super::targets::{exclusion_groups, merge_targets};
@@ -589,7 +594,7 @@ mod tests {
 
     /// Row `i`'s objective for target `j`, on `table`.
     fn cost(table: &RoundTable, obj: &Objective<'_>, i: usize, j: usize) -> f64 {
-        let mut c = table.path(i, j) - obj.ig_scale * table.gains[j];
+        let mut c = table.path(i, j) - obj.ig_scale * obj.gain(i, j, table.gains[j]);
         if obj.keep[i] == Some(j) && table.path(i, j).is_finite() {
             c -= obj.keep_bonus;
         }
@@ -703,6 +708,8 @@ mod tests {
             keep_bonus in prop_oneof![Just(0.0f64), Just(3.0)],
             keep_pick in prop::collection::vec(prop::option::of(0usize..400), 12),
             need in prop_oneof![Just(usize::MAX), 1usize..4],
+            first_pick in prop::collection::vec(prop::option::of(0usize..400), 12),
+            spread in prop_oneof![Just(0.0f64), 0.5f64..15.0],
         ) {
             let targets = merge_targets(bids.iter(), 1.0, usize::MAX);
             prop_assume!(!targets.is_empty());
@@ -712,12 +719,19 @@ mod tests {
                 .collect();
             let gain_max = targets.iter().map(|t| t.information_gain).fold(0.0, f64::max);
             let (group, groups) = exclusion_groups(&targets, radius);
+            // The second solve's discount around some placement of the robots.
+            let first: Vec<Option<usize>> = (0..bids.len())
+                .map(|i| first_pick[i].map(|k| k % m))
+                .collect();
+            let refs: Vec<&Bid> = bids.iter().collect();
+            let discount = Discount::new(&refs, &targets, &first, spread);
             let obj = Objective {
                 ig_scale: gain_weight / gain_max.max(1e-9),
                 keep: &keep,
                 keep_bonus,
                 group: &group,
                 groups,
+                discount: (spread > 0.0).then_some(&discount),
             };
             check(&bids, &obj, need.min(bids.len()))?;
         }
@@ -763,6 +777,7 @@ mod tests {
                 keep_bonus: 3.0,
                 group: &group,
                 groups,
+                discount: None,
             };
             let (filled, _) = check(&bids, &obj, bids.len()).unwrap();
             assert!(

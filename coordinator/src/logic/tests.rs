@@ -393,6 +393,8 @@ fn an_exclusion_group_gets_one_robot_and_the_other_goes_elsewhere() {
             1,
             CoordinatorConfig {
                 exclusion_radius: radius,
+                // Exclusion alone: the second solve would spread them too.
+                spread_radius: 0.0,
                 ..CoordinatorConfig::default()
             },
         )
@@ -421,6 +423,153 @@ fn an_exclusion_group_gets_one_robot_and_the_other_goes_elsewhere() {
         ..CoordinatorConfig::default()
     };
     assert!(rejected.validate().is_err());
+}
+
+#[test]
+fn a_robot_getting_nowhere_loses_its_keep_bonus() {
+    // Robots 0 and 1 meet face to face in a corridor, robot 0 bound east past robot 1 and
+    // robot 1 west past robot 0: neither gets any closer. The swap is 1.6 m cheaper, less than
+    // the two keep bonuses, so the bonus alone holds them; `keep_patience` seconds without
+    // progress, it is withdrawn and the round swaps them.
+    let run = |keep_patience: f64, closing: f64| {
+        let mut c = Coordinator::new(
+            1,
+            CoordinatorConfig {
+                keep_patience,
+                ..CoordinatorConfig::default()
+            },
+        )
+        .unwrap();
+        let send = |c: &mut Coordinator, t: f64, costs: [[f64; 2]; 2]| {
+            for (r, [e, w]) in costs.into_iter().enumerate() {
+                let p = [r as f64 * 0.4, 0.0];
+                let targets = vec![
+                    target(0, [10.0, 0.0], 1000.0, e),
+                    target(1, [-10.0, 0.0], 1000.0, w),
+                ];
+                c.on_bid(t, bid(r as u32, t, p, targets));
+            }
+        };
+        send(&mut c, 0.0, [[5.0, 9.0], [9.0, 5.0]]);
+        let east = |a: &Assignment| {
+            let e = a.entries.iter().find(|e| e.robot == RobotId(0)).unwrap();
+            e.centroid == [10.0, 0.0]
+        };
+        assert!(east(&c.tick(0.0).unwrap()));
+        let mut swapped_at = None;
+        for k in 1..=30 {
+            let t = f64::from(k);
+            // Each robot's own target no closer (or `closing` m closer) every second.
+            let own = 5.4 - closing * t;
+            send(&mut c, t, [[own, 4.6], [4.6, own]]);
+            if let Some(a) = c.tick(t)
+                && !east(&a)
+                && swapped_at.is_none()
+            {
+                swapped_at = Some(t);
+            }
+        }
+        swapped_at
+    };
+    let swapped = run(10.0, 0.0).expect("swapped once stuck");
+    assert!((11.0..=14.0).contains(&swapped), "swapped at {swapped}");
+    // Never withdrawn, or while the robots get on: they stay.
+    assert_eq!(run(0.0, 0.0), None);
+    assert_eq!(run(10.0, 0.1), None);
+    let bad = CoordinatorConfig {
+        keep_patience: -1.0,
+        ..CoordinatorConfig::default()
+    };
+    assert!(bad.validate().is_err());
+}
+
+#[test]
+fn a_target_a_robot_went_to_and_declined_is_withheld_from_every_robot() {
+    // Robot 0 is sent to P and, standing at its viewpoint, declines it (the cells it promised
+    // cannot be seen from there). Robot 1 would be next to P (its own report is cheap); instead
+    // P is withheld from both until `withhold_ttl` has passed.
+    let mut c = coordinator(Strategy::Hungarian);
+    let p = [0.0, 0.0];
+    let q = [10.0, 0.0];
+    let send = |c: &mut Coordinator, t: f64, at0: [f64; 2], declined: bool| {
+        let mut mine = target(0, p, 1000.0, 1.0);
+        if declined {
+            mine.path_cost = f64::INFINITY;
+            mine.utility = f64::NEG_INFINITY;
+        }
+        c.on_bid(t, bid(0, t, at0, vec![mine, target(1, q, 1000.0, 10.0)]));
+        let theirs = vec![target(0, p, 1000.0, 2.0), target(1, q, 1000.0, 3.0)];
+        c.on_bid(t, bid(1, t, [0.0, -2.0], theirs));
+    };
+    let has_p = |a: &Assignment| a.entries.iter().any(|e| e.centroid == p);
+    send(&mut c, 0.0, [0.0, -1.0], false);
+    let first = c.tick(0.0).unwrap();
+    assert!(
+        first
+            .entries
+            .iter()
+            .any(|e| e.robot == RobotId(0) && e.centroid == p)
+    );
+    send(&mut c, 1.0, [0.3, 0.2], true);
+    let next = c.tick(1.0).expect("an early round: its target is gone");
+    assert!(!has_p(&next), "{next:?}");
+    assert_eq!(c.stats().withheld, 1);
+    let mut t = 1.0;
+    while t < 100.0 {
+        t += 2.0;
+        send(&mut c, t, [0.3, 0.2], true);
+        if let Some(a) = c.tick(t) {
+            assert!(!has_p(&a), "at {t}: {a:?}");
+        }
+    }
+    // Long after, P is offered again (robot 1 still reports it).
+    let later = 1.0 + CoordinatorConfig::default().withhold_ttl + 1.0;
+    send(&mut c, later, [0.3, 0.2], true);
+    let a = c.tick(later).unwrap();
+    assert!(
+        a.entries
+            .iter()
+            .any(|e| e.robot == RobotId(1) && e.centroid == p),
+        "{a:?}"
+    );
+}
+
+#[test]
+fn the_second_solve_sends_one_robot_on_when_two_would_see_the_same_room() {
+    // Two robots before two frontiers 3.5 m apart (two groups at the default 3 m), and a third
+    // 10 m the other way. One solve sends both to the near pair (each robot's cheapest pair
+    // of entries); discounted by what the other would see from its target, the second solve
+    // sends robot 0 the other way.
+    let report = |robot: u32, p: [f64; 2]| {
+        let t = |id: u32, c: [f64; 2]| target(id, c, 1000.0, dist(p, c));
+        bid(
+            robot,
+            0.0,
+            p,
+            vec![t(0, [4.0, 0.0]), t(1, [4.0, 3.5]), t(2, [-10.0, 0.0])],
+        )
+    };
+    let run = |spread_radius: f64| {
+        let mut c = Coordinator::new(
+            1,
+            CoordinatorConfig {
+                spread_radius,
+                ..CoordinatorConfig::default()
+            },
+        )
+        .unwrap();
+        c.on_bid(0.0, report(0, [0.0, 0.0]));
+        c.on_bid(0.0, report(1, [1.0, 0.0]));
+        let a = c.tick(0.0).unwrap();
+        let got: Vec<(u32, [f64; 2])> = a.entries.iter().map(|e| (e.robot.0, e.centroid)).collect();
+        (got, c.stats().second_solves)
+    };
+    let (one, second) = run(0.0);
+    assert_eq!(second, 0);
+    assert_eq!(one, vec![(0, [4.0, 3.5]), (1, [4.0, 0.0])]);
+    let (two, second) = run(6.0);
+    assert_eq!(second, 1);
+    assert_eq!(two, vec![(0, [-10.0, 0.0]), (1, [4.0, 0.0])]);
 }
 
 #[test]
@@ -502,7 +651,10 @@ fn short_rows_serve_spread_robots_and_crowded_ones_get_full_rows() {
         c.on_bid(0.0, bid(r, 0.0, p, own));
     }
     let a = c.tick(0.0).unwrap();
-    assert_eq!(c.stats().full_fills, 1);
+    // The second solve (its discount keeps the crowd crowded) needs full rows too.
+    let stats = c.stats();
+    assert_eq!(stats.second_solves, 1);
+    assert_eq!(stats.full_fills, 2);
     assert_eq!(a.entries.len(), 12);
     let mut taken: Vec<u32> = a.entries.iter().map(|e| e.target_id).collect();
     taken.sort_unstable();
