@@ -355,7 +355,8 @@ pub struct CoordinatorStats {
     /// Hungarian rounds whose optimum over each robot's few cheapest targets could not be
     /// certified, so every robot's row was filled to as many targets as there are robots.
     pub full_fills: u64,
-    /// Targets withheld from every robot because one went there and declined it.
+    /// Targets withheld from every robot because one went there and declined it (new marks;
+    /// a decline near a standing mark only extends it).
     pub withheld: u64,
     /// Hungarian rounds solved a second time with Burgard's discount
     /// ([`CoordinatorConfig::spread_radius`]).
@@ -517,11 +518,22 @@ impl Coordinator {
                 // It went there and declines it: whatever the target promises cannot be seen
                 // from there (cells behind a gap the laser cannot resolve). Sending the next
                 // robot would only find the same.
-                self.withheld.push(Withheld {
-                    centroid: a.centroid,
-                    until: now + self.config.withhold_ttl,
-                });
-                self.stats.withheld += 1;
+                // One mark per place (a robot repeating itself must not grow the list).
+                let until = now + self.config.withhold_ttl;
+                match self
+                    .withheld
+                    .iter_mut()
+                    .find(|w| dist(w.centroid, a.centroid) <= merge)
+                {
+                    Some(w) => w.until = w.until.max(until),
+                    None => {
+                        self.withheld.push(Withheld {
+                            centroid: a.centroid,
+                            until,
+                        });
+                        self.stats.withheld += 1;
+                    }
+                }
             }
             let p = state.progress.get_or_insert(Progress {
                 centroid: a.centroid,

@@ -511,7 +511,9 @@ fn a_target_a_robot_went_to_and_declined_is_withheld_from_every_robot() {
             .any(|e| e.robot == RobotId(0) && e.centroid == p)
     );
     send(&mut c, 1.0, [0.3, 0.2], true);
-    let next = c.tick(1.0).expect("an early round: its target is gone");
+    // Said twice before the round: one mark.
+    send(&mut c, 1.1, [0.3, 0.2], true);
+    let next = c.tick(1.1).expect("an early round: its target is gone");
     assert!(!has_p(&next), "{next:?}");
     assert_eq!(c.stats().withheld, 1);
     let mut t = 1.0;
