@@ -4,7 +4,7 @@ use cairn_core::fleet::Bid;
 
 use super::LogicError;
 use super::costs::RoundTable;
-use super::targets::{MergedTarget, dist};
+use super::targets::{MergedTarget, SeedGrid};
 
 /// What the assignment minimises, per robot `i` and target `j`:
 /// `path_ij − ig_scale · IG_j − keep_bonus · [j = keep_i]`, reduced to the cheapest member of
@@ -82,39 +82,38 @@ impl Discount {
         radius: f64,
     ) -> Self {
         let m = targets.len();
-        // Targets sorted by centroid x, so each placed target scans only its strip.
-        let mut by_x: Vec<(f64, u32)> = targets
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| t.centroid.iter().all(|v| v.is_finite()))
-            .map(|(j, t)| (t.centroid[0], j as u32))
-            .collect();
-        by_x.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let finite = |c: [f64; 2]| c.iter().all(|v| v.is_finite());
+        let mut grid = SeedGrid::new(
+            targets.iter().map(|t| t.centroid).filter(|&c| finite(c)),
+            radius,
+        );
+        // Seed `g` is target `column[g]`.
+        let mut column = Vec::with_capacity(m);
+        for (j, t) in targets.iter().enumerate() {
+            if finite(t.centroid) {
+                grid.push(t.centroid);
+                column.push(j as u32);
+            }
+        }
         let mut found: Vec<(u32, u32, f64)> = Vec::new();
         for (k, (bid, choice)) in bids.iter().zip(first).enumerate() {
             let Some(&j) = choice.as_ref().filter(|&&j| j < m) else {
                 continue;
             };
             let c = targets[j].centroid;
-            if !c.iter().all(|v| v.is_finite()) {
+            if !finite(c) {
                 continue;
             }
             let base = targets[j]
                 .report_of(bid.robot)
                 .map(|r| r.path_cost)
                 .filter(|p| p.is_finite());
-            let from = by_x.partition_point(|&(x, _)| x < c[0] - radius);
-            for &(x, t) in &by_x[from..] {
-                if x > c[0] + radius {
-                    break;
-                }
-                let target = &targets[t as usize];
-                let mut d = dist(c, target.centroid);
-                if d >= radius {
-                    continue;
-                }
+            grid.within(c, radius, |g, mut d| {
+                let t = column[g as usize];
                 if let Some(b) = base {
-                    let p = target.report_of(bid.robot).map(|r| r.path_cost);
+                    let p = targets[t as usize]
+                        .report_of(bid.robot)
+                        .map(|r| r.path_cost);
                     if let Some(p) = p.filter(|p| p.is_finite()) {
                         d = d.max((p - b).abs());
                     }
@@ -122,7 +121,7 @@ impl Discount {
                 if d < radius {
                     found.push((t, k as u32, d / radius));
                 }
-            }
+            });
         }
         found.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut start = Vec::with_capacity(m + 1);

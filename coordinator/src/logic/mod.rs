@@ -350,7 +350,8 @@ pub struct CoordinatorStats {
     pub bids_ignored: u64,
     /// Bids dropped for staleness.
     pub bids_stale: u64,
-    /// Rounds in which the exact solver failed and Burgard's greedy stood in.
+    /// Solves in which the exact solver failed: Burgard's greedy stood in for the round, or,
+    /// in a second solve, the first solve's assignment.
     pub solver_fallbacks: u64,
     /// Hungarian rounds whose optimum over each robot's few cheapest targets could not be
     /// certified, so every robot's row was filled to as many targets as there are robots.
@@ -722,7 +723,8 @@ impl Coordinator {
                 match self.solve_exact(bids, &targets, &objective, &table) {
                     Ok(first) if spread_radius > 0.0 && groups >= bids.len() => {
                         // The second solve, with each robot's gains discounted around the
-                        // others' first-solve targets (`hungarian::Discount`).
+                        // others' first-solve targets (`hungarian::Discount`); should the
+                        // solver fail on it, the first solve's optimum stands.
                         let discount =
                             hungarian::Discount::new(bids, &targets, &first, spread_radius);
                         if discount.is_empty() {
@@ -731,11 +733,11 @@ impl Coordinator {
                             objective.discount = Some(&discount);
                             self.stats.second_solves += 1;
                             self.solve_exact(bids, &targets, &objective, &table)
-                                .unwrap_or_else(|t| self.burgard(&t, &targets, &keep))
+                                .unwrap_or(first)
                         }
                     }
                     Ok(first) => first,
-                    Err(t) => self.burgard(&t, &targets, &keep),
+                    Err(()) => self.burgard(&table(Vec::new()), &targets, &keep),
                 }
             }
             _ => {
@@ -751,14 +753,14 @@ impl Coordinator {
     /// The exact optimum of `objective`'s matrix: first each row's few cheapest groups, whose
     /// optimum the solver's duals certify against everything left out; failing that, rows of
     /// `n`, whose optimum is the full table's by the exchange argument (`prune`'s docs). `Err`
-    /// with the full table when the solver fails (Burgard's greedy stands in).
+    /// when the solver fails (counted).
     fn solve_exact(
         &mut self,
         bids: &[&Bid],
         targets: &[MergedTarget],
         objective: &hungarian::Objective<'_>,
         table: &dyn Fn(Vec<f64>) -> RoundTable,
-    ) -> Result<Vec<Option<usize>>, RoundTable> {
+    ) -> Result<Vec<Option<usize>>, ()> {
         let unreported = self.config.unreported;
         let n = bids.len();
         let mut need = if objective.groups >= n {
@@ -784,7 +786,7 @@ impl Coordinator {
                 Err(_) => {
                     self.stats.solver_fallbacks += 1;
                     self.matrix_storage = matrix;
-                    return Err(table(Vec::new()));
+                    return Err(());
                 }
             };
             if need >= n || self.solver.certifies(&matrix) {

@@ -76,7 +76,7 @@ pub(crate) fn cell_index(x: f64, n: i64) -> i64 {
 /// within the radius whatever the rounding), enlarged if that would make more than about twice
 /// as many cells as points; each cell keeps its seeds as a linked list. It replaced hash-map
 /// buckets (nine lookups a point), the larger part of a 5000-target round's merge.
-struct SeedGrid {
+pub(crate) struct SeedGrid {
     lo: [f64; 2],
     cell: f64,
     nx: i64,
@@ -90,7 +90,7 @@ impl SeedGrid {
     const NONE: u32 = u32::MAX;
 
     /// A grid for `points` (finite) and `radius`.
-    fn new(points: impl Iterator<Item = [f64; 2]>, radius: f64) -> Self {
+    pub(crate) fn new(points: impl Iterator<Item = [f64; 2]>, radius: f64) -> Self {
         let (mut lo, mut hi, mut n) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2], 0usize);
         for p in points {
             for a in 0..2 {
@@ -134,31 +134,38 @@ impl SeedGrid {
         (k(0, self.nx), k(1, self.ny))
     }
 
-    /// The nearest seed to `p` within `radius` (by [`dist`]; ties to the older seed) that
-    /// `accept` takes.
-    fn nearest(&self, p: [f64; 2], radius: f64, accept: impl Fn(u32) -> bool) -> Option<u32> {
+    /// Calls `f(seed, distance)` for every seed within `radius` of `p` (by [`dist`]; `radius`
+    /// no more than the grid was made for), in a fixed order.
+    pub(crate) fn within(&self, p: [f64; 2], radius: f64, mut f: impl FnMut(u32, f64)) {
         let (kx, ky) = self.key(p);
-        let mut best: Option<(f64, u32)> = None;
         for iy in (ky - 1).max(0)..=(ky + 1).min(self.ny - 1) {
             for ix in (kx - 1).max(0)..=(kx + 1).min(self.nx - 1) {
                 let mut g = self.head[(iy * self.nx + ix) as usize];
                 while g != Self::NONE {
                     let d = dist(self.seeds[g as usize], p);
-                    if d <= radius
-                        && best.is_none_or(|(bd, bg)| d < bd || (d == bd && g < bg))
-                        && accept(g)
-                    {
-                        best = Some((d, g));
+                    if d <= radius {
+                        f(g, d);
                     }
                     g = self.next[g as usize];
                 }
             }
         }
+    }
+
+    /// The nearest seed to `p` within `radius` (by [`dist`]; ties to the older seed) that
+    /// `accept` takes.
+    fn nearest(&self, p: [f64; 2], radius: f64, accept: impl Fn(u32) -> bool) -> Option<u32> {
+        let mut best: Option<(f64, u32)> = None;
+        self.within(p, radius, |g, d| {
+            if best.is_none_or(|(bd, bg)| d < bd || (d == bd && g < bg)) && accept(g) {
+                best = Some((d, g));
+            }
+        });
         best.map(|(_, g)| g)
     }
 
     /// Adds a seed at `p` (one of the points the grid was made for); returns its index.
-    fn push(&mut self, p: [f64; 2]) -> u32 {
+    pub(crate) fn push(&mut self, p: [f64; 2]) -> u32 {
         let (kx, ky) = self.key(p);
         let at = (ky * self.nx + kx) as usize;
         let g = self.seeds.len() as u32;
