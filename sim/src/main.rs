@@ -408,7 +408,11 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         net,
         trace: args.trace,
         coordinator: match &args.coordinator_config {
-            Some(p) => Some(cairn_coordinator::config::CoordinatorFile::load(p)?.logic),
+            Some(p) => Some(
+                cairn_coordinator::config::CoordinatorFile::load(p)
+                    .with_context(|| format!("--coordinator-config {}", p.display()))?
+                    .logic,
+            ),
             None => None,
         },
     };
