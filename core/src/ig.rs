@@ -97,7 +97,7 @@ impl SensorSpec {
 }
 
 /// Reusable buffers for [`information_gain`], so that scoring many viewpoints allocates only
-/// when the map size changes.
+/// when the map grows.
 #[derive(Debug, Clone, Default)]
 pub struct IgScratch {
     /// `stamps[i] == epoch` marks cell `i` as counted for the current viewpoint.
@@ -114,9 +114,11 @@ impl IgScratch {
     }
 
     fn begin(&mut self, cells: usize, beams: usize) {
-        if self.stamps.len() != cells {
-            self.stamps = vec![0; cells];
-            self.epoch = 0;
+        // Only grows: stamps past the map's cells are never read, and the ones in use are all
+        // older than the epoch about to begin. (One scratch may serve maps of several sizes,
+        // e.g. a thread scoring for several robots.)
+        if self.stamps.len() < cells {
+            self.stamps.resize(cells, 0);
         }
         if self.epoch == u32::MAX {
             self.stamps.fill(0);

@@ -7,13 +7,18 @@
 //! 1. **Network.** Messages due at `t` are delivered (the [`Network`] orders them
 //!    deterministically) and handed to their receivers: tile deltas, intents, peer positions and
 //!    assignments to agents; bids to the coordinator.
-//! 2. **Sensing** (every `1 / scan_rate` s). For each robot in index order: a pose estimate
-//!    (truth + noise) and a laser scan from the [`World`], fed to the agent.
-//! 3. **Control** (every `1 / control_rate` s). Each agent ticks in index order; its velocity
+//! 2. **Sensing** (every `1 / scan_rate` s). For each robot: a pose estimate (truth + noise)
+//!    and a laser scan from the [`World`], fed to the agent.
+//! 3. **Control** (every `1 / control_rate` s). Each agent ticks; its velocity
 //!    command is held until the next control tick; its deltas, intent and position go to every
 //!    other robot, its bid to the coordinator. Then the coordinator ticks (coordinated strategies
 //!    only) and its assignment goes to every robot.
 //! 4. **Motion.** The world advances by `dt` with the held commands.
+//!
+//! Robots are handled side by side within a step, on [`Scenario::threads`] threads, with the
+//! result of handling them one after the other in index order: a robot's scan, mapping and
+//! control touch only its own state and streams, what they record in the world is recorded
+//! afterwards in robot order, and what they send goes out in robot order.
 //!
 //! Randomness: one root seed per run ([`Scenario::seed`]). The world derives its own streams
 //! (start placement, odometry); the runner takes each robot's laser-noise and pose-noise streams
@@ -39,6 +44,7 @@ use cairn_core::fleet::{Assignment, Bid, Intent, RobotId};
 use cairn_core::occupancy::TileDelta;
 use cairn_core::{Cell, Grid};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 use crate::net::{Endpoint, NetConfig, NetError, Network};
 use crate::report::{RunRecord, RunSummary};
@@ -143,9 +149,10 @@ pub struct Scenario {
     pub net: NetConfig,
     /// Coordinator epoch. Default 1.
     pub epoch: u64,
-    /// Threads the agents' steps run on each tick (each agent on one, in blocks of robots).
-    /// The result is the same for any count: an agent's step touches only that agent, and
-    /// everything they send goes out afterwards in robot order. Default 1.
+    /// Threads the agents' steps run on each tick (agents side by side, and an agent's
+    /// viewpoints scored side by side). The result is the same for any count: an agent's step
+    /// touches only that agent, and everything they send goes out afterwards in robot order.
+    /// Default 1.
     pub threads: usize,
 }
 
@@ -221,39 +228,20 @@ pub struct RunOutput {
     pub reachable_cells: usize,
 }
 
-/// `f(i, &mut items[i])` for every item, on up to `threads` scoped threads (contiguous blocks;
-/// the first on the calling thread); the results in item order. A panic in a call is passed on.
+/// `f(i, &mut items[i])` for every item, side by side on `pool` (which also runs whatever the
+/// calls split off, such as an agent scoring its viewpoints); the results in item order. A
+/// panic in a call is passed on.
 fn each_mut<T: Send, R: Send>(
+    pool: &rayon::ThreadPool,
     items: &mut [T],
-    threads: usize,
     f: impl Fn(usize, &mut T) -> R + Sync,
 ) -> Vec<R> {
-    let threads = threads.clamp(1, items.len().max(1));
-    if threads == 1 {
-        return items.iter_mut().enumerate().map(|(i, x)| f(i, x)).collect();
-    }
-    let per = items.len().div_ceil(threads);
-    let f = &f;
-    let block = move |first: usize, xs: &mut [T]| -> Vec<R> {
-        xs.iter_mut()
+    pool.install(|| {
+        items
+            .par_iter_mut()
             .enumerate()
-            .map(|(k, x)| f(first + k, x))
+            .map(|(i, x)| f(i, x))
             .collect()
-    };
-    std::thread::scope(|s| {
-        let mut blocks = items.chunks_mut(per).enumerate();
-        let head = blocks.next();
-        let rest: Vec<_> = blocks
-            .map(|(b, xs)| s.spawn(move || block(b * per, xs)))
-            .collect();
-        let mut out = head.map_or_else(Vec::new, |(_, xs)| block(0, xs));
-        for h in rest {
-            match h.join() {
-                Ok(r) => out.extend(r),
-                Err(panic) => std::panic::resume_unwind(panic),
-            }
-        }
-        out
     })
 }
 
@@ -356,6 +344,15 @@ pub fn run_observed(
         .map(|i| rng::stream(sc.seed, rng::PURPOSE_POSE, i as u64))
         .collect();
 
+    // The run's own threads (not the process's shared pool): a bench runs several runs at once,
+    // each on its share of the threads.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(sc.threads.max(1))
+        .thread_name(|i| format!("lockstep-{i}"))
+        .build()
+        .map_err(|e| {
+            LockstepError::Scenario(format!("cannot start {} threads: {e}", sc.threads))
+        })?;
     let scan_every = sc.ticks_per(sc.scan_rate, "scan_rate")?;
     let control_every = sc.ticks_per(sc.control_rate, "control_rate")?;
     let check_every = ((1.0 / sc.dt).round() as u64).max(1);
@@ -392,7 +389,7 @@ pub fn run_observed(
             }
         }
         if inbox.iter().any(|q| !q.is_empty()) {
-            each_mut(&mut agents, sc.threads, |i, a| {
+            each_mut(&pool, &mut agents, |i, a| {
                 for msg in &inbox[i] {
                     match msg {
                         Message::Delta(delta) => {
@@ -412,12 +409,12 @@ pub fn run_observed(
         // the agents' mapping side by side.
         if k % scan_every == 0 {
             let mut sensed = Vec::with_capacity(n);
-            for i in 0..n {
+            let scans = pool.install(|| world.scan_all(&mut laser_rng))?;
+            for (i, scan) in scans.into_iter().enumerate() {
                 let pose = world.pose_estimate(i, &mut pose_rng[i])?;
-                let scan = world.scan(i, &mut laser_rng[i])?;
                 sensed.push((to_agent_pose(pose), to_agent_scan(scan)));
             }
-            each_mut(&mut agents, sc.threads, |i, a| {
+            each_mut(&pool, &mut agents, |i, a| {
                 let (pose, scan) = &sensed[i];
                 a.on_pose(t, *pose);
                 a.on_scan(t, scan);
@@ -426,7 +423,7 @@ pub fn run_observed(
         // 3. Control.
         if k % control_every == 0 {
             let mut all_idle = true;
-            let outs = each_mut(&mut agents, sc.threads, |_, a| a.tick(t));
+            let outs = each_mut(&pool, &mut agents, |_, a| a.tick(t));
             for (i, out) in outs.into_iter().enumerate() {
                 let me = Endpoint::Robot(i as u32);
                 cmds[i] = to_world_cmd(out.cmd);

@@ -2,7 +2,7 @@
 //! mirrors for planning and information gain, the incremental frontier set, and the delta rate
 //! limit.
 //!
-//! Mirrors: a ternary `Grid<Cell>` and a log-odds `Grid<f32>` over a window of the map aligned
+//! Mirrors: a ternary `Grid<Cell>` and the gain mirror below, over a window of the map aligned
 //! to tiles (the occupancy module's [`Mirror`]). A scan or a peer delta refreshes only the cells
 //! it touched; when a change falls outside the window, the window grows (to the union, plus a
 //! margin of one tile, so growth is rare) and is rebuilt, which also makes the frontier set
@@ -80,7 +80,6 @@ pub struct MapState {
     map: OccupancyMap,
     class: Classifier,
     cells: Mirror<Cell>,
-    logodds: Mirror<f32>,
     gain: Mirror<f32>,
     frontier: Option<FrontierMap>,
     /// Changed region (mirror cells) since the frontier set was last updated.
@@ -119,7 +118,6 @@ impl MapState {
             map,
             class: Classifier::new(),
             cells: Mirror::new(TILE_SIZE),
-            logodds: Mirror::new(TILE_SIZE),
             gain: Mirror::new(TILE_SIZE),
             frontier: None,
             frontier_dirty: None,
@@ -142,11 +140,6 @@ impl MapState {
     /// The ternary mirror (`None` before anything was observed).
     pub fn cells(&self) -> Option<&Grid<Cell>> {
         self.cells.grid()
-    }
-
-    /// The log-odds mirror, nats, 0 = unknown (`None` before anything was observed).
-    pub fn logodds(&self) -> Option<&Grid<f32>> {
-        self.logodds.grid()
     }
 
     /// The gain mirror: log-odds saturated by class (see the module docs), what information
@@ -263,7 +256,6 @@ impl MapState {
             |q| class.cell(q),
             &mut self.changed,
         );
-        let l = self.map.refresh_logodds(&mut self.logodds, dirty);
         let g = match r {
             Ok(MirrorRefresh::Updated(_)) => {
                 let mut res = Ok(MirrorRefresh::Unchanged);
@@ -280,7 +272,7 @@ impl MapState {
                 .map
                 .refresh_mirror(&mut self.gain, dirty, |q| class.gain(q)),
         };
-        if l.is_err() || g.is_err() {
+        if g.is_err() {
             self.mirror_errors += 1;
         }
         match r {
@@ -346,9 +338,12 @@ impl MapState {
             .any(|k| self.tile_generation.get(k).is_some_and(|&g| g > generation))
     }
 
-    /// Frontier targets on the ternary mirror, after bringing the frontier set up to date.
-    pub fn frontier_targets(&mut self, cfg: &FrontierConfig) -> Option<Vec<Target>> {
-        let cells = self.cells.grid()?;
+    /// Brings the frontier set up to date with the ternary mirror (see
+    /// [`MapState::frontier_targets`]).
+    pub fn update_frontier(&mut self) {
+        let Some(cells) = self.cells.grid() else {
+            return;
+        };
         match self.frontier.as_mut() {
             None => {
                 self.frontier = FrontierMap::new(cells).ok();
@@ -368,6 +363,15 @@ impl MapState {
             }
         }
         self.frontier_dirty = None;
+    }
+
+    /// Frontier targets on the ternary mirror, as of the last [`MapState::update_frontier`]
+    /// (`None` before it, or after a change it has not seen yet).
+    pub fn frontier_targets(&self, cfg: &FrontierConfig) -> Option<Vec<Target>> {
+        if self.frontier_dirty.is_some() {
+            return None;
+        }
+        let cells = self.cells.grid()?;
         self.frontier.as_ref()?.targets(cells, cfg).ok()
     }
 

@@ -8,12 +8,14 @@
 //! from the field, utility `IG − α·cost`. Planning uses [`UnknownPolicy::Blocked`]: paths run
 //! through known free space only and end on the known/unknown border.
 
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 
 use cairn_core::frontier::FrontierConfig;
 use cairn_core::ig::{self, IgScratch, SensorSpec};
 use cairn_core::planning::{CostField, Traversability, UnknownPolicy, astar, inflate, smooth_path};
 use cairn_core::{Cell, Grid, GridGeometry};
+use rayon::prelude::*;
 
 use super::Pose2;
 use super::config::AgentConfig;
@@ -54,14 +56,13 @@ pub struct PlanCycle {
     pub scored: Vec<Scored>,
 }
 
-/// Reusable buffers for planning, and the information gains of earlier cycles.
+/// The information gains of earlier planning cycles.
 ///
 /// A viewpoint's gain depends only on the gain mirror within the simulated sensor's range, so
 /// it is reused as long as no cell there changed class ([`MapState::changed_since`]); the
 /// result is exactly what recomputing would give. Entries not looked up in a cycle are dropped.
 #[derive(Debug, Default)]
 pub struct Planner {
-    scratch: IgScratch,
     ig_cache: BTreeMap<(i64, i64), (f64, u64)>,
     ig_used: BTreeMap<(i64, i64), (f64, u64)>,
 }
@@ -222,42 +223,58 @@ impl Planner {
         peers: usize,
         cfg: &AgentConfig,
     ) -> Option<PlanCycle> {
-        let targets = map.frontier_targets(&frontier_config(cfg))?;
+        map.update_frontier();
+        let map: &MapState = map;
         let cells = map.cells()?;
         let radius = cfg.planning_radius();
         let (peer_pts, marks) = avoid.split_at(peers.min(avoid.len()));
+        let g = *cells.geometry();
+        // Three independent pieces, side by side: the frontier targets; the peer-free
+        // traversability and its cost field; the traversability with peers.
+        //
         // Targets are scored on the map without peers: a peer standing in a door or corridor
         // is gone by the time the robot gets there, and treating it as a wall made everything
         // behind it unreachable (in small rooms with several robots, every target). Only the
         // path actually followed now avoids them (`peer_trav`).
-        let trav = if marks.is_empty() {
-            inflate(cells, radius, UnknownPolicy::Blocked).ok()?
-        } else {
-            inflate(&stamp(cells, marks, 0.0), radius, UnknownPolicy::Blocked).ok()?
+        let field_of = || {
+            let trav = if marks.is_empty() {
+                inflate(cells, radius, UnknownPolicy::Blocked).ok()?
+            } else {
+                inflate(&stamp(cells, marks, 0.0), radius, UnknownPolicy::Blocked).ok()?
+            };
+            let here = g.world_to_cell(pose.x, pose.y);
+            // The robot may stand inside the inflation margin (it was pushed there, or the map
+            // changed under it); plan from the nearest cell it could be on.
+            let reach = ((radius + cfg.avoid.peer_radius) / g.resolution).ceil() as i64 + 1;
+            let start = nearest_traversable(&trav, here, reach)?;
+            let field = CostField::compute(&trav, start).ok()?;
+            Some((trav, field))
         };
-        let peer_trav = if peer_pts.is_empty() {
-            None
-        } else {
+        let peer_trav_of = || {
+            if peer_pts.is_empty() {
+                return None;
+            }
             // A path must pass a peer with the envelope's margin to spare, or the envelope
             // stops the robot beside it; one extra cell absorbs the grid's rounding.
             let peer_stamp = cfg.avoid.peer_radius + cfg.avoid.safety_margin + cfg.resolution;
             let stamped = stamp(&stamp(cells, peer_pts, peer_stamp), marks, 0.0);
             inflate(&stamped, radius, UnknownPolicy::Blocked).ok()
         };
-        let g = *cells.geometry();
-        let here = g.world_to_cell(pose.x, pose.y);
-        // The robot may stand inside the inflation margin (it was pushed there, or the map
-        // changed under it); plan from the nearest cell it could be on.
-        let reach = ((radius + cfg.avoid.peer_radius) / g.resolution).ceil() as i64 + 1;
-        let start = nearest_traversable(&trav, here, reach)?;
-        let field = CostField::compute(&trav, start).ok()?;
+        let (targets, (fields, peer_trav)) = rayon::join(
+            || map.frontier_targets(&frontier_config(cfg)),
+            || rayon::join(field_of, peer_trav_of),
+        );
+        let targets = targets?;
+        let (trav, field) = fields?;
         let spec = sensor_spec(cfg);
         let generation = map.generation();
         // The beams end at `max_range`; a cell of slack for where they start and stop.
         let reach = spec.max_range + 2.0 * g.resolution;
         let logodds = map.gain()?;
-        self.ig_used.clear();
-        let mut scored = Vec::with_capacity(targets.len());
+        // Viewpoints and path costs first; then the gains not reusable from the last cycle,
+        // each viewpoint cell once, side by side (each is a pure function of the gain mirror,
+        // so the order they run in does not matter); then the scores in target order.
+        let mut rows = Vec::with_capacity(targets.len());
         for t in &targets {
             let near_vp = t
                 .viewpoint
@@ -269,40 +286,56 @@ impl Planner {
                     None => continue,
                 },
             };
-            let ig = if cost.is_finite() {
-                let key = g.world_to_cell(viewpoint[0], viewpoint[1]);
-                let cached = self
-                    .ig_cache
-                    .get(&key)
-                    .or_else(|| self.ig_used.get(&key))
-                    .copied()
-                    .filter(|&(_, at)| !map.changed_since(viewpoint, reach, at));
-                let ig = match cached {
-                    Some((ig, _)) => ig,
-                    None => ig::information_gain(
-                        logodds,
-                        [viewpoint[0], viewpoint[1], 0.0],
-                        &spec,
-                        &mut self.scratch,
-                    )
-                    .unwrap_or(0.0),
-                };
-                let at = cached.map_or(generation, |(_, at)| at);
-                self.ig_used.insert(key, (ig, at));
-                ig
-            } else {
-                0.0
-            };
-            scored.push(Scored {
-                id: t.id,
-                centroid: t.centroid,
-                viewpoint,
-                size: t.size_cells,
-                ig,
-                cost,
-                utility: ig::utility(ig, cost, cfg.alpha),
-            });
+            rows.push((t, viewpoint, cost));
         }
+        self.ig_used.clear();
+        let mut missing = Vec::new();
+        for &(_, viewpoint, cost) in &rows {
+            let key = g.world_to_cell(viewpoint[0], viewpoint[1]);
+            if !cost.is_finite() || self.ig_used.contains_key(&key) {
+                continue;
+            }
+            let cached = self
+                .ig_cache
+                .get(&key)
+                .copied()
+                .filter(|&(_, at)| !map.changed_since(viewpoint, reach, at));
+            match cached {
+                Some(entry) => {
+                    self.ig_used.insert(key, entry);
+                }
+                None => {
+                    self.ig_used.insert(key, (0.0, generation));
+                    missing.push((key, viewpoint));
+                }
+            }
+        }
+        let gains: Vec<f64> = missing
+            .par_iter()
+            .map(|(_, viewpoint)| gain_at(logodds, *viewpoint, &spec))
+            .collect();
+        for ((key, _), ig) in missing.iter().zip(gains) {
+            self.ig_used.insert(*key, (ig, generation));
+        }
+        let scored = rows
+            .into_iter()
+            .map(|(t, viewpoint, cost)| {
+                let key = g.world_to_cell(viewpoint[0], viewpoint[1]);
+                let ig = match self.ig_used.get(&key) {
+                    Some(&(ig, _)) if cost.is_finite() => ig,
+                    _ => 0.0,
+                };
+                Scored {
+                    id: t.id,
+                    centroid: t.centroid,
+                    viewpoint,
+                    size: t.size_cells,
+                    ig,
+                    cost,
+                    utility: ig::utility(ig, cost, cfg.alpha),
+                }
+            })
+            .collect();
         std::mem::swap(&mut self.ig_cache, &mut self.ig_used);
         Some(PlanCycle {
             trav,
@@ -313,23 +346,31 @@ impl Planner {
     }
 
     /// Expected information gain of a full sensor sweep at `point`, bits (0 off the map).
-    pub fn information_gain_at(
-        &mut self,
-        map: &MapState,
-        point: [f64; 2],
-        cfg: &AgentConfig,
-    ) -> f64 {
-        let Some(logodds) = map.gain() else {
-            return 0.0;
-        };
+    pub fn information_gain_at(&self, map: &MapState, point: [f64; 2], cfg: &AgentConfig) -> f64 {
+        match map.gain() {
+            Some(logodds) => gain_at(logodds, point, &sensor_spec(cfg)),
+            None => 0.0,
+        }
+    }
+}
+
+thread_local! {
+    /// Each thread's buffers for [`ig::information_gain`]: viewpoints are scored side by side,
+    /// and the buffers (a stamp per map cell) are too large to allocate per viewpoint.
+    static IG_SCRATCH: RefCell<IgScratch> = RefCell::new(IgScratch::new());
+}
+
+/// Information gain at `point` (a full sweep of `spec`), bits; 0 off the map.
+fn gain_at(logodds: &Grid<f32>, point: [f64; 2], spec: &SensorSpec) -> f64 {
+    IG_SCRATCH.with(|scratch| {
         ig::information_gain(
             logodds,
             [point[0], point[1], 0.0],
-            &sensor_spec(cfg),
-            &mut self.scratch,
+            spec,
+            &mut scratch.borrow_mut(),
         )
         .unwrap_or(0.0)
-    }
+    })
 }
 
 /// A smoothed path (world metres) from the robot to the reachable cell nearest `goal` within

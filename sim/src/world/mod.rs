@@ -27,6 +27,7 @@ use cairn_core::{Cell, Grid, GridGeometry};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 use serde::Deserialize;
 
 pub use laser::{LaserConfig, LaserScan};
@@ -242,6 +243,15 @@ impl World {
             return Err(WorldError::InvalidConfig(
                 "map resolution and origin must be finite, resolution > 0".into(),
             ));
+        }
+        if g.len() > u32::MAX as usize {
+            // Scans pass the cells they saw as `u32` indices.
+            return Err(WorldError::InvalidConfig(format!(
+                "a world has at most {} cells ({}×{} given)",
+                u32::MAX,
+                g.width,
+                g.height
+            )));
         }
         let blocked = Blocked::new(&map);
         let mut start_rng = crate::rng::stream(config.seed, crate::rng::PURPOSE_START, 0);
@@ -494,6 +504,54 @@ impl World {
         robot: usize,
         rng: &mut R,
     ) -> Result<LaserScan, WorldError> {
+        let mut seen = Vec::new();
+        let scan = self.cast_scan(robot, rng, &mut seen)?;
+        self.record(robot, &seen);
+        Ok(scan)
+    }
+
+    /// [`World::scan`] for robots `0..rngs.len()`, robot `i` drawing from `rngs[i]`: the beams
+    /// are cast side by side (on the current rayon pool), the cells recorded afterwards in
+    /// robot order. The same scans and records as calling [`World::scan`] for each robot in
+    /// turn.
+    pub fn scan_all<R: Rng + Send>(
+        &mut self,
+        rngs: &mut [R],
+    ) -> Result<Vec<LaserScan>, WorldError> {
+        let this = &*self;
+        let cast: Vec<Result<(LaserScan, Vec<u32>), WorldError>> = rngs
+            .par_iter_mut()
+            .enumerate()
+            .map(|(i, rng)| {
+                let mut seen = Vec::new();
+                this.cast_scan(i, rng, &mut seen).map(|scan| (scan, seen))
+            })
+            .collect();
+        let mut scans = Vec::with_capacity(cast.len());
+        for (i, c) in cast.into_iter().enumerate() {
+            let (scan, seen) = c?;
+            self.record(i, &seen);
+            scans.push(scan);
+        }
+        Ok(scans)
+    }
+
+    /// Records that `robot` saw the cells `seen` (row-major indices) now.
+    fn record(&mut self, robot: usize, seen: &[u32]) {
+        let time = self.time;
+        for &cell in seen {
+            self.observations.mark(robot, cell as usize, time);
+        }
+    }
+
+    /// The scan of [`World::scan`]; the cells the beams saw are appended to `seen` instead of
+    /// recorded.
+    fn cast_scan<R: Rng + ?Sized>(
+        &self,
+        robot: usize,
+        rng: &mut R,
+        seen: &mut Vec<u32>,
+    ) -> Result<LaserScan, WorldError> {
         let pose = self.robot(robot)?.pose;
         let laser = self.config.laser;
         let r = self.config.vehicle.radius;
@@ -514,14 +572,12 @@ impl World {
         let base = pose.yaw + laser.offset[2];
         let angle_min = laser.angle_min();
         let inc = laser.angle_increment();
-        let time = self.time;
         let mut ranges = Vec::with_capacity(laser.beams as usize);
         for b in 0..laser.beams {
             let dropped = rng.random::<f64>() < laser.dropout;
             let hit = if dropped {
                 Hit::Nothing
             } else {
-                let observations = &mut self.observations;
                 laser::cast(
                     &self.blocked,
                     sx,
@@ -529,7 +585,7 @@ impl World {
                     base + angle_min + f64::from(b) * inc,
                     laser.range_max,
                     &discs,
-                    |cell| observations.mark(robot, cell, time),
+                    |cell| seen.push(cell as u32),
                 )
             };
             ranges.push(laser::measure(&laser, hit, dropped, rng));

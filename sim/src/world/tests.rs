@@ -749,3 +749,43 @@ mod properties {
         }
     }
 }
+
+#[test]
+fn scan_all_gives_what_scanning_in_turn_gives() {
+    // Three robots with the default (noisy, dropping) laser; a wall part-way across the room so
+    // that they see different cells. Two scans with motion between, on two threads.
+    let mut map = room(120, 80, 0.05);
+    for y in 0..50 {
+        set(&mut map, 60, y, Cell::Occupied);
+    }
+    let config = WorldConfig {
+        robots: 3,
+        start: fixed(&[[1.0, 1.0, 0.0], [4.5, 1.0, 1.0], [3.0, 3.5, -2.0]]),
+        ..WorldConfig::default()
+    };
+    let mut one = ok(World::new(map.clone(), config.clone()));
+    let mut all = ok(World::new(map, config));
+    let rngs = || -> Vec<ChaCha8Rng> { (0..3).map(ChaCha8Rng::seed_from_u64).collect() };
+    let (mut r1, mut r2) = (rngs(), rngs());
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(2).build() {
+        Ok(p) => p,
+        Err(e) => panic!("pool: {e}"),
+    };
+    let cmds = [VelocityCommand::new(0.3, 0.2); 3];
+    for _ in 0..2 {
+        let expected: Vec<LaserScan> = (0..3).map(|i| ok(one.scan(i, &mut r1[i]))).collect();
+        let got = ok(pool.install(|| all.scan_all(&mut r2)));
+        assert_eq!(got, expected);
+        ok(one.step(0.5, &cmds));
+        ok(all.step(0.5, &cmds));
+    }
+    let (a, b) = (one.observations(), all.observations());
+    assert_eq!(a.observers(), b.observers());
+    assert_eq!(a.first_seen(), b.first_seen());
+    for cell in 0..a.observers().len() {
+        for robot in 0..3 {
+            assert_eq!(a.seen_by(robot, cell), b.seen_by(robot, cell));
+        }
+    }
+    assert!(a.observers().contains(&1) && a.observers().iter().any(|&n| n > 1));
+}
