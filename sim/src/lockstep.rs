@@ -228,21 +228,15 @@ pub struct RunOutput {
     pub reachable_cells: usize,
 }
 
-/// `f(i, &mut items[i])` for every item, side by side on `pool` (which also runs whatever the
-/// calls split off, such as an agent scoring its viewpoints); the results in item order. A
-/// panic in a call is passed on.
-fn each_mut<T: Send, R: Send>(
-    pool: &rayon::ThreadPool,
-    items: &mut [T],
-    f: impl Fn(usize, &mut T) -> R + Sync,
-) -> Vec<R> {
-    pool.install(|| {
-        items
-            .par_iter_mut()
-            .enumerate()
-            .map(|(i, x)| f(i, x))
-            .collect()
-    })
+/// `f(i, &mut items[i])` for every item, side by side on the run's threads (which also run
+/// whatever the calls split off, such as an agent scoring its viewpoints); the results in item
+/// order. A panic in a call is passed on.
+fn each_mut<T: Send, R: Send>(items: &mut [T], f: impl Fn(usize, &mut T) -> R + Sync) -> Vec<R> {
+    items
+        .par_iter_mut()
+        .enumerate()
+        .map(|(i, x)| f(i, x))
+        .collect()
 }
 
 fn to_agent_pose(p: world::Pose2) -> agent::Pose2 {
@@ -291,9 +285,27 @@ pub struct Snapshot<'a> {
 /// [`run`], calling `observe` once per simulated second; the observer cannot change the run.
 pub fn run_observed(
     sc: &Scenario,
-    mut observe: impl FnMut(&Snapshot<'_>),
+    observe: impl FnMut(&Snapshot<'_>) + Send,
 ) -> Result<RunOutput, LockstepError> {
     sc.validate()?;
+    // The run's own threads (not the process's shared pool: a bench runs several runs at once,
+    // each on its share of the threads). The whole run is on them, so that with one thread
+    // nothing changes threads (waking a pool's thread for every step cost 10 % of the run's
+    // time on a 2-core VM).
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(sc.threads.max(1))
+        .thread_name(|i| format!("lockstep-{i}"))
+        .build()
+        .map_err(|e| {
+            LockstepError::Scenario(format!("cannot start {} threads: {e}", sc.threads))
+        })?;
+    pool.install(|| run_on_pool(sc, observe))
+}
+
+fn run_on_pool(
+    sc: &Scenario,
+    mut observe: impl FnMut(&Snapshot<'_>),
+) -> Result<RunOutput, LockstepError> {
     let n = sc.robots;
     let world_cfg = WorldConfig {
         robots: n,
@@ -344,15 +356,6 @@ pub fn run_observed(
         .map(|i| rng::stream(sc.seed, rng::PURPOSE_POSE, i as u64))
         .collect();
 
-    // The run's own threads (not the process's shared pool): a bench runs several runs at once,
-    // each on its share of the threads.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(sc.threads.max(1))
-        .thread_name(|i| format!("lockstep-{i}"))
-        .build()
-        .map_err(|e| {
-            LockstepError::Scenario(format!("cannot start {} threads: {e}", sc.threads))
-        })?;
     let scan_every = sc.ticks_per(sc.scan_rate, "scan_rate")?;
     let control_every = sc.ticks_per(sc.control_rate, "control_rate")?;
     let check_every = ((1.0 / sc.dt).round() as u64).max(1);
@@ -389,7 +392,7 @@ pub fn run_observed(
             }
         }
         if inbox.iter().any(|q| !q.is_empty()) {
-            each_mut(&pool, &mut agents, |i, a| {
+            each_mut(&mut agents, |i, a| {
                 for msg in &inbox[i] {
                     match msg {
                         Message::Delta(delta) => {
@@ -409,12 +412,12 @@ pub fn run_observed(
         // the agents' mapping side by side.
         if k % scan_every == 0 {
             let mut sensed = Vec::with_capacity(n);
-            let scans = pool.install(|| world.scan_all(&mut laser_rng))?;
+            let scans = world.scan_all(&mut laser_rng)?;
             for (i, scan) in scans.into_iter().enumerate() {
                 let pose = world.pose_estimate(i, &mut pose_rng[i])?;
                 sensed.push((to_agent_pose(pose), to_agent_scan(scan)));
             }
-            each_mut(&pool, &mut agents, |i, a| {
+            each_mut(&mut agents, |i, a| {
                 let (pose, scan) = &sensed[i];
                 a.on_pose(t, *pose);
                 a.on_scan(t, scan);
@@ -423,7 +426,7 @@ pub fn run_observed(
         // 3. Control.
         if k % control_every == 0 {
             let mut all_idle = true;
-            let outs = each_mut(&pool, &mut agents, |_, a| a.tick(t));
+            let outs = each_mut(&mut agents, |_, a| a.tick(t));
             for (i, out) in outs.into_iter().enumerate() {
                 let me = Endpoint::Robot(i as u32);
                 cmds[i] = to_world_cmd(out.cmd);

@@ -183,7 +183,7 @@ impl MapState {
         {
             Ok(up) => {
                 self.queued.extend(up.tiles.iter().copied());
-                self.refresh(up.dirty);
+                self.refresh(up.dirty, Some(&up.tiles));
             }
             Err(_) => self.rejected_scans += 1,
         }
@@ -193,7 +193,7 @@ impl MapState {
     pub fn apply_peer(&mut self, delta: &TileDelta) -> Result<bool, OccupancyError> {
         match self.map.apply_delta(delta)? {
             ApplyOutcome::Applied { dirty, .. } => {
-                self.refresh(dirty);
+                self.refresh(dirty, None);
                 Ok(true)
             }
             ApplyOutcome::Stale { .. } => Ok(false),
@@ -208,12 +208,12 @@ impl MapState {
     pub fn apply_own(&mut self, delta: &TileDelta) -> Result<Option<bool>, OccupancyError> {
         match self.map.merge_own(delta)? {
             OwnMerge::Adopted { dirty } => {
-                self.refresh(dirty);
+                self.refresh(dirty, None);
                 Ok(Some(false))
             }
             OwnMerge::Rebased { dirty, .. } => {
                 self.queued.insert(delta.tile);
-                self.refresh(dirty);
+                self.refresh(dirty, None);
                 Ok(Some(true))
             }
             OwnMerge::NotNewer { .. } => Ok(None),
@@ -247,15 +247,37 @@ impl MapState {
     /// any cell changing class; only the tiles whose ternary class actually changed are passed
     /// on to the gain mirror (a function of the class), the frontier set, and the change
     /// generations that cached information gains are checked against.
-    fn refresh(&mut self, dirty: CellRect) {
+    ///
+    /// `touched`, when known, lists every tile in which some cell may have changed (a scan's
+    /// changed tiles): only those parts of `dirty` are read, unless the mirror must grow. A
+    /// scan's bounding box also spans tiles none of its beams crossed.
+    fn refresh(&mut self, dirty: CellRect, touched: Option<&[TileKey]>) {
         let class = self.class;
         self.changed.clear();
-        let r = self.map.refresh_mirror_tracked(
-            &mut self.cells,
-            dirty,
-            |q| class.cell(q),
-            &mut self.changed,
-        );
+        let r = match touched {
+            Some(tiles) if self.cells.rect().contains_rect(&dirty) => {
+                // Inside the window every refresh is an update in place.
+                let mut r = Ok(MirrorRefresh::Updated(dirty));
+                for key in tiles {
+                    let one = self.map.refresh_mirror_tracked(
+                        &mut self.cells,
+                        key.rect().intersection(&dirty),
+                        |q| class.cell(q),
+                        &mut self.changed,
+                    );
+                    if let Err(e) = one {
+                        r = Err(e);
+                    }
+                }
+                r
+            }
+            _ => self.map.refresh_mirror_tracked(
+                &mut self.cells,
+                dirty,
+                |q| class.cell(q),
+                &mut self.changed,
+            ),
+        };
         let g = match r {
             Ok(MirrorRefresh::Updated(_)) => {
                 let mut res = Ok(MirrorRefresh::Unchanged);
