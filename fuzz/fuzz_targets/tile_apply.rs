@@ -23,7 +23,7 @@ fuzz_target!(|data: &[u8]| {
         };
         let d = match tile_from_wire(&t, RESOLUTION) {
             Ok(d) => d,
-            Err(WireError::Geometry) => continue,
+            Err(WireError::Geometry { .. }) => continue,
             Err(WireError::Cells(e)) => panic!("a validated tile's cells do not decode: {e}"),
         };
         assert_eq!(d.cells.len(), TILE_CELLS);

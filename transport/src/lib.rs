@@ -7,166 +7,38 @@
 //! ([`metrics`]), config-file loading ([`config`]), a typed, validating publish/subscribe view of a session ([`link`]), and the
 //! conversions between wire messages and `cairn-core` types ([`wire`]), and the fault layer that applies
 //! a fault plan to received radio traffic ([`faults`]).
+//!
+//! Everything but [`wire`] needs zenoh and tokio and is behind the default `zenoh` feature;
+//! without it (`default-features = false`) the crate is the wire conversions alone, which the
+//! fuzz targets (`fuzz/`) use so that they test the code the agents run without building zenoh.
 
+#[cfg(feature = "zenoh")]
 pub mod config;
+#[cfg(feature = "zenoh")]
+mod daemon;
+#[cfg(feature = "zenoh")]
 pub mod faults;
+#[cfg(feature = "zenoh")]
 pub mod inbox;
+#[cfg(feature = "zenoh")]
 pub mod link;
+#[cfg(feature = "zenoh")]
 pub mod metrics;
+#[cfg(feature = "zenoh")]
 pub mod settings;
 pub mod wire;
 
+#[cfg(feature = "zenoh")]
+pub use daemon::{
+    AttachError, OpenError, RunFlags, RunOptions, incarnation, init_logging, open, shutdown_signal,
+};
+#[cfg(feature = "zenoh")]
 pub use faults::FaultLayer;
+#[cfg(feature = "zenoh")]
 pub use inbox::{Inbox, inbox};
+#[cfg(feature = "zenoh")]
 pub use link::{Link, LinkError, Presence, Received};
+#[cfg(feature = "zenoh")]
 pub use metrics::Counters;
+#[cfg(feature = "zenoh")]
 pub use settings::{Mode, SettingsError, ZenohSettings};
-
-/// Test and operations options of the daemons, beyond their config files.
-#[derive(Debug, Clone, Default)]
-pub struct RunOptions {
-    /// A fault plan whose `[network]` the process applies to its received radio traffic
-    /// (`--fault-plan`; used by `cairn-sim faults`).
-    pub faults: Option<cairn_faults::FaultPlan>,
-    /// Where to write the process's counters as JSON at a clean shutdown (`--metrics-out`).
-    pub metrics_out: Option<std::path::PathBuf>,
-}
-
-/// The daemons' `--fault-plan` and `--metrics-out` flags (flattened into their command lines).
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct RunFlags {
-    /// Apply this fault plan's [network] section (loss, delay, partitions, radio range) to
-    /// received radio traffic, on the world's clock. For fault-injection runs (cairn-sim faults);
-    /// examples in deploy/faults/.
-    #[arg(long, value_name = "FILE")]
-    pub fault_plan: Option<std::path::PathBuf>,
-    /// Write this process's counters (received, rejected by reason, dropped, …) as JSON to FILE
-    /// at a clean shutdown.
-    #[arg(long, value_name = "FILE")]
-    pub metrics_out: Option<std::path::PathBuf>,
-}
-
-impl RunFlags {
-    /// Loads the plan, if any.
-    pub fn options(&self) -> Result<RunOptions, cairn_faults::PlanError> {
-        Ok(RunOptions {
-            faults: self
-                .fault_plan
-                .as_deref()
-                .map(cairn_faults::FaultPlan::load)
-                .transpose()?,
-            metrics_out: self.metrics_out.clone(),
-        })
-    }
-}
-
-impl RunOptions {
-    /// Builds the fault layer for endpoint `me` (if the plan has link faults), attaches it to
-    /// `link` and starts it.
-    pub async fn attach_faults(
-        &self,
-        link: Link,
-        me: cairn_faults::net::Endpoint,
-        fleet: &cairn_proto::keys::Fleet,
-    ) -> Result<Link, AttachError> {
-        let Some(plan) = &self.faults else {
-            return Ok(link);
-        };
-        let Some(layer) = FaultLayer::from_plan(plan, me, link.counters().clone())? else {
-            return Ok(link);
-        };
-        let link = link.with_faults(layer.clone());
-        layer.start(&link, fleet).await?;
-        Ok(link)
-    }
-
-    /// Writes the counters to `metrics_out`, if set (logged, never fatal).
-    pub fn write_metrics(&self, counters: &Counters) {
-        if let Some(p) = &self.metrics_out {
-            match faults::write_metrics(p, counters) {
-                Ok(()) => tracing::info!(path = %p.display(), "metrics written"),
-                Err(e) => tracing::warn!(path = %p.display(), "cannot write metrics: {e}"),
-            }
-        }
-    }
-}
-
-/// Why the fault layer could not be attached.
-#[derive(Debug, thiserror::Error)]
-pub enum AttachError {
-    /// The plan does not fit this process.
-    #[error(transparent)]
-    Faults(#[from] faults::FaultError),
-    /// zenoh refused the layer's subscription.
-    #[error(transparent)]
-    Link(#[from] LinkError),
-}
-
-/// Opens a zenoh session from validated settings.
-pub async fn open(settings: &ZenohSettings) -> Result<zenoh::Session, OpenError> {
-    let config = settings.to_config()?;
-    zenoh::open(config)
-        .await
-        .map_err(|e| OpenError::Zenoh(e.to_string()))
-}
-
-/// Why a session could not be opened.
-#[derive(Debug, thiserror::Error)]
-pub enum OpenError {
-    /// The settings are invalid.
-    #[error(transparent)]
-    Settings(#[from] SettingsError),
-    /// zenoh failed to open the session (router unreachable, bad credentials, port in use, …).
-    #[error("could not open the zenoh session: {0}")]
-    Zenoh(String),
-}
-
-/// An id for this run of a process (`Header.incarnation`): the start time in microseconds, so a
-/// restarted publisher is not mistaken for one whose sequence numbers went backwards.
-pub fn incarnation() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(1, |d| d.as_micros() as u64)
-        .max(1)
-}
-
-/// Resolves on SIGINT (Ctrl-C) or SIGTERM: the daemons' clean-shutdown trigger.
-pub async fn shutdown_signal() {
-    #[cfg(unix)]
-    {
-        use tokio::signal::unix::{SignalKind, signal};
-        match signal(SignalKind::terminate()) {
-            Ok(mut term) => {
-                tokio::select! {
-                    _ = tokio::signal::ctrl_c() => {}
-                    _ = term.recv() => {}
-                }
-            }
-            Err(e) => {
-                tracing::warn!("cannot watch SIGTERM ({e}); only Ctrl-C stops this process");
-                let _ = tokio::signal::ctrl_c().await;
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-    }
-    tracing::info!("shutdown requested");
-}
-
-/// Sets up `tracing` logs on stderr: `RUST_LOG` filters (default `info`); `json` selects JSON
-/// lines instead of human-readable ones.
-pub fn init_logging(json: bool) {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn"));
-    let builder = tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .with_writer(std::io::stderr);
-    if json {
-        builder.json().init();
-    } else {
-        builder.init();
-    }
-}
