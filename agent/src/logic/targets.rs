@@ -286,12 +286,16 @@ impl Planner {
                     None => continue,
                 },
             };
-            rows.push((t, viewpoint, cost));
+            rows.push((
+                t,
+                viewpoint,
+                cost,
+                g.world_to_cell(viewpoint[0], viewpoint[1]),
+            ));
         }
         self.ig_used.clear();
         let mut missing = Vec::new();
-        for &(_, viewpoint, cost) in &rows {
-            let key = g.world_to_cell(viewpoint[0], viewpoint[1]);
+        for &(_, viewpoint, cost, key) in &rows {
             if !cost.is_finite() || self.ig_used.contains_key(&key) {
                 continue;
             }
@@ -305,6 +309,7 @@ impl Planner {
                     self.ig_used.insert(key, entry);
                 }
                 None => {
+                    // Marks the cell as handled; the gain is filled in below.
                     self.ig_used.insert(key, (0.0, generation));
                     missing.push((key, viewpoint));
                 }
@@ -319,8 +324,7 @@ impl Planner {
         }
         let scored = rows
             .into_iter()
-            .map(|(t, viewpoint, cost)| {
-                let key = g.world_to_cell(viewpoint[0], viewpoint[1]);
+            .map(|(t, viewpoint, cost, key)| {
                 let ig = match self.ig_used.get(&key) {
                     Some(&(ig, _)) if cost.is_finite() => ig,
                     _ => 0.0,
@@ -344,13 +348,14 @@ impl Planner {
             scored,
         })
     }
+}
 
-    /// Expected information gain of a full sensor sweep at `point`, bits (0 off the map).
-    pub fn information_gain_at(&self, map: &MapState, point: [f64; 2], cfg: &AgentConfig) -> f64 {
-        match map.gain() {
-            Some(logodds) => gain_at(logodds, point, &sensor_spec(cfg)),
-            None => 0.0,
-        }
+/// Expected information gain of a full sensor sweep at `point` on `map`'s gain mirror, bits (0
+/// off the map).
+pub fn information_gain_at(map: &MapState, point: [f64; 2], cfg: &AgentConfig) -> f64 {
+    match map.gain() {
+        Some(logodds) => gain_at(logodds, point, &sensor_spec(cfg)),
+        None => 0.0,
     }
 }
 

@@ -226,6 +226,9 @@ pub struct World {
     time: f64,
     steps: u64,
     next_sample: f64,
+    /// Per robot, the cells its last scan saw (buffers reused scan after scan: a 10 m scan
+    /// passes tens of thousands of cells).
+    seen: Vec<Vec<u32>>,
 }
 
 impl World {
@@ -286,6 +289,7 @@ impl World {
             robots,
             time: 0.0,
             steps: 0,
+            seen: Vec::new(),
         })
     }
 
@@ -504,10 +508,14 @@ impl World {
         robot: usize,
         rng: &mut R,
     ) -> Result<LaserScan, WorldError> {
-        let mut seen = Vec::new();
-        let scan = self.cast_scan(robot, rng, &mut seen)?;
-        self.record(robot, &seen);
-        Ok(scan)
+        let mut seen = std::mem::take(&mut self.seen);
+        seen.resize_with(seen.len().max(robot + 1), Vec::new);
+        let scan = self.cast_scan(robot, rng, &mut seen[robot]);
+        if scan.is_ok() {
+            self.record(robot, &seen[robot]);
+        }
+        self.seen = seen;
+        scan
     }
 
     /// [`World::scan`] for robots `0..rngs.len()`, robot `i` drawing from `rngs[i]`: the beams
@@ -518,22 +526,31 @@ impl World {
         &mut self,
         rngs: &mut [R],
     ) -> Result<Vec<LaserScan>, WorldError> {
+        let mut seen = std::mem::take(&mut self.seen);
+        seen.resize_with(seen.len().max(rngs.len()), Vec::new);
         let this = &*self;
-        let cast: Vec<Result<(LaserScan, Vec<u32>), WorldError>> = rngs
+        let cast: Vec<Result<LaserScan, WorldError>> = rngs
             .par_iter_mut()
+            .zip(&mut seen[..])
             .enumerate()
-            .map(|(i, rng)| {
-                let mut seen = Vec::new();
-                this.cast_scan(i, rng, &mut seen).map(|scan| (scan, seen))
-            })
+            .map(|(i, (rng, cells))| this.cast_scan(i, rng, cells))
             .collect();
         let mut scans = Vec::with_capacity(cast.len());
-        for (i, c) in cast.into_iter().enumerate() {
-            let (scan, seen) = c?;
-            self.record(i, &seen);
-            scans.push(scan);
+        let mut result = Ok(());
+        for (i, scan) in cast.into_iter().enumerate() {
+            match scan {
+                Ok(scan) => {
+                    self.record(i, &seen[i]);
+                    scans.push(scan);
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
         }
-        Ok(scans)
+        self.seen = seen;
+        result.map(|()| scans)
     }
 
     /// Records that `robot` saw the cells `seen` (row-major indices) now.
@@ -544,14 +561,15 @@ impl World {
         }
     }
 
-    /// The scan of [`World::scan`]; the cells the beams saw are appended to `seen` instead of
-    /// recorded.
+    /// The scan of [`World::scan`]; the cells the beams saw replace the contents of `seen`
+    /// instead of being recorded.
     fn cast_scan<R: Rng + ?Sized>(
         &self,
         robot: usize,
         rng: &mut R,
         seen: &mut Vec<u32>,
     ) -> Result<LaserScan, WorldError> {
+        seen.clear();
         let pose = self.robot(robot)?.pose;
         let laser = self.config.laser;
         let r = self.config.vehicle.radius;
