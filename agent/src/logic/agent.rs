@@ -140,10 +140,21 @@ struct Peer {
     vel: [f64; 2],
 }
 
-/// A region temporarily kept out of planning (a stall) or a goal given up on.
+/// A region temporarily kept out of planning (a stall).
 #[derive(Debug, Clone, Copy)]
 struct Mark {
     at: [f64; 2],
+    until: f64,
+}
+
+/// A goal given up on (unreachable, stalled on three times, or visited without gaining
+/// anything), declined until `until`.
+#[derive(Debug, Clone, Copy)]
+struct GivenUp {
+    viewpoint: [f64; 2],
+    /// The centroid of the coordinator's target, when the goal was an assignment: bids report
+    /// it as unreachable even if this robot's own frontiers no longer hold it.
+    assigned: Option<[f64; 2]>,
     until: f64,
 }
 
@@ -174,7 +185,7 @@ pub struct Agent {
     follower: Option<PathFollower>,
     progress: Option<Progress>,
     blocked: Vec<Mark>,
-    given_up: Vec<Mark>,
+    given_up: Vec<GivenUp>,
     last_bid: Option<f64>,
     bid_now: bool,
     last_intent: Option<f64>,
@@ -672,7 +683,26 @@ impl Agent {
 
         if self.goal.is_none() {
             match active {
-                ActiveMode::Coordinated => {}
+                ActiveMode::Coordinated => {
+                    // Between assignments (none yet, or the last one reached, explored or given
+                    // up; the next is a round away) the robot heads for what the round will most
+                    // likely give it rather than stand: standing was 8–11 % of a robot's time in
+                    // the maze. The next assignment replaces it. A round that left this robot
+                    // out on purpose is obeyed: it waits.
+                    let between = matches!(self.coord.assigned(), Assigned::Nothing);
+                    let pick = between
+                        .then(|| targets::choose_interim(&usable, &self.cfg))
+                        .flatten();
+                    if let Some(s) = pick {
+                        let (viewpoint, centroid) = (s.viewpoint, s.centroid);
+                        self.set_goal(Goal {
+                            viewpoint,
+                            centroid,
+                            assigned: None,
+                            stalls: 0,
+                        });
+                    }
+                }
                 ActiveMode::Nearest => {
                     if let Some(s) = targets::choose_nearest(&usable) {
                         let (viewpoint, centroid) = (s.viewpoint, s.centroid);
@@ -725,14 +755,25 @@ impl Agent {
             }
             None => {
                 // Unreachable on our map: give up on it for a while.
-                self.given_up.push(Mark {
-                    at: goal.viewpoint,
-                    until: now + self.cfg.motion.blocked_ttl,
-                });
+                self.give_up(goal.viewpoint, now + self.cfg.motion.blocked_ttl);
                 self.goal_done(now);
                 self.replan = true;
             }
         }
+    }
+
+    /// Declines the current goal, at `viewpoint`, until `until`.
+    fn give_up(&mut self, viewpoint: [f64; 2], until: f64) {
+        let assigned = self
+            .goal
+            .as_ref()
+            .filter(|g| g.assigned.is_some())
+            .map(|g| g.centroid);
+        self.given_up.push(GivenUp {
+            viewpoint,
+            assigned,
+            until,
+        });
     }
 
     /// Whether a target at `viewpoint` was given up on lately (unreachable, stalled on three
@@ -741,7 +782,7 @@ impl Agent {
         let tolerance = self.cfg.motion.goal_tolerance * 2.0;
         self.given_up
             .iter()
-            .any(|m| dist(m.at, viewpoint) < tolerance)
+            .any(|m| dist(m.viewpoint, viewpoint) < tolerance)
     }
 
     /// The goal was reached, explored, or given up on.
@@ -778,22 +819,47 @@ impl Agent {
             .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor)
             .partition(|s| self.declined(s.viewpoint));
         refused.truncate(self.cfg.bid_targets / 2);
+        // Assigned targets given up on that this robot's own frontiers no longer hold (beyond
+        // its reach on its map): without a report the coordinator estimates a path to them and
+        // hands them straight back, round after round, while the robot stands.
+        let tolerance = self.cfg.motion.goal_tolerance * 2.0;
+        let gone: Vec<BidTarget> = self
+            .given_up
+            .iter()
+            .filter_map(|m| m.assigned.map(|c| (m.viewpoint, c)))
+            .filter(|(v, _)| !refused.iter().any(|s| dist(s.viewpoint, *v) < tolerance))
+            .take((self.cfg.bid_targets / 2).saturating_sub(refused.len()))
+            .zip(0..)
+            .map(|((viewpoint, centroid), k)| BidTarget {
+                // Out of the range of a cycle's frontier ids.
+                local_id: u32::MAX - k,
+                centroid,
+                viewpoint,
+                size: 1,
+                information_gain: 0.0,
+                path_cost: f64::INFINITY,
+                utility: f64::NEG_INFINITY,
+            })
+            .collect();
         // The cheapest targets: the coordinator weighs gains against path costs in metres, where
         // a far target cannot win against a near one by more than the gain weight, so the
         // near ones are the ones it needs exact costs for. (Ranking by `IG − α·cost` would
         // fill the bid with the largest frontiers anywhere on the map, gains in bits being
         // orders of magnitude above α·cost, and leave the near ones to estimates.)
         best.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.id.cmp(&b.id)));
-        best.truncate(self.cfg.bid_targets - refused.len());
-        let unreachable = refused.into_iter().map(|s| BidTarget {
-            local_id: s.id,
-            centroid: s.centroid,
-            viewpoint: s.viewpoint,
-            size: s.size,
-            information_gain: s.ig,
-            path_cost: f64::INFINITY,
-            utility: f64::NEG_INFINITY,
-        });
+        best.truncate(self.cfg.bid_targets - refused.len() - gone.len());
+        let unreachable = refused
+            .into_iter()
+            .map(|s| BidTarget {
+                local_id: s.id,
+                centroid: s.centroid,
+                viewpoint: s.viewpoint,
+                size: s.size,
+                information_gain: s.ig,
+                path_cost: f64::INFINITY,
+                utility: f64::NEG_INFINITY,
+            })
+            .chain(gone);
         Some(Bid {
             robot: self.id,
             seen_round: self.coord.seen_round(),
@@ -935,10 +1001,7 @@ impl Agent {
                 // cannot resolve) would only bring the robot straight back, so it is declined for
                 // `visited_ttl`.
                 if let Some(g) = &self.goal {
-                    self.given_up.push(Mark {
-                        at: g.viewpoint,
-                        until: now + self.cfg.motion.visited_ttl,
-                    });
+                    self.give_up(g.viewpoint, now + self.cfg.motion.visited_ttl);
                 }
                 self.goal_done(now);
                 return (VelocityCommand::default(), idle_phase(self));
@@ -979,11 +1042,20 @@ impl Agent {
         (cmd, Phase::Driving)
     }
 
-    /// Progress watchdog: if the distance to the goal has not shrunk by `stall_distance` in
+    /// Progress watchdog: if the path left to the goal has not shrunk by `stall_distance` in
     /// `stall_time`, the path ahead is marked blocked for `blocked_ttl` and the agent replans;
     /// after three stalls on one goal it gives the goal up.
+    ///
+    /// Progress is measured along the path, not as the straight distance to the goal: in a
+    /// maze the way to a goal behind a wall first leads away from it, and the straight
+    /// distance made the watchdog fire on robots driving at full speed, whose blocked marks
+    /// then cut the only corridor there was (traced: the goal unreachable, given up, assigned
+    /// again, given up again, the robot standing for the marks' 10 s).
     fn check_stall(&mut self, now: f64, pose: Pose2, goal: [f64; 2]) {
-        let d = dist(pose.xy(), goal);
+        let d = self
+            .follower
+            .as_ref()
+            .map_or_else(|| dist(pose.xy(), goal), |f| f.remaining_length(pose.xy()));
         let m = &self.cfg.motion;
         let p = self.progress.get_or_insert(Progress {
             best: d,
@@ -1003,10 +1075,7 @@ impl Agent {
         self.progress = None;
         let stalls = self.goal.as_ref().map_or(0, |g| g.stalls) + 1;
         if stalls >= 3 {
-            self.given_up.push(Mark {
-                at: goal,
-                until: now + m.blocked_ttl,
-            });
+            self.give_up(goal, now + m.blocked_ttl);
             self.goal_done(now);
             return;
         }

@@ -51,6 +51,12 @@ pub struct AgentConfig {
     pub bid_targets: usize,
     /// Utility weight α: `U = IG − α·cost`, bits per metre.
     pub alpha: f64,
+    /// What the most informative target of a planning cycle is worth, metres of path, when the
+    /// agent picks a target for itself in `Coordinated` mode while it waits for its next
+    /// assignment (its last one reached, explored or given up): `gain · IG / IG_max − cost`,
+    /// the coordinator's objective (its `gain_weight`), so that the pick is most often the
+    /// target the next round gives it. Default 16.0, the coordinator's default.
+    pub gain_weight: f64,
     /// Targets whose expected information gain is below this are treated as explored, bits.
     pub ig_floor: f64,
     /// Frontier clusters smaller than this are ignored, cells (capped at the cells across the
@@ -175,6 +181,7 @@ impl Default for AgentConfig {
             coordinator_timeout: 6.0,
             bid_targets: 50,
             alpha: 5.0,
+            gain_weight: 16.0,
             ig_floor: 2.0,
             min_frontier_cells: 3,
             max_frontier_cells: 60,
@@ -341,6 +348,7 @@ impl AgentConfig {
         nonzero("bid_targets", self.bid_targets)?;
         non_negative("alpha", self.alpha)?;
         non_negative("ig_floor", self.ig_floor)?;
+        non_negative("gain_weight", self.gain_weight)?;
         nonzero("min_frontier_cells", self.min_frontier_cells)?;
         nonzero("max_frontier_cells", self.max_frontier_cells)?;
         if self.max_frontier_cells < self.min_frontier_cells {

@@ -71,6 +71,22 @@ impl PathFollower {
         &self.path[self.seg.min(self.path.len())..]
     }
 
+    /// Length of the path still ahead of `p`, metres: from `p` to the end of the segment the
+    /// robot was last projected onto, then along the path. It shrinks as the robot drives the
+    /// path, also where the path winds away from its end (a maze's corridors), where the
+    /// straight distance to the end grows.
+    pub fn remaining_length(&self, p: [f64; 2]) -> f64 {
+        let rest = self.remaining();
+        match rest {
+            [] => 0.0,
+            [only] => dist(p, *only),
+            [_, next, ..] => {
+                let along: f64 = rest[1..].windows(2).map(|w| dist(w[0], w[1])).sum();
+                dist(p, *next) + along
+            }
+        }
+    }
+
     /// The end of the path, if any.
     pub fn goal(&self) -> Option<[f64; 2]> {
         self.path.last().copied()
@@ -169,6 +185,34 @@ mod tests {
         pose.x += c.v * pose.yaw.cos() * dt;
         pose.y += c.v * pose.yaw.sin() * dt;
         pose.yaw = wrap_angle(pose.yaw + c.w * dt);
+    }
+
+    #[test]
+    fn the_length_left_shrinks_along_a_path_that_leads_away_from_its_end() {
+        // Up 4 m, across 1 m, down 4 m: the end is 1 m from the start.
+        let path = vec![[0.0, 0.0], [0.0, 4.0], [1.0, 4.0], [1.0, 0.0]];
+        let mut f = PathFollower::new(path);
+        let cfg = MotionConfig::default();
+        let mut last = f.remaining_length([0.0, 0.0]);
+        assert!((last - 9.0).abs() < 1e-9, "{last}");
+        let mut pose = Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        for _ in 0..60 {
+            if let Follow::Drive(c) = f.command(pose, &cfg) {
+                integrate(&mut pose, c, 0.1);
+            }
+            let left = f.remaining_length(pose.xy());
+            assert!(left <= last + 0.05, "{left} after {last} at {pose:?}");
+            last = left;
+        }
+        // 6 s at up to 0.5 m/s: still on the way up, farther from the end than at the start.
+        assert!(pose.y > 1.5, "{pose:?}");
+        assert!(last < 9.0 - 1.5, "{last}");
+        assert!(dist(pose.xy(), [1.0, 0.0]) > 1.0);
+        assert_eq!(PathFollower::new(vec![]).remaining_length([3.0, 4.0]), 0.0);
+        assert_eq!(
+            PathFollower::new(vec![[0.0, 0.0]]).remaining_length([3.0, 4.0]),
+            5.0
+        );
     }
 
     fn run(path: Vec<[f64; 2]>, mut pose: Pose2, ticks: usize) -> (Pose2, bool, f64) {

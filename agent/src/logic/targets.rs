@@ -470,6 +470,24 @@ pub fn choose_utility<'a>(
         .map(|(_, s)| s)
 }
 
+/// The target a coordinated robot heads for while it waits for its next assignment: the best
+/// `gain_weight · IG / IG_max − cost`, the coordinator's objective (`IG_max` over `usable`);
+/// ties to the lower id.
+pub fn choose_interim<'a>(usable: &[&'a Scored], cfg: &AgentConfig) -> Option<&'a Scored> {
+    let max_ig = usable.iter().map(|s| s.ig).fold(0.0, f64::max);
+    let scale = if max_ig > 0.0 {
+        cfg.gain_weight / max_ig
+    } else {
+        0.0
+    };
+    usable
+        .iter()
+        .copied()
+        .map(|s| (scale * s.ig - s.cost, s))
+        .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.id.cmp(&a.1.id)))
+        .map(|(_, s)| s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -484,6 +502,28 @@ mod tests {
             cost,
             utility: ig - 5.0 * cost,
         }
+    }
+
+    #[test]
+    fn the_interim_pick_weighs_gains_as_the_coordinator_does() {
+        let cfg = AgentConfig::default();
+        // 16 m for the largest gain: 1000 bits 20 m away (−4) loses to 10 bits 1 m away (−0.84);
+        // 1000 bits 10 m away (+6) wins.
+        let near = scored(0, 10.0, 1.0, [1.0, 0.0]);
+        let big = scored(1, 1000.0, 20.0, [20.0, 0.0]);
+        assert_eq!(choose_interim(&[&near, &big], &cfg).map(|s| s.id), Some(0));
+        let closer = scored(1, 1000.0, 10.0, [10.0, 0.0]);
+        assert_eq!(
+            choose_interim(&[&near, &closer], &cfg).map(|s| s.id),
+            Some(1)
+        );
+        assert!(choose_interim(&[], &cfg).is_none());
+        // All gains zero: the nearest.
+        let (a, b) = (
+            scored(3, 0.0, 4.0, [4.0, 0.0]),
+            scored(2, 0.0, 2.0, [2.0, 0.0]),
+        );
+        assert_eq!(choose_interim(&[&a, &b], &cfg).map(|s| s.id), Some(2));
     }
 
     #[test]

@@ -145,7 +145,12 @@ fn assignments_follow_epoch_and_round_and_fallback_returns() {
     };
     let out = step(&mut agent, &mut now);
     assert_eq!(out.status.active, ActiveMode::Coordinated);
-    assert_eq!(out.status.phase, Phase::Waiting);
+    // No assignment yet: it heads for its own best target meanwhile (and no intent: the
+    // coordinator is not known to be gone).
+    assert_eq!(out.status.phase, Phase::Driving);
+    assert!(out.status.goal.is_some());
+    assert_eq!(out.status.assignment, None);
+    assert!(out.intent.is_none());
     let bid = out.bid.expect("bids at once");
     assert!(!bid.targets.is_empty(), "sees frontiers from the start");
     assert!(bid.targets.len() <= agent.config().bid_targets);
@@ -467,4 +472,114 @@ fn a_robot_follows_the_path_round_a_tight_corner_without_stalling() {
     );
     assert_eq!(robot.status().stalls, 0);
     assert_eq!(world.collisions[0], 0);
+}
+
+/// A 12 m × 10 m hall at 0.1 m cells, split by a wall at x = 3 m from the floor up to 8.5 m:
+/// from one side of the wall to the other the way leads 8 m away first.
+fn hall_with_long_wall() -> Grid<Cell> {
+    let (w, h) = (120usize, 100usize);
+    let rows: Vec<String> = (0..h)
+        .map(|r| {
+            let y = h - 1 - r;
+            (0..w)
+                .map(|x| {
+                    let border = x == 0 || x == w - 1 || y == 0 || y == h - 1;
+                    if border || (x == 30 && y < 85) {
+                        '#'
+                    } else {
+                        '.'
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+    grid_from_rows(&refs, 0.1)
+}
+
+/// A peer's map of the hall (scans from both sides of the wall), for `robot`.
+fn map_the_hall_for(robot: &mut Agent) {
+    let mut p = Agent::new(RobotId(1), test_config(DecisionMode::Nearest)).expect("config");
+    let mut poses = Vec::new();
+    for y in [1.0, 2.5, 4.0, 5.5, 7.0, 9.0] {
+        poses.push(Pose2::new(1.5, y, 0.0));
+        poses.push(Pose2::new(4.5, y, 0.0));
+    }
+    poses.push(Pose2::new(3.0, 9.2, 0.0));
+    for (k, pose) in poses.into_iter().enumerate() {
+        let w = TestWorld::new(hall_with_long_wall(), vec![pose], 0.2);
+        let now = k as f64;
+        p.on_pose(now, w.poses[0]);
+        p.on_scan(now, &w.scan(0, BEAMS, RANGE));
+    }
+    for d in p.tick(100.0).deltas {
+        robot.on_peer_delta(&d);
+    }
+}
+
+#[test]
+fn a_way_that_leads_away_from_the_goal_is_not_a_stall() {
+    // The goal is 2 m away beyond the wall; the way there runs 8 m up the wall, over it and
+    // down again. The straight distance to the goal grows for the first 16 s of it: a
+    // watchdog measuring that (as it once did) marked the way blocked while the robot drove
+    // it at full speed.
+    let mut cfg = test_config(DecisionMode::Coordinated);
+    cfg.ig_floor = 0.0; // the goal must not count as explored before the robot is there
+    cfg.coordinator_timeout = 1e6; // one assignment, never repeated
+    let mut robot = Agent::new(RobotId(0), cfg).expect("config");
+    map_the_hall_for(&mut robot);
+    let goal = [4.0, 1.0];
+    let mut world = TestWorld::new(hall_with_long_wall(), vec![Pose2::new(2.0, 1.0, 0.0)], 0.2);
+    robot.on_assignment(&assignment(1, 1, 0, goal));
+    let mut reached = None;
+    for k in 0..1200 {
+        let now = k as f64 * DT;
+        let out = sense_and_tick(&world, 0, &mut robot, now);
+        world.step(DT, &[out.cmd]);
+        let p = world.poses[0];
+        if (p.x - goal[0]).hypot(p.y - goal[1]) < 0.5 {
+            reached = Some(now);
+            break;
+        }
+    }
+    assert!(
+        reached.is_some(),
+        "stuck at {:?} (stalls {})",
+        world.poses[0],
+        robot.status().stalls
+    );
+    assert_eq!(robot.status().stalls, 0);
+    assert_eq!(world.collisions[0], 0);
+}
+
+#[test]
+fn an_assigned_target_given_up_on_is_refused_in_the_next_bid() {
+    // The coordinator estimates a path to a target the robot did not report; if the robot
+    // cannot get there it must say so, or the next round hands the target straight back.
+    let world = TestWorld::new(rooms_and_corridor(), vec![Pose2::new(1.0, 1.5, 0.0)], 0.2);
+    let mut agent = Agent::new(RobotId(0), test_config(DecisionMode::Coordinated)).expect("config");
+    let mut now = 0.0;
+    let _ = sense_and_tick(&world, 0, &mut agent, now);
+    // Inside the unmapped far room: no path on this robot's map.
+    let beyond = [9.0, 1.5];
+    agent.on_assignment(&assignment(1, 1, 0, beyond));
+    let mut refused = None;
+    for _ in 0..40 {
+        now += DT;
+        let out = sense_and_tick(&world, 0, &mut agent, now);
+        if let Some(bid) = out.bid {
+            refused = bid
+                .targets
+                .iter()
+                .find(|t| t.centroid == beyond)
+                .map(|t| (t.path_cost, t.information_gain));
+            if refused.is_some() {
+                break;
+            }
+        }
+    }
+    let (cost, gain) = refused.expect("the given-up target is in a bid");
+    assert_eq!(cost, f64::INFINITY);
+    assert_eq!(gain, 0.0);
+    assert_ne!(agent.status().goal, Some(beyond));
 }
