@@ -58,6 +58,11 @@ pub struct AgentConfig {
     /// target the next round gives it. Default 16.0, the coordinator's default.
     pub gain_weight: f64,
     /// Targets whose expected information gain is below this are treated as explored, bits.
+    /// Default 4 (about four unknown cells in view): with 2, robots drove across the maze for
+    /// three-cell crumbs (some inside walls, where grazing beams had cleared a cell). t99 with 4
+    /// robots, 2 → 4 bits: maze mean over 30 seeds hungarian 264 → 233 s, nearest 329 → 313 s;
+    /// house median of 10 nearest 102 → 80 s, hungarian 32 → 33 s; office median of 20
+    /// nearest 125 → 112 s, hungarian 38 → 37 s. 8 was no better in the maze.
     pub ig_floor: f64,
     /// Frontier clusters smaller than this are ignored, cells (capped at the cells across the
     /// robot's diameter, so a frontier in a door the robot fits through always counts).
@@ -182,7 +187,7 @@ impl Default for AgentConfig {
             bid_targets: 50,
             alpha: 5.0,
             gain_weight: 16.0,
-            ig_floor: 2.0,
+            ig_floor: 4.0,
             min_frontier_cells: 3,
             max_frontier_cells: 60,
             intent_timeout: 20.0,
