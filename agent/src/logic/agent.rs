@@ -194,6 +194,19 @@ pub struct Agent {
     status: Status,
 }
 
+/// A scored target as a bid reports it.
+fn bid_target(s: &Scored) -> BidTarget {
+    BidTarget {
+        local_id: s.id,
+        centroid: s.centroid,
+        viewpoint: s.viewpoint,
+        size: s.size,
+        information_gain: s.ig,
+        path_cost: s.cost,
+        utility: s.utility,
+    }
+}
+
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
@@ -682,7 +695,7 @@ impl Agent {
         self.status.targets = usable.len();
 
         if self.goal.is_none() {
-            match active {
+            let pick = match active {
                 ActiveMode::Coordinated => {
                     // Between assignments (none yet, or the last one reached, explored or given
                     // up; the next is a round away) the robot heads for what the round will most
@@ -690,46 +703,28 @@ impl Agent {
                     // the maze. The next assignment replaces it. A round that left this robot
                     // out on purpose is obeyed: it waits.
                     let between = matches!(self.coord.assigned(), Assigned::Nothing);
-                    let pick = between
+                    between
                         .then(|| targets::choose_interim(&usable, &self.cfg))
-                        .flatten();
-                    if let Some(s) = pick {
-                        let (viewpoint, centroid) = (s.viewpoint, s.centroid);
-                        self.set_goal(Goal {
-                            viewpoint,
-                            centroid,
-                            assigned: None,
-                            stalls: 0,
-                        });
-                    }
+                        .flatten()
                 }
-                ActiveMode::Nearest => {
-                    if let Some(s) = targets::choose_nearest(&usable) {
-                        let (viewpoint, centroid) = (s.viewpoint, s.centroid);
-                        self.set_goal(Goal {
-                            viewpoint,
-                            centroid,
-                            assigned: None,
-                            stalls: 0,
-                        });
-                    }
-                }
+                ActiveMode::Nearest => targets::choose_nearest(&usable),
                 ActiveMode::Utility | ActiveMode::Fallback => {
                     let intents: Vec<[[f64; 2]; 2]> = self
                         .coord
                         .live_intents(now, self.cfg.intent_timeout)
                         .map(|i| [i.viewpoint, i.centroid])
                         .collect();
-                    if let Some(s) = targets::choose_utility(&usable, &intents, &self.cfg) {
-                        let (viewpoint, centroid) = (s.viewpoint, s.centroid);
-                        self.set_goal(Goal {
-                            viewpoint,
-                            centroid,
-                            assigned: None,
-                            stalls: 0,
-                        });
-                    }
+                    targets::choose_utility(&usable, &intents, &self.cfg)
                 }
+            };
+            if let Some(s) = pick {
+                let (viewpoint, centroid) = (s.viewpoint, s.centroid);
+                self.set_goal(Goal {
+                    viewpoint,
+                    centroid,
+                    assigned: None,
+                    stalls: 0,
+                });
             }
         }
 
@@ -848,18 +843,11 @@ impl Agent {
         // orders of magnitude above α·cost, and leave the near ones to estimates.)
         best.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.id.cmp(&b.id)));
         best.truncate(self.cfg.bid_targets - refused.len() - gone.len());
-        let unreachable = refused
-            .into_iter()
-            .map(|s| BidTarget {
-                local_id: s.id,
-                centroid: s.centroid,
-                viewpoint: s.viewpoint,
-                size: s.size,
-                information_gain: s.ig,
-                path_cost: f64::INFINITY,
-                utility: f64::NEG_INFINITY,
-            })
-            .chain(gone);
+        let unreachable = refused.into_iter().map(|s| BidTarget {
+            path_cost: f64::INFINITY,
+            utility: f64::NEG_INFINITY,
+            ..bid_target(s)
+        });
         Some(Bid {
             robot: self.id,
             seen_round: self.coord.seen_round(),
@@ -867,16 +855,9 @@ impl Agent {
             position: pose.xy(),
             targets: best
                 .into_iter()
-                .map(|s| BidTarget {
-                    local_id: s.id,
-                    centroid: s.centroid,
-                    viewpoint: s.viewpoint,
-                    size: s.size,
-                    information_gain: s.ig,
-                    path_cost: s.cost,
-                    utility: s.utility,
-                })
+                .map(bid_target)
                 .chain(unreachable)
+                .chain(gone)
                 .collect(),
         })
     }

@@ -350,18 +350,18 @@ fn two_agents_meeting_in_a_corridor_do_not_deadlock() {
 /// A 10 m × 3 m hall at 0.1 m cells; with `wall`, a one-cell-thin wall at x = 3 m from the floor
 /// up to y = 2 m (a 1 m gap above it).
 fn hall(wall: bool) -> Grid<Cell> {
-    let (w, h) = (100usize, 30usize);
+    walled_hall(100, 30, |x, y| wall && x == 30 && y < 20)
+}
+
+/// A `w` × `h` hall of 0.1 m cells with a border wall and walls where `wall(x, y)`.
+fn walled_hall(w: usize, h: usize, wall: impl Fn(usize, usize) -> bool) -> Grid<Cell> {
     let rows: Vec<String> = (0..h)
         .map(|r| {
             let y = h - 1 - r; // row 0 is the top
             (0..w)
                 .map(|x| {
                     let border = x == 0 || x == w - 1 || y == 0 || y == h - 1;
-                    if border || (wall && x == 30 && y < 20) {
-                        '#'
-                    } else {
-                        '.'
-                    }
+                    if border || wall(x, y) { '#' } else { '.' }
                 })
                 .collect()
         })
@@ -376,19 +376,12 @@ fn a_wall_the_merged_map_lost_is_planned_around_from_the_scan() {
     // long beams): their summed "free" outweighs anything one robot's own hits can add, so the
     // wall stays free in this robot's map however often it sees it.
     let mut robot = Agent::new(RobotId(0), test_config(DecisionMode::Nearest)).expect("config");
+    let poses: Vec<Pose2> = [1.0, 2.0, 3.5, 4.5]
+        .into_iter()
+        .flat_map(|x| std::iter::repeat_n(Pose2::new(x, 1.0, 0.0), 5))
+        .collect();
     for peer in 1..=3 {
-        let mut p = Agent::new(RobotId(peer), test_config(DecisionMode::Nearest)).expect("config");
-        for (k, x) in [1.0, 2.0, 3.5, 4.5].into_iter().enumerate() {
-            let w = TestWorld::new(hall(false), vec![Pose2::new(x, 1.0, 0.0)], 0.2);
-            for s in 0..5 {
-                let now = (k * 5 + s) as f64;
-                p.on_pose(now, w.poses[0]);
-                p.on_scan(now, &w.scan(0, BEAMS, RANGE));
-            }
-        }
-        for d in p.tick(100.0).deltas {
-            robot.on_peer_delta(&d);
-        }
+        peer_map_for(&mut robot, RobotId(peer), hall(false), &poses);
     }
     // The robot starts left of the real wall; the only frontier lies beyond it, and the
     // straight way there runs through the wall its map does not have.
@@ -477,44 +470,34 @@ fn a_robot_follows_the_path_round_a_tight_corner_without_stalling() {
 /// A 12 m × 10 m hall at 0.1 m cells, split by a wall at x = 3 m from the floor up to 8.5 m:
 /// from one side of the wall to the other the way leads 8 m away first.
 fn hall_with_long_wall() -> Grid<Cell> {
-    let (w, h) = (120usize, 100usize);
-    let rows: Vec<String> = (0..h)
-        .map(|r| {
-            let y = h - 1 - r;
-            (0..w)
-                .map(|x| {
-                    let border = x == 0 || x == w - 1 || y == 0 || y == h - 1;
-                    if border || (x == 30 && y < 85) {
-                        '#'
-                    } else {
-                        '.'
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
-    grid_from_rows(&refs, 0.1)
+    walled_hall(120, 100, |x, y| x == 30 && y < 85)
+}
+
+/// Peer `peer` scans `map` from each of `poses` in turn (one scan a second) and hands its map
+/// to `robot`.
+fn peer_map_for(robot: &mut Agent, peer: RobotId, map: Grid<Cell>, poses: &[Pose2]) {
+    let mut p = Agent::new(peer, test_config(DecisionMode::Nearest)).expect("config");
+    let mut world = TestWorld::new(map, vec![poses[0]], 0.2);
+    for (k, pose) in poses.iter().enumerate() {
+        world.poses[0] = *pose;
+        let now = k as f64;
+        p.on_pose(now, *pose);
+        p.on_scan(now, &world.scan(0, BEAMS, RANGE));
+    }
+    for d in p.tick(1000.0).deltas {
+        robot.on_peer_delta(&d);
+    }
 }
 
 /// A peer's map of the hall (scans from both sides of the wall), for `robot`.
 fn map_the_hall_for(robot: &mut Agent) {
-    let mut p = Agent::new(RobotId(1), test_config(DecisionMode::Nearest)).expect("config");
     let mut poses = Vec::new();
     for y in [1.0, 2.5, 4.0, 5.5, 7.0, 9.0] {
         poses.push(Pose2::new(1.5, y, 0.0));
         poses.push(Pose2::new(4.5, y, 0.0));
     }
     poses.push(Pose2::new(3.0, 9.2, 0.0));
-    for (k, pose) in poses.into_iter().enumerate() {
-        let w = TestWorld::new(hall_with_long_wall(), vec![pose], 0.2);
-        let now = k as f64;
-        p.on_pose(now, w.poses[0]);
-        p.on_scan(now, &w.scan(0, BEAMS, RANGE));
-    }
-    for d in p.tick(100.0).deltas {
-        robot.on_peer_delta(&d);
-    }
+    peer_map_for(robot, RobotId(1), hall_with_long_wall(), &poses);
 }
 
 #[test]
