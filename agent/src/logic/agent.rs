@@ -152,9 +152,9 @@ struct Mark {
 #[derive(Debug, Clone, Copy)]
 struct GivenUp {
     viewpoint: [f64; 2],
-    /// The centroid of the coordinator's target, when the goal was an assignment: bids report
-    /// it as unreachable even if this robot's own frontiers no longer hold it.
-    assigned: Option<[f64; 2]>,
+    /// The goal's target centroid (the coordinator's, for an assignment): bids report it as
+    /// unreachable even if this robot's own frontiers no longer hold it.
+    centroid: [f64; 2],
     until: f64,
 }
 
@@ -759,25 +759,25 @@ impl Agent {
 
     /// Declines the current goal, at `viewpoint`, until `until`.
     fn give_up(&mut self, viewpoint: [f64; 2], until: f64) {
-        let assigned = self
-            .goal
-            .as_ref()
-            .filter(|g| g.assigned.is_some())
-            .map(|g| g.centroid);
+        let centroid = self.goal.as_ref().map_or(viewpoint, |g| g.centroid);
         self.given_up.push(GivenUp {
             viewpoint,
-            assigned,
+            centroid,
             until,
         });
+    }
+
+    /// Whether viewpoints `a` and `b` are the same target's for declining it.
+    fn same_viewpoint(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        dist(a, b) < self.cfg.motion.goal_tolerance * 2.0
     }
 
     /// Whether a target at `viewpoint` was given up on lately (unreachable, stalled on three
     /// times, or visited without gaining anything).
     fn declined(&self, viewpoint: [f64; 2]) -> bool {
-        let tolerance = self.cfg.motion.goal_tolerance * 2.0;
         self.given_up
             .iter()
-            .any(|m| dist(m.viewpoint, viewpoint) < tolerance)
+            .any(|m| self.same_viewpoint(m.viewpoint, viewpoint))
     }
 
     /// The goal was reached, explored, or given up on.
@@ -814,22 +814,24 @@ impl Agent {
             .filter(|s| s.cost.is_finite() && s.ig >= self.cfg.ig_floor)
             .partition(|s| self.declined(s.viewpoint));
         refused.truncate(self.cfg.bid_targets / 2);
-        // Assigned targets given up on that this robot's own frontiers no longer hold (beyond
-        // its reach on its map): without a report the coordinator estimates a path to them and
-        // hands them straight back, round after round, while the robot stands.
-        let tolerance = self.cfg.motion.goal_tolerance * 2.0;
+        // Goals given up on that this robot's own frontiers no longer hold (beyond its reach on
+        // its map): without a report the coordinator estimates a path to them and hands them
+        // straight back, round after round, while the robot stands.
         let gone: Vec<BidTarget> = self
             .given_up
             .iter()
-            .filter_map(|m| m.assigned.map(|c| (m.viewpoint, c)))
-            .filter(|(v, _)| !refused.iter().any(|s| dist(s.viewpoint, *v) < tolerance))
+            .filter(|m| {
+                !refused
+                    .iter()
+                    .any(|s| self.same_viewpoint(s.viewpoint, m.viewpoint))
+            })
             .take((self.cfg.bid_targets / 2).saturating_sub(refused.len()))
             .zip(0..)
-            .map(|((viewpoint, centroid), k)| BidTarget {
+            .map(|(m, k)| BidTarget {
                 // Out of the range of a cycle's frontier ids.
                 local_id: u32::MAX - k,
-                centroid,
-                viewpoint,
+                centroid: m.centroid,
+                viewpoint: m.viewpoint,
                 size: 1,
                 information_gain: 0.0,
                 path_cost: f64::INFINITY,
@@ -1033,10 +1035,13 @@ impl Agent {
     /// then cut the only corridor there was (traced: the goal unreachable, given up, assigned
     /// again, given up again, the robot standing for the marks' 10 s).
     fn check_stall(&mut self, now: f64, pose: Pose2, goal: [f64; 2]) {
-        let d = self
+        let Some(d) = self
             .follower
             .as_ref()
-            .map_or_else(|| dist(pose.xy(), goal), |f| f.remaining_length(pose.xy()));
+            .map(|f| f.remaining_length(pose.xy()))
+        else {
+            return; // nothing being followed, nothing to stall on
+        };
         let m = &self.cfg.motion;
         let p = self.progress.get_or_insert(Progress {
             best: d,

@@ -462,6 +462,11 @@ pub fn choose_utility<'a>(
         };
         ig::utility(ig, s.cost, cfg.alpha)
     };
+    best_by(usable, value)
+}
+
+/// The target of largest `value` (ties: lower id).
+fn best_by<'a>(usable: &[&'a Scored], value: impl Fn(&Scored) -> f64) -> Option<&'a Scored> {
     usable
         .iter()
         .copied()
@@ -480,12 +485,7 @@ pub fn choose_interim<'a>(usable: &[&'a Scored], cfg: &AgentConfig) -> Option<&'
     } else {
         0.0
     };
-    usable
-        .iter()
-        .copied()
-        .map(|s| (scale * s.ig - s.cost, s))
-        .max_by(|a, b| a.0.total_cmp(&b.0).then(b.1.id.cmp(&a.1.id)))
-        .map(|(_, s)| s)
+    best_by(usable, |s| scale * s.ig - s.cost)
 }
 
 #[cfg(test)]
