@@ -204,7 +204,7 @@ mod exploration {
     use std::hint::black_box;
 
     use cairn_core::frontier::{CellRect, FrontierConfig, FrontierMap, find_frontier_cells};
-    use cairn_core::ig::{IgScratch, SensorSpec, information_gain, score_targets};
+    use cairn_core::ig::{BeamFan, IgScratch, SensorSpec, information_gain, score_targets};
     use cairn_core::planning::{CostField, UnknownPolicy, astar, inflate};
     use cairn_core::{Cell, Grid, GridGeometry};
     use criterion::{BenchmarkId, Criterion};
@@ -372,6 +372,28 @@ mod exploration {
                         viewpoints
                             .iter()
                             .map(|p| information_gain(&lo, *p, s, &mut scratch).unwrap())
+                            .sum::<f64>()
+                    })
+                },
+            );
+        }
+        {
+            let sensor = SensorSpec::default();
+            let g = lo.geometry();
+            let mut fan = BeamFan::new(&sensor, g.resolution).unwrap();
+            fan.set_width(g.width);
+            let cells: Vec<(i64, i64)> = viewpoints
+                .iter()
+                .map(|p| g.world_to_cell(p[0], p[1]))
+                .collect();
+            let mut scratch = IgScratch::new();
+            group.bench_function(
+                BenchmarkId::new("100_viewpoints_360_beams_8m", "fan"),
+                |b| {
+                    b.iter(|| {
+                        cells
+                            .iter()
+                            .map(|&c| fan.gain(&lo, c, &mut scratch).unwrap())
                             .sum::<f64>()
                     })
                 },

@@ -18,6 +18,9 @@ use crate::grid::Grid;
 use crate::planning::CostField;
 use crate::raycast::traverse;
 
+mod fan;
+pub use fan::BeamFan;
+
 /// Why an information-gain request was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IgError {

@@ -675,7 +675,9 @@ impl Agent {
         self.plan = plan;
         // Is the current goal still worth it?
         if let Some(g) = &self.goal {
-            let ig = targets::information_gain_at(&self.map, g.viewpoint, &self.cfg);
+            let ig = self
+                .planner
+                .information_gain_at(&self.map, g.viewpoint, &self.cfg);
             if ig < self.cfg.ig_floor {
                 self.goal_done(now);
             }

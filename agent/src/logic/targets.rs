@@ -12,7 +12,7 @@ use std::cell::RefCell;
 use std::collections::BTreeMap;
 
 use cairn_core::frontier::FrontierConfig;
-use cairn_core::ig::{self, IgScratch, SensorSpec};
+use cairn_core::ig::{self, BeamFan, IgScratch, SensorSpec};
 use cairn_core::planning::{CostField, Traversability, UnknownPolicy, astar, inflate, smooth_path};
 use cairn_core::{Cell, Grid, GridGeometry};
 use rayon::prelude::*;
@@ -56,15 +56,18 @@ pub struct PlanCycle {
     pub scored: Vec<Scored>,
 }
 
-/// The information gains of earlier planning cycles.
+/// The information gains of earlier planning cycles, and the simulated sensor's beams.
 ///
 /// A viewpoint's gain depends only on the gain mirror within the simulated sensor's range, so
 /// it is reused as long as no cell there changed class ([`MapState::changed_since`]); the
 /// result is exactly what recomputing would give. Entries not looked up in a cycle are dropped.
+/// Gains are taken from the centre of the viewpoint's cell, with the beams traced once
+/// ([`BeamFan`]).
 #[derive(Debug, Default)]
 pub struct Planner {
     ig_cache: BTreeMap<(i64, i64), (f64, u64)>,
     ig_used: BTreeMap<(i64, i64), (f64, u64)>,
+    fan: Option<BeamFan>,
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -266,11 +269,11 @@ impl Planner {
         );
         let targets = targets?;
         let (trav, field) = fields?;
-        let spec = sensor_spec(cfg);
         let generation = map.generation();
         // The beams end at `max_range`; a cell of slack for where they start and stop.
-        let reach = spec.max_range + 2.0 * g.resolution;
+        let reach = cfg.sensor.ig_range + 2.0 * g.resolution;
         let logodds = map.gain()?;
+        let fan = fan_for(&mut self.fan, cfg, logodds)?;
         // Viewpoints and path costs first; then the gains not reusable from the last cycle,
         // each viewpoint cell once, side by side (each is a pure function of the gain mirror,
         // so the order they run in does not matter); then the scores in target order.
@@ -317,7 +320,7 @@ impl Planner {
         }
         let gains: Vec<f64> = missing
             .par_iter()
-            .map(|(_, viewpoint)| gain_at(logodds, *viewpoint, &spec))
+            .map(|(_, viewpoint)| gain_at(fan, logodds, *viewpoint))
             .collect();
         for ((key, _), ig) in missing.iter().zip(gains) {
             self.ig_used.insert(*key, (ig, generation));
@@ -350,31 +353,54 @@ impl Planner {
     }
 }
 
-/// Expected information gain of a full sensor sweep at `point` on `map`'s gain mirror, bits (0
-/// off the map).
-pub fn information_gain_at(map: &MapState, point: [f64; 2], cfg: &AgentConfig) -> f64 {
-    match map.gain() {
-        Some(logodds) => gain_at(logodds, point, &sensor_spec(cfg)),
-        None => 0.0,
+impl Planner {
+    /// Expected information gain of a full sensor sweep from the centre of the cell holding
+    /// `point` on `map`'s gain mirror, bits (0 off the map).
+    pub fn information_gain_at(
+        &mut self,
+        map: &MapState,
+        point: [f64; 2],
+        cfg: &AgentConfig,
+    ) -> f64 {
+        let Some(logodds) = map.gain() else {
+            return 0.0;
+        };
+        match fan_for(&mut self.fan, cfg, logodds) {
+            Some(fan) => gain_at(fan, logodds, point),
+            None => 0.0,
+        }
     }
 }
 
+/// The beam fan of `cfg`'s simulated sensor in `slot`, traced again when the sensor or the
+/// map's cell size changed, prepared for `logodds`'s width; `None` when the sensor is invalid.
+fn fan_for<'a>(
+    slot: &'a mut Option<BeamFan>,
+    cfg: &AgentConfig,
+    logodds: &Grid<f32>,
+) -> Option<&'a BeamFan> {
+    let spec = sensor_spec(cfg);
+    let g = logodds.geometry();
+    if !slot.as_ref().is_some_and(|f| f.fits(&spec, g.resolution)) {
+        *slot = BeamFan::new(&spec, g.resolution).ok();
+    }
+    let fan = slot.as_mut()?;
+    fan.set_width(g.width);
+    Some(fan)
+}
+
 thread_local! {
-    /// Each thread's buffers for [`ig::information_gain`]: viewpoints are scored side by side,
-    /// and the buffers (a stamp per map cell) are too large to allocate per viewpoint.
+    /// Each thread's buffers for [`BeamFan::gain`]: viewpoints are scored side by side, and the
+    /// buffers (a stamp per map cell) are too large to allocate per viewpoint.
     static IG_SCRATCH: RefCell<IgScratch> = RefCell::new(IgScratch::new());
 }
 
-/// Information gain at `point` (a full sweep of `spec`), bits; 0 off the map.
-fn gain_at(logodds: &Grid<f32>, point: [f64; 2], spec: &SensorSpec) -> f64 {
+/// Information gain from the centre of the cell holding `point`, bits; 0 off the map.
+fn gain_at(fan: &BeamFan, logodds: &Grid<f32>, point: [f64; 2]) -> f64 {
+    let cell = logodds.geometry().world_to_cell(point[0], point[1]);
     IG_SCRATCH.with(|scratch| {
-        ig::information_gain(
-            logodds,
-            [point[0], point[1], 0.0],
-            spec,
-            &mut scratch.borrow_mut(),
-        )
-        .unwrap_or(0.0)
+        fan.gain(logodds, cell, &mut scratch.borrow_mut())
+            .unwrap_or(0.0)
     })
 }
 

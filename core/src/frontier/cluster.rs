@@ -1,7 +1,7 @@
 //! Clustering frontier cells into targets, splitting large clusters and choosing viewpoints.
 
-use std::cmp::{Ordering, Reverse};
-use std::collections::{BinaryHeap, VecDeque};
+use std::cmp::Ordering;
+use std::collections::VecDeque;
 
 use super::{
     BitGrid, FrontierConfig, FrontierError, Target, Viewpoint, check_size, is_frontier_at,
@@ -234,32 +234,41 @@ fn make_target(
     if chosen.is_none() {
         let anchor = xy(by_distance[0].1);
         let r = config.viewpoint_search_m / g.resolution;
-        let ri = r.ceil() as i64;
         let (ccx, ccy) = (cx.floor() as i64, cy.floor() as i64);
-        // Only free cells can qualify; a heap yields them nearest first without sorting the
-        // whole disc (the first few usually qualify).
-        let mut candidates = Vec::new();
-        for y in (ccy - ri).max(0)..=(ccy + ri).min(g.height as i64 - 1) {
-            for x in (ccx - ri).max(0)..=(ccx + ri).min(w - 1) {
-                let d = d2(x, y);
-                if d <= r * r && grid.get(x, y) == Some(&Cell::Free) {
-                    candidates.push(Reverse(Candidate(d, (y * w + x) as u32)));
+        // Only free cells can qualify, nearest first, and the first few usually do: the disc
+        // is searched in rings of doubling radius, each sorted, rather than sorted whole.
+        let mut candidates: Vec<Candidate> = Vec::new();
+        // Squared distances in (inner2, outer²]; the first ring starts below 0, at the centre.
+        let (mut inner2, mut outer) = (-1.0f64, r.min(4.0));
+        'rings: loop {
+            let ro = outer.ceil() as i64;
+            candidates.clear();
+            for y in (ccy - ro).max(0)..=(ccy + ro).min(g.height as i64 - 1) {
+                for x in (ccx - ro).max(0)..=(ccx + ro).min(w - 1) {
+                    let d = d2(x, y);
+                    if d > inner2 && d <= outer * outer && grid.get(x, y) == Some(&Cell::Free) {
+                        candidates.push(Candidate(d, (y * w + x) as u32));
+                    }
                 }
             }
-        }
-        let mut heap = BinaryHeap::from(candidates);
-        while let Some(Reverse(Candidate(_, c))) = heap.pop() {
-            let (x, y) = xy(c);
-            if clear.is_clear(grid, x, y)
-                && traverse(
-                    [x as f64 + 0.5, y as f64 + 0.5],
-                    [anchor.0 as f64 + 0.5, anchor.1 as f64 + 0.5],
-                    |tx, ty| grid.get(tx, ty) == Some(&Cell::Free),
-                )
-            {
-                chosen = Some((x, y));
+            candidates.sort_unstable();
+            for &Candidate(_, c) in &candidates {
+                let (x, y) = xy(c);
+                if clear.is_clear(grid, x, y)
+                    && traverse(
+                        [x as f64 + 0.5, y as f64 + 0.5],
+                        [anchor.0 as f64 + 0.5, anchor.1 as f64 + 0.5],
+                        |tx, ty| grid.get(tx, ty) == Some(&Cell::Free),
+                    )
+                {
+                    chosen = Some((x, y));
+                    break 'rings;
+                }
+            }
+            if outer >= r {
                 break;
             }
+            (inner2, outer) = (outer * outer, (2.0 * outer).min(r));
         }
     }
     Target {
