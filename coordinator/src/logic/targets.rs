@@ -12,6 +12,13 @@
 //! keeping one report per robot per cluster makes "robot i's cost to cluster j" well defined.
 //! Anchors instead of running centroids keep the rule simple to reason about (no drift that could
 //! let a cluster creep towards reports far from its origin).
+//!
+//! A report with an infinite path cost is a refusal: the robot gave that target up (unreachable
+//! on its map, stalled on, visited for nothing, or found explored). It rules the target out for
+//! that robot, but it is no target by itself: a cluster of refusals only is dropped. (Kept, it
+//! was a target of no gain at an estimated cost for every other robot; traced in the maze, the
+//! round sent a robot to a peer's refusal, the robot found nothing there and refused it too,
+//! and the next round sent it to the next refusal, every 0.3 s for half a minute.)
 
 use cairn_core::fleet::{Bid, BidTarget, RobotId};
 
@@ -282,6 +289,7 @@ pub fn merge_targets<'a>(
                 reports,
             }
         })
+        .filter(|m| m.reports.iter().any(|r| r.target.path_cost.is_finite()))
         .collect();
     if merged.len() > max_targets {
         let order = by_gain(&merged);
@@ -561,6 +569,23 @@ mod tests {
             position: [0.0, 0.0],
             targets,
         }
+    }
+
+    #[test]
+    fn refusals_rule_a_robot_out_but_are_no_targets() {
+        let refusal = |id, c| target(id, c, 0.0, f64::INFINITY);
+        // Robot 0 refuses a target robot 1 reports, and one nobody reports.
+        let a = bid(0, vec![refusal(1, [1.0, 1.0]), refusal(2, [9.0, 9.0])]);
+        let b = bid(1, vec![target(7, [1.2, 0.9], 12.0, 5.0)]);
+        let m = merge_targets([&a, &b], 0.5, 100);
+        assert_eq!(m.len(), 1);
+        assert_eq!(m[0].information_gain, 12.0);
+        // The refusal stays the robot's report, so its cost there is infinite, not estimated.
+        assert_eq!(
+            m[0].report_of(RobotId(0)).map(|r| r.path_cost),
+            Some(f64::INFINITY)
+        );
+        assert!(merge_targets([&a], 0.5, 100).is_empty());
     }
 
     #[test]
