@@ -254,6 +254,7 @@ fn trace_line(snap: &lockstep::Snapshot<'_>) -> String {
                 "assignment": s.assignment,
                 "stalls": s.stalls,
                 "plans": s.plans,
+                "cycles": s.cycles,
             })
         })
         .collect();

@@ -99,8 +99,11 @@ pub struct Status {
     pub stale_assignments: u64,
     /// Inputs ignored because they were not finite (poses, odometry, scans, peer poses).
     pub rejected_inputs: u64,
-    /// Planning cycles run.
+    /// Planning decisions made: full cycles, and decisions on the last cycle's products (a new
+    /// goal between cycles).
     pub plans: u64,
+    /// Full planning cycles run (frontiers, cost field, gains).
+    pub cycles: u64,
     /// Times progress stalled and the agent replanned around blocked cells.
     pub stalls: u64,
     /// Ticks on which the safety envelope reduced or stopped the commanded motion.
@@ -179,6 +182,10 @@ pub struct Agent {
     clock: f64,
     planner: Planner,
     plan: Option<PlanCycle>,
+    /// Peers near the robot when `plan` was made (the first points of its avoid list).
+    plan_peers: usize,
+    /// When the last decision on an earlier cycle's products ran.
+    last_quick: Option<f64>,
     last_plan: Option<f64>,
     replan: bool,
     goal: Option<Goal>,
@@ -228,6 +235,7 @@ impl Agent {
             stale_assignments: 0,
             rejected_inputs: 0,
             plans: 0,
+            cycles: 0,
             stalls: 0,
             envelope_interventions: 0,
         };
@@ -243,6 +251,8 @@ impl Agent {
             clock: f64::NEG_INFINITY,
             planner: Planner::default(),
             plan: None,
+            plan_peers: 0,
+            last_quick: None,
             last_plan: None,
             replan: true,
             goal: None,
@@ -617,8 +627,22 @@ impl Agent {
         let soon = self
             .last_plan
             .is_none_or(|t| now - t >= 0.25 * self.cfg.plan_period);
-        if due || (self.replan && soon) {
+        // A new goal between cycles (an assignment, the last goal reached or spent) is decided
+        // and planned on the last cycle's products, at most a period old: a full cycle for it
+        // was a third of all cycles, and the map changes little in that time. A cycle that
+        // cannot reach the goal leaves it to a fresh one.
+        if due || (self.replan && soon && self.plan.is_none()) {
             self.planning_cycle(now, pose, active);
+        } else if self.replan
+            && soon
+            && self
+                .last_quick
+                .is_none_or(|t| now - t >= 0.25 * self.cfg.plan_period)
+        {
+            self.replan = false;
+            self.last_quick = Some(now);
+            self.status.plans += 1;
+            self.act_on_plan(now, active, false);
         }
 
         let bid = self.maybe_bid(now, pose);
@@ -651,6 +675,7 @@ impl Agent {
         self.last_plan = Some(now);
         self.replan = false;
         self.status.plans += 1;
+        self.status.cycles += 1;
         let near = self.cfg.avoid.peer_plan_radius;
         let mut avoid_pts: Vec<[f64; 2]> = self.fresh_peers(now);
         // Far peers will have moved by the time the robot gets there.
@@ -673,6 +698,15 @@ impl Agent {
             .planner
             .plan_cycle(&mut self.map, pose, &avoid_pts, peer_count, &self.cfg);
         self.plan = plan;
+        self.plan_peers = peer_count;
+        self.act_on_plan(now, active, true);
+    }
+
+    /// The decisions a planning cycle feeds: whether the goal is still worth it, a goal of the
+    /// robot's own when it has none and may choose, and the path to the goal, on the last
+    /// cycle's products; `fresh` when that cycle ran just now.
+    fn act_on_plan(&mut self, now: f64, active: ActiveMode, fresh: bool) {
+        let peer_count = self.plan_peers;
         // Is the current goal still worth it?
         if let Some(g) = &self.goal {
             let ig = self
@@ -697,30 +731,48 @@ impl Agent {
         self.status.targets = usable.len();
 
         if self.goal.is_none() {
-            let pick = match active {
-                ActiveMode::Coordinated => {
-                    // Between assignments (none yet, or the last one reached, explored or given
-                    // up; the next is a round away) the robot heads for what the round will most
-                    // likely give it rather than stand: standing was 8–11 % of a robot's time in
-                    // the maze. The next assignment replaces it. A round that left this robot
-                    // out on purpose is obeyed: it waits.
-                    let between = matches!(self.coord.assigned(), Assigned::Nothing);
-                    between
-                        .then(|| targets::choose_interim(&usable, &self.cfg))
-                        .flatten()
+            let mut usable = usable;
+            // On an earlier cycle's targets a pick may be spent already: what the robot saw
+            // since (arriving at a frontier clears its neighbours too) is checked on the map as
+            // it is now, and a spent target is struck off.
+            let pick = loop {
+                let pick = match active {
+                    ActiveMode::Coordinated => {
+                        // Between assignments (none yet, or the last one reached, explored or
+                        // given up; the next is a round away) the robot heads for what the
+                        // round will most likely give it rather than stand: standing was 8–11 %
+                        // of a robot's time in the maze. The next assignment replaces it. A
+                        // round that left this robot out on purpose is obeyed: it waits.
+                        let between = matches!(self.coord.assigned(), Assigned::Nothing);
+                        between
+                            .then(|| targets::choose_interim(&usable, &self.cfg))
+                            .flatten()
+                    }
+                    ActiveMode::Nearest => targets::choose_nearest(&usable),
+                    ActiveMode::Utility | ActiveMode::Fallback => {
+                        let intents: Vec<[[f64; 2]; 2]> = self
+                            .coord
+                            .live_intents(now, self.cfg.intent_timeout)
+                            .map(|i| [i.viewpoint, i.centroid])
+                            .collect();
+                        targets::choose_utility(&usable, &intents, &self.cfg)
+                    }
                 }
-                ActiveMode::Nearest => targets::choose_nearest(&usable),
-                ActiveMode::Utility | ActiveMode::Fallback => {
-                    let intents: Vec<[[f64; 2]; 2]> = self
-                        .coord
-                        .live_intents(now, self.cfg.intent_timeout)
-                        .map(|i| [i.viewpoint, i.centroid])
-                        .collect();
-                    targets::choose_utility(&usable, &intents, &self.cfg)
+                .map(|s| (s.viewpoint, s.centroid));
+                match pick {
+                    Some((viewpoint, _))
+                        if !fresh
+                            && self
+                                .planner
+                                .information_gain_at(&self.map, viewpoint, &self.cfg)
+                                < self.cfg.ig_floor =>
+                    {
+                        usable.retain(|u| u.viewpoint != viewpoint);
+                    }
+                    pick => break pick,
                 }
             };
-            if let Some(s) = pick {
-                let (viewpoint, centroid) = (s.viewpoint, s.centroid);
+            if let Some((viewpoint, centroid)) = pick {
                 self.set_goal(Goal {
                     viewpoint,
                     centroid,
@@ -749,6 +801,11 @@ impl Agent {
             Some(path) => {
                 self.follower = Some(PathFollower::new(path));
                 self.replan = false;
+            }
+            None if !fresh => {
+                // Unreachable on an earlier cycle's field, which may predate the way there:
+                // decide on a fresh cycle, at the next tick.
+                self.last_plan = None;
             }
             None => {
                 // Unreachable on our map: give up on it for a while.

@@ -41,7 +41,8 @@ pub struct AgentConfig {
     /// sent at most this often (its latest version; nothing is lost, intermediate versions are
     /// simply superseded).
     pub delta_period: f64,
-    /// Time between two planning cycles (frontier clustering, cost field, scoring), seconds.
+    /// Time between two planning cycles (frontier clustering, cost field, scoring), seconds. A
+    /// new goal between two cycles is chosen and planned on the last one's.
     pub plan_period: f64,
     /// Time between two bids in `Coordinated` mode, seconds.
     pub bid_period: f64,

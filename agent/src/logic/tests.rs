@@ -566,3 +566,46 @@ fn an_assigned_target_given_up_on_is_refused_in_the_next_bid() {
     assert_eq!(gain, 0.0);
     assert_ne!(agent.status().goal, Some(beyond));
 }
+
+#[test]
+fn a_new_goal_between_cycles_is_planned_on_the_last_one_and_given_up_only_on_a_fresh_one() {
+    let world = TestWorld::new(rooms_and_corridor(), vec![Pose2::new(1.0, 1.5, 0.0)], 0.2);
+    let mut cfg = test_config(DecisionMode::Coordinated);
+    cfg.coordinator_timeout = 1e6;
+    let mut agent = Agent::new(RobotId(0), cfg).expect("config");
+    let mut now = 0.0;
+    let first = sense_and_tick(&world, 0, &mut agent, now);
+    assert_eq!(agent.status().cycles, 1);
+    // A target of the robot's own first bid: the path to it comes from that cycle's field,
+    // without a new cycle.
+    let bid = first.bid.expect("a first bid");
+    let target = bid
+        .targets
+        .iter()
+        .find(|t| t.path_cost.is_finite() && t.path_cost > 1.0)
+        .expect("a reachable target")
+        .viewpoint;
+    agent.on_assignment(&assignment(1, 1, 0, target));
+    for _ in 0..3 {
+        now += DT;
+        let _ = sense_and_tick(&world, 0, &mut agent, now);
+    }
+    assert_eq!(agent.status().goal, Some(target));
+    assert_eq!(agent.status().phase, Phase::Driving);
+    assert_eq!(agent.status().cycles, 1, "planned on the first cycle");
+    assert!(agent.status().plans >= 2);
+    // Inside the unmapped far room: no path on the first cycle's field either, but that field
+    // may be out of date, so only a fresh cycle gives it up.
+    let beyond = [9.0, 1.5];
+    agent.on_assignment(&assignment(1, 2, 0, beyond));
+    let mut gave_up_at_cycle = None;
+    for _ in 0..10 {
+        now += DT;
+        let _ = sense_and_tick(&world, 0, &mut agent, now);
+        if agent.status().goal != Some(beyond) {
+            gave_up_at_cycle = Some(agent.status().cycles);
+            break;
+        }
+    }
+    assert_eq!(gave_up_at_cycle, Some(2), "given up on the second cycle");
+}
