@@ -351,9 +351,7 @@ impl Planner {
             scored,
         })
     }
-}
 
-impl Planner {
     /// Expected information gain of a full sensor sweep from the centre of the cell holding
     /// `point` on `map`'s gain mirror, bits (0 off the map).
     pub fn information_gain_at(
