@@ -103,11 +103,11 @@ pub struct SensorConfig {
     /// hit, so walls seen from the side are not eaten away (`cairn_core`'s `SensorModel`);
     /// 0 trusts the heading exactly.
     pub heading_sigma: f64,
-    /// Beams simulated per viewpoint for the expected information gain.
+    /// Beams simulated per viewpoint for the expected information gain, at most 10 000.
     pub ig_beams: u32,
     /// Field of view of the simulated beams, radians (2π for a full circle).
     pub ig_fov: f64,
-    /// Range of the simulated beams, metres.
+    /// Range of the simulated beams, metres; at most 10 000 cells.
     pub ig_range: f64,
 }
 
@@ -296,6 +296,11 @@ pub enum ConfigError {
     },
 }
 
+/// Most beams of the simulated sensor for information gain.
+const MAX_IG_BEAMS: u32 = 10_000;
+/// Longest range of the simulated sensor for information gain, cells.
+const MAX_IG_RANGE_CELLS: f64 = 10_000.0;
+
 fn positive(key: &'static str, value: f64) -> Result<(), ConfigError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
@@ -375,8 +380,22 @@ impl AgentConfig {
         positive("sensor.max_range", s.max_range)?;
         within("sensor.heading_sigma", s.heading_sigma, 0.0, 0.5)?;
         nonzero("sensor.ig_beams", s.ig_beams as usize)?;
+        // The simulated sensor's beams are traced once into a tree of cells (`BeamFan`): its
+        // size is beams × range, so both are bounded.
+        within(
+            "sensor.ig_beams",
+            f64::from(s.ig_beams),
+            1.0,
+            f64::from(MAX_IG_BEAMS),
+        )?;
         within("sensor.ig_fov", s.ig_fov, 1e-6, std::f64::consts::TAU)?;
         positive("sensor.ig_range", s.ig_range)?;
+        within(
+            "sensor.ig_range",
+            s.ig_range,
+            0.0,
+            MAX_IG_RANGE_CELLS * self.resolution,
+        )?;
 
         let m = &self.motion;
         positive("motion.max_v", m.max_v)?;
@@ -451,6 +470,25 @@ mod tests {
             ..AgentConfig::default()
         };
         assert_eq!(c.validate(), Err(ConfigError::Zero { key: "bid_targets" }));
+        // The simulated sensor's size is bounded: its beams are traced once into memory.
+        let mut c = AgentConfig::default();
+        c.sensor.ig_range = 10_001.0 * c.resolution;
+        assert!(matches!(
+            c.validate(),
+            Err(ConfigError::OutOfRange {
+                key: "sensor.ig_range",
+                ..
+            })
+        ));
+        let mut c = AgentConfig::default();
+        c.sensor.ig_beams = 10_001;
+        assert!(matches!(
+            c.validate(),
+            Err(ConfigError::OutOfRange {
+                key: "sensor.ig_beams",
+                ..
+            })
+        ));
     }
 
     #[test]
