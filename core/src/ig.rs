@@ -143,6 +143,45 @@ pub fn entropy_bits(l: f32) -> f64 {
     term(p) + term(q)
 }
 
+/// The running gain of one viewpoint: each cell counts once (by its stamp) at its entropy, and a
+/// beam goes on through a cell unless it is probably occupied.
+struct Tally {
+    epoch: u32,
+    stop_above: f32,
+    /// Saturated and unknown cells repeat the same few values; remembering the last one saves
+    /// most exp/log calls.
+    last_l: f32,
+    last_h: f64,
+    total: f64,
+}
+
+impl Tally {
+    fn new(epoch: u32, occupied_prob: f64) -> Self {
+        Self {
+            epoch,
+            stop_above: (occupied_prob / (1.0 - occupied_prob)).ln() as f32,
+            last_l: 0.0,
+            last_h: 1.0,
+            total: 0.0,
+        }
+    }
+
+    /// Counts cell `i` of `data` unless its stamp says it was counted; whether a beam goes on.
+    #[inline(always)]
+    fn visit(&mut self, data: &[f32], stamps: &mut [u32], i: usize) -> bool {
+        let l = data[i];
+        if stamps[i] != self.epoch {
+            stamps[i] = self.epoch;
+            if l != self.last_l {
+                self.last_l = l;
+                self.last_h = entropy_bits(l);
+            }
+            self.total += self.last_h;
+        }
+        l <= self.stop_above
+    }
+}
+
 /// Expected information gain, bits, of a sensor at `pose = [x, y, yaw]` (world metres and
 /// radians) on a log-odds map.
 pub fn information_gain(
@@ -159,18 +198,12 @@ pub fn information_gain(
         return Err(IgError::ViewpointOutside(pose[0], pose[1]));
     }
     scratch.begin(g.len(), sensor.beams as usize);
-    let epoch = scratch.epoch;
-    let p = sensor.occupied_prob;
-    let stop_above = (p / (1.0 - p)).ln() as f32;
+    let mut tally = Tally::new(scratch.epoch, sensor.occupied_prob);
     let origin = g.world_to_grid(pose[0], pose[1]);
     let reach = sensor.max_range / g.resolution;
     let data = logodds.data();
     let w = g.width as usize;
-    let mut total = 0.0;
-    // Saturated and unknown cells repeat the same few values; remembering the last one saves
-    // most exp/log calls.
-    let (mut last_l, mut last_h) = (0.0f32, 1.0f64);
-    let mut trace = |k: u32, total: &mut f64, stamps: &mut [u32]| {
+    let trace = |k: u32, tally: &mut Tally, stamps: &mut [u32]| {
         let a = pose[2] + sensor.bearing(k);
         let end = [origin[0] + reach * a.cos(), origin[1] + reach * a.sin()];
         let mut last = (i64::MIN, i64::MIN);
@@ -179,17 +212,7 @@ pub fn information_gain(
                 return false;
             }
             last = (x, y);
-            let i = y as usize * w + x as usize;
-            let l = data[i];
-            if stamps[i] != epoch {
-                stamps[i] = epoch;
-                if l != last_l {
-                    last_l = l;
-                    last_h = entropy_bits(l);
-                }
-                *total += last_h;
-            }
-            l <= stop_above
+            tally.visit(data, stamps, y as usize * w + x as usize)
         });
         last
     };
@@ -198,7 +221,7 @@ pub fn information_gain(
         let n = sensor.beams;
         let full_circle = sensor.fov >= std::f64::consts::TAU - 1e-9;
         for k in (0..n).step_by(2) {
-            ends[k as usize] = trace(k, &mut total, stamps);
+            ends[k as usize] = trace(k, &mut tally, stamps);
         }
         for k in (1..n).step_by(2) {
             let next = if k + 1 < n {
@@ -210,15 +233,15 @@ pub fn information_gain(
             };
             let shadowed = next.is_some_and(|j| ends[(k - 1) as usize] == ends[j as usize]);
             if !shadowed {
-                trace(k, &mut total, stamps);
+                trace(k, &mut tally, stamps);
             }
         }
     } else {
         for k in 0..sensor.beams {
-            trace(k, &mut total, stamps);
+            trace(k, &mut tally, stamps);
         }
     }
-    Ok(total)
+    Ok(tally.total)
 }
 
 /// `U = ig − alpha·cost`. An unreachable target (`cost` infinite or NaN) has utility
@@ -418,13 +441,27 @@ mod tests {
     /// Reference: a set instead of stamps, fresh every call.
     fn reference(map: &Grid<f32>, pose: [f64; 3], s: &SensorSpec) -> f64 {
         let g = map.geometry();
+        traced(map, g.world_to_grid(pose[0], pose[1]), pose[2], (0, 0), s)
+    }
+
+    /// The gain of `s`'s beams traced one by one from `origin` (grid coordinates) heading `yaw`,
+    /// each visited cell shifted by `shift`, counted once each in a set.
+    pub(super) fn traced(
+        map: &Grid<f32>,
+        origin: [f64; 2],
+        yaw: f64,
+        shift: (i64, i64),
+        s: &SensorSpec,
+    ) -> f64 {
+        let g = map.geometry();
         let stop = (s.occupied_prob / (1.0 - s.occupied_prob)).ln() as f32;
-        let o = g.world_to_grid(pose[0], pose[1]);
+        let o = origin;
+        let r = s.max_range / g.resolution;
         let mut seen = BTreeSet::new();
         for k in 0..s.beams {
-            let a = pose[2] + s.bearing(k);
-            let r = s.max_range / g.resolution;
+            let a = yaw + s.bearing(k);
             traverse(o, [o[0] + r * a.cos(), o[1] + r * a.sin()], |x, y| {
+                let (x, y) = (x + shift.0, y + shift.1);
                 let Some(&l) = map.get(x, y) else {
                     return false;
                 };

@@ -11,7 +11,7 @@
 //!
 //! Scoring 80 viewpoints a planning cycle, the per-beam traversal was the agent's largest cost.
 
-use super::{IgError, IgScratch, SensorSpec, entropy_bits};
+use super::{IgError, IgScratch, SensorSpec, Tally};
 use crate::grid::Grid;
 use crate::raycast::traverse;
 
@@ -172,29 +172,11 @@ impl BeamFan {
             ));
         }
         scratch.begin(g.len(), 0);
-        let epoch = scratch.epoch;
+        let mut tally = Tally::new(scratch.epoch, self.sensor.occupied_prob);
         let stamps = &mut scratch.stamps[..g.len()];
-        let p = self.sensor.occupied_prob;
-        let stop_above = (p / (1.0 - p)).ln() as f32;
         let data = logodds.data();
         let (w, h) = (i64::from(g.width), i64::from(g.height));
         let base = (cy * w + cx) as isize;
-        let mut total = 0.0;
-        // Saturated and unknown cells repeat the same few values; remembering the last one saves
-        // most exp/log calls.
-        let (mut last_l, mut last_h) = (0.0f32, 1.0f64);
-        let mut count = |i: usize, total: &mut f64| {
-            let l = data[i];
-            if stamps[i] != epoch {
-                stamps[i] = epoch;
-                if l != last_l {
-                    last_l = l;
-                    last_h = entropy_bits(l);
-                }
-                *total += last_h;
-            }
-            l <= stop_above
-        };
         let n = self.dx.len();
         let inside =
             cx >= self.radius && cy >= self.radius && cx + self.radius < w && cy + self.radius < h;
@@ -203,7 +185,7 @@ impl BeamFan {
             // The whole fan lies on the grid: no bounds to check.
             while k < n {
                 let i = (base + self.linear[k]) as usize;
-                k = if count(i, &mut total) {
+                k = if tally.visit(data, stamps, i) {
                     k + 1
                 } else {
                     self.skip[k] as usize
@@ -212,19 +194,20 @@ impl BeamFan {
         } else {
             while k < n {
                 let (x, y) = (cx + i64::from(self.dx[k]), cy + i64::from(self.dy[k]));
-                let go_on =
-                    x >= 0 && y >= 0 && x < w && y < h && count((y * w + x) as usize, &mut total);
+                let go_on = x >= 0
+                    && y >= 0
+                    && x < w
+                    && y < h
+                    && tally.visit(data, stamps, (y * w + x) as usize);
                 k = if go_on { k + 1 } else { self.skip[k] as usize };
             }
         }
-        Ok(total)
+        Ok(tally.total)
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use std::collections::BTreeSet;
-
     use proptest::prelude::*;
 
     use super::*;
@@ -232,28 +215,7 @@ mod tests {
 
     /// The definition: every beam traced on its own from the cell's centre, a set of the cells.
     fn per_beam(map: &Grid<f32>, cell: (i64, i64), s: &SensorSpec) -> f64 {
-        let g = map.geometry();
-        let stop = (s.occupied_prob / (1.0 - s.occupied_prob)).ln() as f32;
-        let reach = s.max_range / g.resolution;
-        let mut seen = BTreeSet::new();
-        for k in 0..s.beams {
-            let a = s.bearing(k);
-            traverse(
-                [0.5, 0.5],
-                [0.5 + reach * a.cos(), 0.5 + reach * a.sin()],
-                |x, y| {
-                    let (x, y) = (x + cell.0, y + cell.1);
-                    let Some(&l) = map.get(x, y) else {
-                        return false;
-                    };
-                    seen.insert((x, y));
-                    l <= stop
-                },
-            );
-        }
-        seen.iter()
-            .map(|&(x, y)| entropy_bits(*map.get(x, y).unwrap()))
-            .sum()
+        super::super::tests::traced(map, [0.5, 0.5], 0.0, cell, s)
     }
 
     fn spec(beams: u32, fov: f64, range: f64) -> SensorSpec {
