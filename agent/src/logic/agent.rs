@@ -182,8 +182,6 @@ pub struct Agent {
     clock: f64,
     planner: Planner,
     plan: Option<PlanCycle>,
-    /// Peers near the robot when `plan` was made (the first points of its avoid list).
-    plan_peers: usize,
     /// When the last decision on an earlier cycle's products ran.
     last_quick: Option<f64>,
     last_plan: Option<f64>,
@@ -251,7 +249,6 @@ impl Agent {
             clock: f64::NEG_INFINITY,
             planner: Planner::default(),
             plan: None,
-            plan_peers: 0,
             last_quick: None,
             last_plan: None,
             replan: true,
@@ -698,7 +695,6 @@ impl Agent {
             .planner
             .plan_cycle(&mut self.map, pose, &avoid_pts, peer_count, &self.cfg);
         self.plan = plan;
-        self.plan_peers = peer_count;
         self.act_on_plan(now, active, true);
     }
 
@@ -706,7 +702,6 @@ impl Agent {
     /// robot's own when it has none and may choose, and the path to the goal, on the last
     /// cycle's products; `fresh` when that cycle ran just now.
     fn act_on_plan(&mut self, now: f64, active: ActiveMode, fresh: bool) {
-        let peer_count = self.plan_peers;
         // Is the current goal still worth it?
         if let Some(g) = &self.goal {
             let ig = self
@@ -792,8 +787,10 @@ impl Agent {
         };
         let path = targets::path_to(plan, goal.viewpoint, &self.cfg).or_else(|| {
             // Peers block the way (a corridor too narrow to pass): plan through them; the
-            // yield rule and the safety envelope sort out the meeting.
-            (peer_count > 0)
+            // yield rule and the safety envelope sort out the meeting. (With no peer near, the
+            // path above was already planned without them.)
+            plan.peer_trav
+                .is_some()
                 .then(|| targets::path_through_peers(plan, goal.viewpoint, &self.cfg))
                 .flatten()
         });

@@ -71,6 +71,25 @@ fn sense_and_tick(world: &TestWorld, i: usize, agent: &mut Agent, now: f64) -> O
     agent.tick(now)
 }
 
+/// Senses, ticks and moves robot 0 of `world` for at most `ticks` steps; the time at which its
+/// true pose first satisfies `there`, if it does.
+fn drive_until(
+    world: &mut TestWorld,
+    agent: &mut Agent,
+    ticks: usize,
+    there: impl Fn(Pose2) -> bool,
+) -> Option<f64> {
+    for k in 0..ticks {
+        let now = k as f64 * DT;
+        let out = sense_and_tick(world, 0, agent, now);
+        world.step(DT, &[out.cmd]);
+        if there(world.poses[0]) {
+            return Some(now);
+        }
+    }
+    None
+}
+
 fn explore_alone(mode: DecisionMode) -> (f64, usize, u32) {
     let start = Pose2::new(1.0, 1.5, 0.3);
     let mut world = TestWorld::new(rooms_and_corridor(), vec![start], 0.2);
@@ -386,16 +405,7 @@ fn a_wall_the_merged_map_lost_is_planned_around_from_the_scan() {
     // The robot starts left of the real wall; the only frontier lies beyond it, and the
     // straight way there runs through the wall its map does not have.
     let mut world = TestWorld::new(hall(true), vec![Pose2::new(1.5, 1.0, 0.0)], 0.2);
-    let mut passed = None;
-    for k in 0..900 {
-        let now = k as f64 * DT;
-        let out = sense_and_tick(&world, 0, &mut robot, now);
-        world.step(DT, &[out.cmd]);
-        if world.poses[0].x > 4.0 {
-            passed = Some(now);
-            break;
-        }
-    }
+    let passed = drive_until(&mut world, &mut robot, 900, |p| p.x > 4.0);
     let cells = robot.map().cells().expect("map");
     let (wx, wy) = cells.geometry().world_to_cell(3.05, 1.0);
     assert_ne!(
@@ -446,16 +456,7 @@ fn a_robot_follows_the_path_round_a_tight_corner_without_stalling() {
     cfg.resolution = 0.05;
     let mut robot = Agent::new(RobotId(0), cfg).expect("config");
     let mut world = TestWorld::new(l_corridor(), vec![Pose2::new(1.0, 0.85, 0.0)], 0.2);
-    let mut up = None;
-    for k in 0..600 {
-        let now = k as f64 * DT;
-        let out = sense_and_tick(&world, 0, &mut robot, now);
-        world.step(DT, &[out.cmd]);
-        if world.poses[0].y > 3.0 {
-            up = Some(now);
-            break;
-        }
-    }
+    let up = drive_until(&mut world, &mut robot, 600, |p| p.y > 3.0);
     assert!(
         up.is_some(),
         "stuck at {:?} (stalls {}, envelope {})",
@@ -514,17 +515,9 @@ fn a_way_that_leads_away_from_the_goal_is_not_a_stall() {
     let goal = [4.0, 1.0];
     let mut world = TestWorld::new(hall_with_long_wall(), vec![Pose2::new(2.0, 1.0, 0.0)], 0.2);
     robot.on_assignment(&assignment(1, 1, 0, goal));
-    let mut reached = None;
-    for k in 0..1200 {
-        let now = k as f64 * DT;
-        let out = sense_and_tick(&world, 0, &mut robot, now);
-        world.step(DT, &[out.cmd]);
-        let p = world.poses[0];
-        if (p.x - goal[0]).hypot(p.y - goal[1]) < 0.5 {
-            reached = Some(now);
-            break;
-        }
-    }
+    let reached = drive_until(&mut world, &mut robot, 1200, |p| {
+        (p.x - goal[0]).hypot(p.y - goal[1]) < 0.5
+    });
     assert!(
         reached.is_some(),
         "stuck at {:?} (stalls {})",
