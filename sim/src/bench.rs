@@ -250,6 +250,7 @@ fn trace_line(snap: &lockstep::Snapshot<'_>) -> String {
                 "phase": format!("{:?}", s.phase),
                 "active": format!("{:?}", s.active),
                 "goal": s.goal.map(|g| [cm(g[0]), cm(g[1])]),
+                "goal_target": s.goal_target,
                 "targets": s.targets,
                 "assignment": s.assignment,
                 "stalls": s.stalls,

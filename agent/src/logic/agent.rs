@@ -89,6 +89,9 @@ pub struct Status {
     pub phase: Phase,
     /// Current goal (a viewpoint), world metres.
     pub goal: Option<[f64; 2]>,
+    /// The coordinator's target id when the current goal is an assignment; `None` for a goal
+    /// of the robot's own choosing (or none).
+    pub goal_target: Option<u32>,
     /// Reachable targets worth visiting in the last planning cycle.
     pub targets: usize,
     /// The `(epoch, round)` of the last accepted assignment.
@@ -227,6 +230,7 @@ impl Agent {
             active: initial_active(cfg.mode),
             phase: Phase::NoPose,
             goal: None,
+            goal_target: None,
             targets: 0,
             assignment: None,
             rejected_deltas: 0,
@@ -647,6 +651,7 @@ impl Agent {
         let (cmd, phase) = self.motion(now, pose, active);
         self.status.phase = phase;
         self.status.goal = self.goal.as_ref().map(|g| g.viewpoint);
+        self.status.goal_target = self.goal.as_ref().and_then(|g| g.assigned).map(|a| a.0);
         Outputs {
             cmd,
             deltas,

@@ -38,6 +38,22 @@ impl Objective<'_> {
         self.discount.map_or(gain, |d| gain * d.factor(i, j))
     }
 
+    /// Robot `i`'s cost of target `j`, whose path cost is `path` (metres) and gain `gain`
+    /// (bits): +∞ where the path is.
+    pub fn entry(&self, i: usize, j: usize, path: f64, gain: f64) -> f64 {
+        if !path.is_finite() {
+            return f64::INFINITY;
+        }
+        let c = path - self.ig_scale * self.gain(i, j, gain);
+        // `c − 0` is `c` exactly: subtracting the bonus only where it applies is the same as
+        // subtracting `bonus·[j = keep_i]` everywhere.
+        if self.keep.get(i).copied().flatten() == Some(j) {
+            c - self.keep_bonus
+        } else {
+            c
+        }
+    }
+
     /// Whether the objective fits a round of `rows` robots and `cols` targets.
     pub fn fits(&self, rows: usize, cols: usize) -> bool {
         self.discount.is_none_or(|d| d.fits(rows, cols))
@@ -207,39 +223,17 @@ impl GroupCosts {
         let cols = if ungrouped { m } else { objective.groups };
         costs.reserve(n * cols);
         for (i, row) in table.path_cost.chunks_exact(m.max(1)).enumerate().take(n) {
-            let cost = |j: usize, p: f64, g: f64| {
-                if p.is_finite() {
-                    p - objective.ig_scale * objective.gain(i, j, g)
-                } else {
-                    f64::INFINITY
-                }
-            };
-            // `c − 0` is `c` exactly, so subtracting the bonus only where it applies gives the
-            // same costs as subtracting `bonus·[j = keep_i]` everywhere.
-            let kept = objective
-                .keep
-                .get(i)
-                .copied()
-                .flatten()
-                .filter(|&j| row.get(j).is_some_and(|p| p.is_finite()));
-            let at = costs.len();
+            let cells = row.iter().zip(&table.gains).enumerate();
+            let entries = cells.map(|(j, (&p, &g))| objective.entry(i, j, p, g));
             if ungrouped {
-                let cells = row.iter().zip(&table.gains).enumerate();
-                costs.extend(cells.map(|(j, (&p, &g))| cost(j, p, g)));
-                if let Some(j) = kept {
-                    costs[at + j] -= objective.keep_bonus;
-                }
+                costs.extend(entries);
                 continue;
             }
+            let at = costs.len();
             costs.resize(at + cols, f64::INFINITY);
             member.resize(at + cols, u32::MAX);
             let (best, arg) = (&mut costs[at..], &mut member[at..]);
-            let cells = row.iter().zip(&table.gains).zip(objective.group);
-            for (j, ((&p, &g), &gr)) in cells.enumerate() {
-                let mut c = cost(j, p, g);
-                if kept == Some(j) {
-                    c -= objective.keep_bonus;
-                }
+            for ((j, c), &gr) in entries.enumerate().zip(objective.group) {
                 let gr = gr as usize;
                 if c < best[gr] {
                     best[gr] = c;
@@ -282,7 +276,20 @@ impl Solver {
         if n == 0 || cols == 0 {
             return Ok(vec![None; n]);
         }
-        let capacity = n.div_ceil(cols) as u32;
+        self.assign_capped(matrix, n.div_ceil(cols) as u32)
+    }
+
+    /// [`Solver::assign`] with every column taking at most `capacity` robots (rows left over
+    /// come back `None`).
+    fn assign_capped(
+        &mut self,
+        matrix: &mut GroupCosts,
+        capacity: u32,
+    ) -> Result<Vec<Option<usize>>, LogicError> {
+        let (n, cols) = (matrix.rows, matrix.cols);
+        if n == 0 || cols == 0 {
+            return Ok(vec![None; n]);
+        }
         let costs = std::mem::take(&mut matrix.costs);
         let m = cairn_core::assign::CostMatrix::new(n, cols, costs)
             .map_err(|e| LogicError::Solver(e.to_string()))?;
@@ -302,6 +309,85 @@ impl Solver {
             .enumerate()
             .map(|(i, c)| c.and_then(|g| matrix.column(i, g)))
             .collect())
+    }
+
+    /// The round when robots outnumber the exclusion groups (but not necessarily the
+    /// targets), on the full `table`: first one robot per group, exactly as when groups
+    /// suffice (robots × groups, each entry the robot's cheapest member); then the robots left
+    /// over, robots × targets, to targets nobody has yet, one robot each. Only robots that
+    /// cannot all be placed so share targets: each target takes at most `⌈robots / targets⌉`
+    /// robots in all, and a shared slot costs more than any difference of path costs, so as
+    /// few robots as possible share. A robot left without a slot (it reaches only full
+    /// targets) shares the target it costs least.
+    ///
+    /// Capacities on the groups, as when groups suffice, sent the spare robots to each group's
+    /// best member as well: two to four robots on one frontier in half the rounds of a maze,
+    /// with other frontiers each of them could reach left to nobody (the frontiers of
+    /// neighbouring corridors fall in one group, 3 m apart through a wall). `storage` is the
+    /// matrix's, handed back.
+    pub(super) fn assign_outnumbered(
+        &mut self,
+        table: &RoundTable,
+        objective: &Objective<'_>,
+        storage: GroupCosts,
+    ) -> Result<(Vec<Option<usize>>, GroupCosts), LogicError> {
+        let (n, m) = (table.robots.len(), table.cols());
+        let mut matrix = GroupCosts::from_table(table, objective, storage);
+        let mut choice = self.assign_capped(&mut matrix, 1)?;
+        let cost = |i: usize, j: usize| objective.entry(i, j, table.path(i, j), table.gains[j]);
+        let spare: Vec<usize> = (0..n).filter(|&i| choice[i].is_none()).collect();
+        let mut slots: Vec<(usize, bool)> = Vec::new();
+        if !spare.is_empty() && m > 0 {
+            let mut held = vec![0u32; m];
+            for &j in choice.iter().flatten() {
+                held[j] += 1;
+            }
+            // Slot `s` of target `j` is its `held[j] + s`-th robot; all but a first are shared.
+            let cap = n.div_ceil(m) as u32;
+            slots = (0..m)
+                .flat_map(|j| (held[j]..cap).map(move |k| (j, k > 0)))
+                .collect();
+        }
+        if !spare.is_empty() && !slots.is_empty() {
+            let finite = || {
+                spare
+                    .iter()
+                    .flat_map(|&i| (0..m).map(move |j| cost(i, j)))
+                    .filter(|c| c.is_finite())
+            };
+            let lo = finite().fold(f64::INFINITY, f64::min);
+            let hi = finite().fold(f64::NEG_INFINITY, f64::max);
+            // More than the spare robots' costs could differ by in total.
+            let share = if lo <= hi {
+                (spare.len() as f64 + 1.0) * (hi - lo + 1.0)
+            } else {
+                0.0
+            };
+            let costs = spare
+                .iter()
+                .flat_map(|&i| slots.iter().map(move |&(j, shared)| (i, j, shared)))
+                .map(|(i, j, shared)| cost(i, j) + if shared { share } else { 0.0 })
+                .collect();
+            let second = cairn_core::assign::CostMatrix::new(spare.len(), slots.len(), costs)
+                .map_err(|e| LogicError::Solver(e.to_string()))?;
+            let solution = self
+                .core
+                .solve(&second)
+                .map_err(|e| LogicError::Solver(e.to_string()))?;
+            for (&i, c) in spare.iter().zip(solution.row_to_col) {
+                choice[i] = c.map(|k| slots[k].0);
+            }
+        }
+        for (i, c) in choice.iter_mut().enumerate() {
+            if c.is_none() {
+                *c = (0..m)
+                    .map(|j| (cost(i, j), j))
+                    .filter(|(c, _)| c.is_finite())
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(_, j)| j);
+            }
+        }
+        Ok((choice, matrix))
     }
 
     /// Whether the last [`Solver::assign`] of `matrix` is also an optimum of the full matrix

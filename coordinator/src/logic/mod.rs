@@ -30,6 +30,8 @@
 //!    The Hungarian strategy sends at most one robot to each exclusion group of targets that
 //!    would show much the same cells ([`exclusion_groups`],
 //!    [`CoordinatorConfig::exclusion_radius`]), as Burgard's discount spreads robots greedily.
+//!    When robots outnumber the groups, the spare robots are assigned after one robot per group,
+//!    to the targets nobody has ([`hungarian::Solver::assign_outnumbered`]).
 //!
 //!    The Hungarian round then solves a second time, each robot's gains discounted by
 //!    Burgard's overlap model around the targets the first solve gave the *other* robots
@@ -233,8 +235,9 @@ pub struct CoordinatorConfig {
     /// of the three maps.
     pub gain_weight: f64,
     /// Targets whose centroids are within this many metres of a more informative one form an
-    /// exclusion group, and the Hungarian strategy sends at most one robot to each group (more
-    /// only when robots outnumber groups); see [`exclusion_groups`]. 0 = every target its own
+    /// exclusion group, and the Hungarian strategy sends at most one robot to each group (when
+    /// robots outnumber groups the spare ones go to the groups' other targets, one each, and
+    /// share only when they outnumber those too); see [`exclusion_groups`]. 0 = every target its own
     /// group. Default 3.0: without it three robots started for three pieces of one frontier
     /// 0.4 m apart. Hungarian t99 with 4 robots, radius 0 → 3 m: office 59.8 → 52.0 s (median
     /// of 10 → 20 seeds), house 35.9 → 32.9 s, maze 300.8 → 229.7 s (10 seeds); 1.5, 4, 5 and
@@ -720,8 +723,14 @@ impl Coordinator {
                     groups,
                     discount: None,
                 };
-                match self.solve_exact(bids, &targets, &objective, &table) {
-                    Ok(first) if spread_radius > 0.0 && groups >= bids.len() => {
+                let outnumbered = groups < bids.len() && groups < targets.len();
+                let solved = if outnumbered {
+                    self.solve_outnumbered(&objective, &table)
+                } else {
+                    self.solve_exact(bids, &targets, &objective, &table)
+                };
+                match solved {
+                    Ok(first) if spread_radius > 0.0 && !outnumbered => {
                         // The second solve, with each robot's gains discounted around the
                         // others' first-solve targets (`hungarian::Discount`); should the
                         // solver fail on it, the first solve's optimum stands.
@@ -748,6 +757,29 @@ impl Coordinator {
             }
         };
         Decision { targets, choice }
+    }
+
+    /// [`hungarian::Solver::assign_outnumbered`] on the full table. `Err` when the solver
+    /// fails (counted).
+    fn solve_outnumbered(
+        &mut self,
+        objective: &hungarian::Objective<'_>,
+        table: &dyn Fn(Vec<f64>) -> RoundTable,
+    ) -> Result<Vec<Option<usize>>, ()> {
+        let t = table(std::mem::take(&mut self.table_storage));
+        let storage = std::mem::take(&mut self.matrix_storage);
+        let solved = self.solver.assign_outnumbered(&t, objective, storage);
+        self.table_storage = t.path_cost;
+        match solved {
+            Ok((choice, matrix)) => {
+                self.matrix_storage = matrix;
+                Ok(choice)
+            }
+            Err(_) => {
+                self.stats.solver_fallbacks += 1;
+                Err(())
+            }
+        }
     }
 
     /// The exact optimum of `objective`'s matrix: first each row's few cheapest groups, whose

@@ -396,7 +396,6 @@ impl Ctx<'_> {
         let mut acc = Acc {
             ctx: self,
             row: i,
-            keep,
             generation,
             seen,
             best: row,
@@ -491,9 +490,8 @@ impl Ctx<'_> {
 /// One row's bookkeeping: which targets are filled and each group's cheapest cost.
 struct Acc<'c, 's> {
     ctx: &'c Ctx<'c>,
-    /// The row's index (for the second solve's discount).
+    /// The row's index (for the second solve's discount and the kept target).
     row: usize,
-    keep: Option<usize>,
     generation: u32,
     seen: &'s mut [u32],
     /// The row of the matrix: each group's cheapest cost so far.
@@ -516,10 +514,7 @@ impl Acc<'_, '_> {
         }
         let (obj, grid) = (self.ctx.objective, self.ctx.grid);
         let j = grid.items[k] as usize;
-        let mut c = path - obj.ig_scale * obj.gain(self.row, j, grid.gain[k]);
-        if self.keep == Some(j) {
-            c -= obj.keep_bonus;
-        }
+        let c = obj.entry(self.row, j, path, grid.gain[k]);
         let g = grid.group[k] as usize;
         if self.best[g] == f64::INFINITY {
             self.touched.push(g as u32);

@@ -574,39 +574,99 @@ fn the_second_solve_sends_one_robot_on_when_two_would_see_the_same_room() {
     assert_eq!(two, vec![(0, [-10.0, 0.0]), (1, [4.0, 0.0])]);
 }
 
-#[test]
-fn robots_outnumbering_groups_share_them_each_at_its_cheapest_member() {
-    // Three robots, one group of two targets: capacity 3 per group, each robot its own
-    // cheapest member.
-    let mut c = Coordinator::new(
+/// A coordinator whose exclusion groups are `radius` wide.
+fn grouping(radius: f64) -> Coordinator {
+    Coordinator::new(
         1,
         CoordinatorConfig {
-            exclusion_radius: 5.0,
+            exclusion_radius: radius,
             ..CoordinatorConfig::default()
         },
     )
-    .unwrap();
-    for (r, costs) in [(0u32, [1.0, 4.0]), (1, [4.0, 1.0]), (2, [1.5, 2.0])] {
+    .unwrap()
+}
+
+/// Where each robot of round `a` is sent: (robot, centroid).
+fn sent(a: &Assignment) -> Vec<(u32, [f64; 2])> {
+    a.entries.iter().map(|e| (e.robot.0, e.centroid)).collect()
+}
+
+#[test]
+fn robots_outnumbering_groups_take_the_groups_other_targets_before_sharing_one() {
+    // Three robots, one group of three equally informative targets (frontiers of neighbouring
+    // corridors, a wall apart). Robot 0 is the group's robot (cheapest, at t0); the spare
+    // robots take t1 and t2, one each, rather than both following robot 0 to their own
+    // cheapest member (t0 for both).
+    let mut c = grouping(5.0);
+    let t = [[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]];
+    for (r, costs) in [
+        (0u32, [1.0, 4.0, 6.0]),
+        (1, [2.0, 3.0, 7.0]),
+        (2, [1.5, 5.0, 2.0]),
+    ] {
+        let reports = (0..3)
+            .map(|j| target(j as u32, t[j], 100.0, costs[j]))
+            .collect();
+        c.on_bid(0.0, bid(r, 0.0, [0.0, -2.0], reports));
+    }
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(sent(&a), vec![(0, t[0]), (1, t[1]), (2, t[2])], "{a:?}");
+}
+
+#[test]
+fn robots_outnumbering_targets_share_as_few_as_they_must() {
+    // Five robots, three targets in two groups ({t0, t1} within the radius, t2 apart): one
+    // robot per group, then a spare robot on t1, the one nobody has; the last two must share
+    // and do, at most two robots on any target.
+    let mut c = grouping(3.0);
+    let t = [[0.0, 0.0], [2.0, 0.0], [20.0, 0.0]];
+    for r in 0..5u32 {
+        let x = f64::from(r);
+        let reports = (0..3)
+            .map(|j| target(j as u32, t[j], 100.0, 1.0 + (t[j][0] - x).abs()))
+            .collect();
+        c.on_bid(0.0, bid(r, 0.0, [x, -1.0], reports));
+    }
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(a.entries.len(), 5, "{a:?}");
+    for target in t {
+        let on = a.entries.iter().filter(|e| e.centroid == target).count();
+        assert!((1..=2).contains(&on), "{target:?} has {on}: {a:?}");
+    }
+}
+
+#[test]
+fn a_spare_robot_that_reaches_only_taken_targets_shares_its_cheapest() {
+    // Two robots, one group of two targets; robot 1 reports only t0 (t1 is unreachable for
+    // it) and is cheaper there, so it is the group's robot; robot 0 reaches both and takes t1.
+    // Swap the costs and robot 0 takes t0: robot 1, reaching nothing else, shares it.
+    let t = [[0.0, 0.0], [2.0, 0.0]];
+    for (c0, c1, want) in [(5.0, 1.0, [t[1], t[0]]), (1.0, 5.0, [t[0], t[0]])] {
+        let mut c = grouping(5.0);
         c.on_bid(
             0.0,
             bid(
-                r,
+                0,
+                0.0,
+                [0.0, -2.0],
+                vec![target(0, t[0], 100.0, c0), target(1, t[1], 100.0, 6.0)],
+            ),
+        );
+        c.on_bid(
+            0.0,
+            bid(
+                1,
                 0.0,
                 [0.0, -2.0],
                 vec![
-                    target(0, [0.0, 0.0], 100.0, costs[0]),
-                    target(1, [2.0, 0.0], 100.0, costs[1]),
+                    target(0, t[0], 100.0, c1),
+                    target(1, t[1], 100.0, f64::INFINITY),
                 ],
             ),
         );
+        let a = c.tick(0.0).unwrap();
+        assert_eq!(sent(&a), vec![(0, want[0]), (1, want[1])], "{a:?}");
     }
-    let a = c.tick(0.0).unwrap();
-    let got: Vec<(u32, [f64; 2])> = a.entries.iter().map(|e| (e.robot.0, e.centroid)).collect();
-    assert_eq!(
-        got,
-        vec![(0, [0.0, 0.0]), (1, [2.0, 0.0]), (2, [0.0, 0.0])],
-        "{a:?}"
-    );
 }
 
 #[test]
