@@ -190,7 +190,8 @@ struct BenchArgs {
     #[arg(long, value_name = "FILE")]
     plan: Option<PathBuf>,
     /// Also write DIR/trace-<strategy>-seed<seed>.jsonl: each simulated second, the coverage
-    /// and every robot's position, phase, goal (with the coordinator's target id when it is an assignment) and target count (for diagnosing a run).
+    /// and every robot's position, phase, goal (with the coordinator's target id when it is an
+    /// assignment) and target count (for diagnosing a run).
     #[arg(long)]
     trace: bool,
     /// Coordinator logic for every run from this config file's `[logic]` section (format:
