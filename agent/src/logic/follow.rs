@@ -2,7 +2,8 @@
 //!
 //! The follower holds a smoothed path in world metres and, each control tick, steers towards the
 //! point one lookahead distance further along the path than the robot's projection onto it. It
-//! turns in place when the heading error is large and slows down in turns and near the goal.
+//! turns in place when the heading error is large, and slows down near the goal and where the
+//! arc is too tight for the angular speed limit.
 //! Progress along the path is monotonic (the projection never moves backwards) so a path that
 //! doubles back is followed in order.
 
@@ -160,12 +161,14 @@ impl PathFollower {
             let w = (cfg.heading_gain * err).clamp(-cfg.max_w, cfg.max_w);
             return Follow::Drive(VelocityCommand { v: 0.0, w });
         }
-        // Pure pursuit curvature towards the lookahead point; speed falls with the heading error
-        // (a sharp turn is taken slowly) and near the goal (to stop there without overshoot).
+        // Pure pursuit: an arc through the lookahead point at full speed, slower only near the
+        // goal (to stop there without overshoot) and where the arc is too tight for `max_w`.
+        // (Slowing with the heading error as well, down to 30 % at `rotate_in_place`, made every
+        // strategy explore 8-20 % slower, with no collision fewer: t99 of 4 robots, 30 seeds of
+        // the maze, 20 of the office, 10 of the house.)
         let curvature = 2.0 * err.sin() / ld;
-        let turn_factor = 1.0 - 0.7 * (err.abs() / cfg.rotate_in_place.max(1e-6));
         let approach = (to_goal / (2.0 * cfg.lookahead)).clamp(0.2, 1.0);
-        let mut v = cfg.max_v * turn_factor.max(0.1) * approach;
+        let mut v = cfg.max_v * approach;
         let mut w = v * curvature;
         if w.abs() > cfg.max_w {
             // Keep the curvature, lower the speed.
