@@ -342,7 +342,8 @@ impl Solver {
             for &j in choice.iter().flatten() {
                 held[j] += 1;
             }
-            // Slot `s` of target `j` is its `held[j] + s`-th robot; all but a first are shared.
+            // Target `j`'s free slots: its robots number `held[j]` to `cap − 1`, counting from 0;
+            // all but a robot number 0 share it.
             let cap = n.div_ceil(m) as u32;
             slots = (0..m)
                 .flat_map(|j| (held[j]..cap).map(move |k| (j, k > 0)))
