@@ -237,8 +237,8 @@ pub struct CoordinatorConfig {
     /// Targets whose centroids are within this many metres of a more informative one form an
     /// exclusion group, and the Hungarian strategy sends at most one robot to each group (when
     /// robots outnumber groups the spare ones go to the groups' other targets, one each, and
-    /// share only when they outnumber those too); see [`exclusion_groups`]. 0 = every target its own
-    /// group. Default 3.0: without it three robots started for three pieces of one frontier
+    /// share only when they outnumber those too); see [`exclusion_groups`]. 0 = every target
+    /// its own group. Default 3.0: without it three robots started for three pieces of one frontier
     /// 0.4 m apart. Hungarian t99 with 4 robots, radius 0 → 3 m: office 59.8 → 52.0 s (median
     /// of 10 → 20 seeds), house 35.9 → 32.9 s, maze 300.8 → 229.7 s (10 seeds); 1.5, 4, 5 and
     /// 8 m were each worse on at least one map.
@@ -246,7 +246,10 @@ pub struct CoordinatorConfig {
     /// Radius of the Hungarian round's second solve, metres: after the exact assignment, each
     /// robot's gains are discounted around the targets it gives the other robots (Burgard's
     /// linear overlap model over this radius, on a lower bound of the path between targets)
-    /// and the matrix is solved again; see `hungarian::Discount`. 0 = one solve.
+    /// and the matrix is solved again; see `hungarian::Discount`. 0 = one solve. Default 4.0:
+    /// against 6 m (the sensor range, the earlier default), t99 with 4 robots, paired per seed,
+    /// house 0.964 ± 0.015 (60 seeds), office 0.946 ± 0.026 (40), maze 1.024 ± 0.017 (60);
+    /// 3 and 5 m were no better than 6 on the house (30 seeds).
     pub spread_radius: f64,
     /// Cap on merged targets per round (largest gains kept). Default 256.
     pub max_targets: usize,
@@ -272,7 +275,7 @@ impl Default for CoordinatorConfig {
             visited_radius: 1.5,
             gain_weight: 16.0,
             exclusion_radius: 3.0,
-            spread_radius: 6.0,
+            spread_radius: 4.0,
             max_targets: 256,
             unreported: UnreportedCost::ViaNearestOwn,
         }
