@@ -733,7 +733,7 @@ impl Coordinator {
                     self.solve_exact(bids, &targets, &objective, &table)
                 };
                 match solved {
-                    Ok(first) if spread_radius > 0.0 && !outnumbered => {
+                    Ok(first) if spread_radius > 0.0 && groups >= bids.len() => {
                         // The second solve, with each robot's gains discounted around the
                         // others' first-solve targets (`hungarian::Discount`); should the
                         // solver fail on it, the first solve's optimum stands.
