@@ -379,7 +379,6 @@ impl AgentConfig {
         within("sensor.p_max", s.p_max, 0.5, 1.0 - 1e-9)?;
         positive("sensor.max_range", s.max_range)?;
         within("sensor.heading_sigma", s.heading_sigma, 0.0, 0.5)?;
-        nonzero("sensor.ig_beams", s.ig_beams as usize)?;
         // The simulated sensor's beams are traced once into a tree of cells (`BeamFan`): its
         // size is beams × range, so both are bounded.
         within(

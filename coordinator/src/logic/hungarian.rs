@@ -334,42 +334,49 @@ impl Solver {
         let (n, m) = (table.robots.len(), table.cols());
         let mut matrix = GroupCosts::from_table(table, objective, storage);
         let mut choice = self.assign_capped(&mut matrix, 1)?;
-        let cost = |i: usize, j: usize| objective.entry(i, j, table.path(i, j), table.gains[j]);
         let spare: Vec<usize> = (0..n).filter(|&i| choice[i].is_none()).collect();
-        let mut slots: Vec<(usize, bool)> = Vec::new();
-        if !spare.is_empty() && m > 0 {
-            let mut held = vec![0u32; m];
-            for &j in choice.iter().flatten() {
-                held[j] += 1;
-            }
-            // Target `j`'s free slots: its robots number `held[j]` to `cap − 1`, counting from 0;
-            // all but a robot number 0 share it.
-            let cap = n.div_ceil(m) as u32;
-            slots = (0..m)
-                .flat_map(|j| (held[j]..cap).map(move |k| (j, k > 0)))
-                .collect();
+        if spare.is_empty() || m == 0 {
+            return Ok((choice, matrix));
         }
-        if !spare.is_empty() && !slots.is_empty() {
-            let finite = || {
-                spare
-                    .iter()
-                    .flat_map(|&i| (0..m).map(move |j| cost(i, j)))
-                    .filter(|c| c.is_finite())
-            };
-            let lo = finite().fold(f64::INFINITY, f64::min);
-            let hi = finite().fold(f64::NEG_INFINITY, f64::max);
+        // Each spare robot's cost of every target, row-major.
+        let costs: Vec<f64> = spare
+            .iter()
+            .flat_map(|&i| (0..m).map(move |j| (i, j)))
+            .map(|(i, j)| objective.entry(i, j, table.path(i, j), table.gains[j]))
+            .collect();
+        let mut held = vec![0u32; m];
+        for &j in choice.iter().flatten() {
+            held[j] += 1;
+        }
+        // Target `j`'s free slots: its robots number `held[j]` to `cap − 1`, counting from 0;
+        // all but a robot number 0 share it.
+        let cap = n.div_ceil(m) as u32;
+        let slots: Vec<(usize, bool)> = (0..m)
+            .flat_map(|j| (held[j]..cap).map(move |k| (j, k > 0)))
+            .collect();
+        if !slots.is_empty() {
+            let (lo, hi) = costs
+                .iter()
+                .filter(|c| c.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &c| {
+                    (lo.min(c), hi.max(c))
+                });
             // More than the spare robots' costs could differ by in total.
             let share = if lo <= hi {
                 (spare.len() as f64 + 1.0) * (hi - lo + 1.0)
             } else {
                 0.0
             };
-            let costs = spare
-                .iter()
-                .flat_map(|&i| slots.iter().map(move |&(j, shared)| (i, j, shared)))
-                .map(|(i, j, shared)| cost(i, j) + if shared { share } else { 0.0 })
+            let second = costs
+                .chunks_exact(m)
+                .flat_map(|row| {
+                    let slot = move |&(j, shared): &(usize, bool)| {
+                        row[j] + if shared { share } else { 0.0 }
+                    };
+                    slots.iter().map(slot)
+                })
                 .collect();
-            let second = cairn_core::assign::CostMatrix::new(spare.len(), slots.len(), costs)
+            let second = cairn_core::assign::CostMatrix::new(spare.len(), slots.len(), second)
                 .map_err(|e| LogicError::Solver(e.to_string()))?;
             let solution = self
                 .core
@@ -379,13 +386,14 @@ impl Solver {
                 choice[i] = c.map(|k| slots[k].0);
             }
         }
-        for (i, c) in choice.iter_mut().enumerate() {
-            if c.is_none() {
-                *c = (0..m)
-                    .map(|j| (cost(i, j), j))
-                    .filter(|(c, _)| c.is_finite())
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .map(|(_, j)| j);
+        for (&i, row) in spare.iter().zip(costs.chunks_exact(m)) {
+            if choice[i].is_none() {
+                choice[i] = row
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.is_finite())
+                    .min_by(|a, b| a.1.total_cmp(b.1))
+                    .map(|(j, _)| j);
             }
         }
         Ok((choice, matrix))

@@ -323,8 +323,8 @@ pub(crate) fn by_gain(targets: &[MergedTarget]) -> Vec<usize> {
 /// frontier (robots chop them up, and the merge keeps a robot's own pieces apart) and frontiers
 /// within a few metres of each other. The Hungarian strategy sends at most one robot to each
 /// group (when robots outnumber groups, the spare ones go to the groups' other targets first),
-/// which is what Burgard's discount of targets
-/// near chosen ones achieves greedily; a linear assignment cannot discount, but it can exclude.
+/// which is what Burgard's discount of targets near chosen ones achieves greedily; a linear
+/// assignment cannot discount, but it can exclude.
 ///
 /// Rule (deterministic): targets are visited by decreasing gain (ties by id); each joins the
 /// group whose founding target's centroid is nearest within `radius` (ties to the older group),
