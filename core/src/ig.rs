@@ -148,10 +148,13 @@ pub fn entropy_bits(l: f32) -> f64 {
 struct Tally {
     epoch: u32,
     stop_above: f32,
-    /// Saturated and unknown cells repeat the same few values; remembering the last one saves
-    /// most exp/log calls.
+    /// Saturated and unknown cells repeat the same few values; remembering the last two
+    /// (a beam from known free space into the unknown alternates between two) saves most
+    /// exp/log calls.
     last_l: f32,
     last_h: f64,
+    prev_l: f32,
+    prev_h: f64,
     total: f64,
 }
 
@@ -162,6 +165,8 @@ impl Tally {
             stop_above: (occupied_prob / (1.0 - occupied_prob)).ln() as f32,
             last_l: 0.0,
             last_h: 1.0,
+            prev_l: 0.0,
+            prev_h: 1.0,
             total: 0.0,
         }
     }
@@ -173,8 +178,15 @@ impl Tally {
         if stamps[i] != self.epoch {
             stamps[i] = self.epoch;
             if l != self.last_l {
+                let h = if l == self.prev_l {
+                    self.prev_h
+                } else {
+                    entropy_bits(l)
+                };
+                self.prev_l = self.last_l;
+                self.prev_h = self.last_h;
                 self.last_l = l;
-                self.last_h = entropy_bits(l);
+                self.last_h = h;
             }
             self.total += self.last_h;
         }

@@ -125,10 +125,20 @@ impl CheckedMap {
     /// Applies a delta and checks the outcome and the whole map against the model.
     pub fn apply(&mut self, d: &TileDelta) -> Result<ApplyOutcome, OccupancyError> {
         let expect = self.expect(d);
+        let before = self.map.tile_delta(d.robot, d.tile);
         let got = self.map.apply_delta(d);
         let seen = match &got {
-            Ok(ApplyOutcome::Applied { dirty, replaced }) => {
+            Ok(ApplyOutcome::Applied {
+                dirty,
+                replaced,
+                cells,
+            }) => {
                 assert_eq!(*dirty, d.tile.rect());
+                // The changed cells reported are exactly those whose value differs.
+                for (i, &new) in d.cells.iter().enumerate() {
+                    let old = before.as_ref().map_or(0, |b| b.cells[i]);
+                    assert_eq!(cells.contains(i), old != new, "cell {i}");
+                }
                 Expect::Applied(*replaced)
             }
             Ok(ApplyOutcome::Stale { held }) => Expect::Stale(*held),

@@ -34,7 +34,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use cairn_core::frontier::{self, FrontierConfig, FrontierMap, Target};
 use cairn_core::occupancy::{
     ApplyOutcome, CellRect, CellThresholds, FixedThresholds, Mirror, MirrorRefresh, OccupancyError,
-    OccupancyMap, OwnMerge, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey,
+    OccupancyMap, OwnMerge, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey, TileMask,
 };
 use cairn_core::{Cell, Grid, RobotId};
 
@@ -183,7 +183,7 @@ impl MapState {
         {
             Ok(up) => {
                 self.queued.extend(up.tiles.iter().copied());
-                self.refresh(up.dirty, Some(&up.tiles));
+                self.refresh(up.dirty, Some((&up.tiles, &up.cells)));
             }
             Err(_) => self.rejected_scans += 1,
         }
@@ -192,8 +192,8 @@ impl MapState {
     /// Merges a peer's delta; returns whether the map changed.
     pub fn apply_peer(&mut self, delta: &TileDelta) -> Result<bool, OccupancyError> {
         match self.map.apply_delta(delta)? {
-            ApplyOutcome::Applied { dirty, .. } => {
-                self.refresh(dirty, None);
+            ApplyOutcome::Applied { dirty, cells, .. } => {
+                self.refresh(dirty, Some((&[delta.tile], &[*cells])));
                 Ok(true)
             }
             ApplyOutcome::Stale { .. } => Ok(false),
@@ -248,20 +248,23 @@ impl MapState {
     /// on to the gain mirror (a function of the class), the frontier set, and the change
     /// generations that cached information gains are checked against.
     ///
-    /// `touched`, when known, lists every tile in which some cell may have changed (a scan's
-    /// changed tiles): only those parts of `dirty` are read, unless the mirror must grow. A
-    /// scan's bounding box also spans tiles none of its beams crossed.
-    fn refresh(&mut self, dirty: CellRect, touched: Option<&[TileKey]>) {
+    /// `touched`, when known, lists every tile in which some cell may have changed, each with
+    /// the cells that did (a scan's changed cells, a peer tile's): inside the window only those
+    /// cells are read, in both mirrors. Most cells a scan crosses near the robot are already
+    /// saturated, and most cells of a peer's newer tile are as they were.
+    fn refresh(&mut self, dirty: CellRect, touched: Option<(&[TileKey], &[TileMask])>) {
         let class = self.class;
         self.changed.clear();
+        let touched = touched.filter(|_| self.cells.rect().contains_rect(&dirty));
         let r = match touched {
-            Some(tiles) if self.cells.rect().contains_rect(&dirty) => {
+            Some((tiles, masks)) => {
                 // Inside the window every refresh is an update in place.
                 let mut r = Ok(MirrorRefresh::Updated(dirty));
-                for key in tiles {
-                    let one = self.map.refresh_mirror_tracked(
+                for (key, mask) in tiles.iter().zip(masks) {
+                    let one = self.map.refresh_mirror_cells(
                         &mut self.cells,
-                        key.rect().intersection(&dirty),
+                        *key,
+                        mask,
                         |q| class.cell(q),
                         &mut self.changed,
                     );
@@ -271,15 +274,32 @@ impl MapState {
                 }
                 r
             }
-            _ => self.map.refresh_mirror_tracked(
+            None => self.map.refresh_mirror_tracked(
                 &mut self.cells,
                 dirty,
                 |q| class.cell(q),
                 &mut self.changed,
             ),
         };
-        let g = match r {
-            Ok(MirrorRefresh::Updated(_)) => {
+        let g = match (r.as_ref(), touched) {
+            (Ok(MirrorRefresh::Updated(_)), Some((tiles, masks))) => {
+                let mut res = Ok(MirrorRefresh::Unchanged);
+                let mut sink = Vec::new();
+                for key in &self.changed {
+                    let Some(i) = tiles.iter().position(|t| t == key) else {
+                        continue;
+                    };
+                    res = res.and(self.map.refresh_mirror_cells(
+                        &mut self.gain,
+                        *key,
+                        &masks[i],
+                        |q| class.gain(q),
+                        &mut sink,
+                    ));
+                }
+                res
+            }
+            (Ok(MirrorRefresh::Updated(_)), None) => {
                 let mut res = Ok(MirrorRefresh::Unchanged);
                 for key in &self.changed {
                     let rect = key.rect().intersection(&dirty);

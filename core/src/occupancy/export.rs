@@ -2,7 +2,9 @@
 
 use super::model::logit;
 use super::store::cell_index;
-use super::{CellRect, LOGODDS_SCALE, OccupancyError, OccupancyMap, TILE_SIZE, TileKey};
+use super::{
+    CellRect, LOGODDS_SCALE, OccupancyError, OccupancyMap, TILE_SHIFT, TILE_SIZE, TileKey, TileMask,
+};
 use crate::{Cell, Grid};
 
 /// Largest dense export, cells (2^28: a 16 384² window, 1 GiB as `f32`).
@@ -347,6 +349,56 @@ impl OccupancyMap {
             return Ok(MirrorRefresh::Updated(dirty));
         }
         self.refresh_mirror(mirror, dirty, f)
+    }
+
+    /// [`OccupancyMap::refresh_mirror_tracked`] for just the cells `cells` marks in tile `key`:
+    /// only those are read and written, so every other cell of the tile must be unchanged since
+    /// the mirror last saw it (`cells` as a scan's [`ScanUpdate::cells`](super::ScanUpdate) or a
+    /// delta's [`ApplyOutcome::Applied`](super::ApplyOutcome) reports them). Appends `key` to
+    /// `changed` when some mirror value changed. A mirror not holding the whole tile grows as
+    /// [`OccupancyMap::refresh_mirror`] over the tile would (and nothing is appended).
+    pub fn refresh_mirror_cells<T: Copy + PartialEq>(
+        &self,
+        mirror: &mut Mirror<T>,
+        key: TileKey,
+        cells: &TileMask,
+        f: impl Fn(i32) -> T,
+        changed: &mut Vec<TileKey>,
+    ) -> Result<MirrorRefresh, OccupancyError> {
+        let rect = key.rect();
+        let Some(grid) = mirror
+            .grid
+            .as_mut()
+            .filter(|_| mirror.rect.contains_rect(&rect))
+        else {
+            return self.refresh_mirror(mirror, rect, f);
+        };
+        let frame = mirror.rect;
+        let width = frame.width() as usize;
+        let out = grid.data_mut();
+        let unknown = f(0);
+        let tile = self.fused.get(&key);
+        let mut any = false;
+        for (y, &word) in cells.0.iter().enumerate() {
+            let mut bits = word;
+            let row =
+                (rect.y0 + y as i64 - frame.y0) as usize * width + (rect.x0 - frame.x0) as usize;
+            while bits != 0 {
+                let x = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let v = match tile {
+                    Some(t) => f(self.clamp(t.sum[(y << TILE_SHIFT) | x])),
+                    None => unknown,
+                };
+                let d = &mut out[row + x];
+                any |= *d != v;
+                *d = v;
+            }
+        }
+        if any {
+            changed.push(key);
+        }
+        Ok(MirrorRefresh::Updated(rect))
     }
 
     /// [`OccupancyMap::refresh_mirror`] for a ternary mirror.

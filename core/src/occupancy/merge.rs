@@ -1,7 +1,9 @@
 //! Tile deltas between maps, the max-version join, and digests for sync.
 
 use super::store::{FusedTile, LayerTile, zeroed};
-use super::{CellRect, OccupancyError, OccupancyMap, RobotId, TILE_CELLS, TileKey};
+use super::{
+    CellRect, OccupancyError, OccupancyMap, RobotId, TILE_CELLS, TILE_SIZE, TileKey, TileMask,
+};
 
 /// One tile of one robot's layer, as sent between maps.
 ///
@@ -21,7 +23,7 @@ pub struct TileDelta {
 }
 
 /// What [`OccupancyMap::apply_delta`] did with a valid delta.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ApplyOutcome {
     /// The delta was newer and replaced the layer tile.
     Applied {
@@ -29,6 +31,9 @@ pub enum ApplyOutcome {
         dirty: CellRect,
         /// The version it replaced (`None`: the tile was new to this layer).
         replaced: Option<u64>,
+        /// The cells of the tile whose value changed (all of them for the map's own layer,
+        /// whose merge rule does not track cells).
+        cells: Box<TileMask>,
     },
     /// The map already holds this version or a newer one; nothing changed.
     Stale {
@@ -98,6 +103,7 @@ impl OccupancyMap {
                     ApplyOutcome::Applied {
                         dirty,
                         replaced: (held > 0).then_some(held),
+                        cells: Box::new(TileMask::FULL),
                     }
                 }
                 super::OwnMerge::NotNewer { held } => ApplyOutcome::Stale { held },
@@ -123,11 +129,12 @@ impl OccupancyMap {
             self.layer_tiles += 1;
         }
         let fused = self.fused.entry(delta.tile).or_insert_with(FusedTile::new);
-        replace_cells(&mut tile.cells, &delta.cells, fused);
+        let cells = replace_cells(&mut tile.cells, &delta.cells, fused);
         tile.version = delta.version;
         Ok(ApplyOutcome::Applied {
             dirty: delta.tile.rect(),
             replaced: held,
+            cells: Box::new(cells),
         })
     }
 
@@ -238,15 +245,36 @@ impl OccupancyMap {
 }
 
 /// Replaces a layer tile's cells by `new`, keeping the fused sums and known count right.
-pub(crate) fn replace_cells(old: &mut [i16; TILE_CELLS], new: &[i16], fused: &mut FusedTile) {
-    // Branch-free over all cells so that it vectorises; unchanged cells add 0.
+pub(crate) fn replace_cells(
+    old: &mut [i16; TILE_CELLS],
+    new: &[i16],
+    fused: &mut FusedTile,
+) -> TileMask {
+    // A newer version of a tile usually differs in a few rows: equal rows are skipped whole.
     let mut known = i64::from(fused.known);
-    for ((old, &new), sum) in old.iter_mut().zip(new.iter()).zip(fused.sum.iter_mut()) {
-        let before = *sum;
-        let after = before + i32::from(new) - i32::from(*old);
-        *sum = after;
-        known += i64::from(after != 0) - i64::from(before != 0);
-        *old = new;
+    let mut mask = TileMask::EMPTY;
+    let row = TILE_SIZE as usize;
+    for (y, word) in mask.0.iter_mut().enumerate() {
+        let r = y * row..(y + 1) * row;
+        if old[r.clone()] == new[r.clone()] {
+            continue;
+        }
+        let mut bits = 0u64;
+        for (x, ((old, &new), sum)) in old[r.clone()]
+            .iter_mut()
+            .zip(&new[r.clone()])
+            .zip(fused.sum[r].iter_mut())
+            .enumerate()
+        {
+            let before = *sum;
+            let after = before + i32::from(new) - i32::from(*old);
+            *sum = after;
+            known += i64::from(after != 0) - i64::from(before != 0);
+            bits |= u64::from(new != *old) << x;
+            *old = new;
+        }
+        *word = bits;
     }
     fused.known = u32::try_from(known).expect("known counts cells of one tile");
+    mask
 }

@@ -120,6 +120,47 @@ impl TileKey {
     }
 }
 
+/// Which cells of one tile changed: bit `x` of word `y` stands for the tile's cell `(x, y)`
+/// (row 0 at the bottom, as in the tile's cell array). Lets a caller refresh what it derives
+/// from the map (mirrors) for just those cells instead of the whole tile.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct TileMask(pub [u64; TILE_SIZE as usize]);
+
+impl TileMask {
+    /// No cell.
+    pub const EMPTY: TileMask = TileMask([0; TILE_SIZE as usize]);
+    /// Every cell.
+    pub const FULL: TileMask = TileMask([u64::MAX; TILE_SIZE as usize]);
+
+    /// Marks the cell with row-major index `c` (`y·64 + x`).
+    #[inline(always)]
+    pub fn set(&mut self, c: usize) {
+        self.0[c >> TILE_SHIFT] |= 1 << (c & (TILE_SIZE as usize - 1));
+    }
+
+    /// Whether the cell with row-major index `c` is marked.
+    #[inline]
+    pub fn contains(&self, c: usize) -> bool {
+        self.0[c >> TILE_SHIFT] & (1 << (c & (TILE_SIZE as usize - 1))) != 0
+    }
+
+    /// Marked cells.
+    pub fn count(&self) -> u32 {
+        self.0.iter().map(|w| w.count_ones()).sum()
+    }
+
+    /// Whether no cell is marked.
+    pub fn is_empty(&self) -> bool {
+        self.0.iter().all(|&w| w == 0)
+    }
+}
+
+impl std::fmt::Debug for TileMask {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "TileMask({} cells)", self.count())
+    }
+}
+
 pub use crate::grid::CellRect;
 
 impl TileKey {

@@ -222,7 +222,7 @@ impl OccupancyMap {
         let dirty = delta.tile.rect();
         match tile.own.as_deref_mut() {
             None => {
-                replace_cells(&mut tile.cells, &delta.cells, fused);
+                let _ = replace_cells(&mut tile.cells, &delta.cells, fused);
                 tile.version = delta.version;
                 Ok(OwnMerge::Adopted { dirty })
             }
@@ -232,7 +232,7 @@ impl OccupancyMap {
                     *c = xf.apply(b);
                 }
                 own.base = delta.version;
-                replace_cells(&mut tile.cells, &cells, fused);
+                let _ = replace_cells(&mut tile.cells, &cells, fused);
                 layer.clock += 1;
                 tile.version = layer.clock;
                 Ok(OwnMerge::Rebased {

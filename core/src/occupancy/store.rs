@@ -7,7 +7,7 @@ use super::model::{MAX_RANGE_CELLS, Quantized};
 use super::rejoin::{OwnTrack, Xf};
 use super::{
     CellRect, LOGODDS_SCALE, OccupancyError, RobotId, Scan, SensorModel, TILE_CELLS, TILE_SHIFT,
-    TILE_SIZE, TileKey,
+    TILE_SIZE, TileKey, TileMask,
 };
 use crate::GridGeometry;
 use crate::raycast::traverse;
@@ -46,6 +46,9 @@ pub struct ScanUpdate {
     pub tiles: Vec<TileKey>,
     /// The layer's clock after the scan: the version of every tile in `tiles`.
     pub version: u64,
+    /// For each of `tiles`, in the same order, the cells whose value changed. Only their
+    /// fused values (and so whatever is derived from them) can differ from before the scan.
+    pub cells: Vec<TileMask>,
 }
 
 /// One tile of one robot's layer.
@@ -316,6 +319,7 @@ impl OccupancyMap {
                 dirty: CellRect::default(),
                 tiles: Vec::new(),
                 version: self.layer_clock(robot),
+                cells: Vec::new(),
             });
         }
         let dirty = sc.bounds;
@@ -378,12 +382,14 @@ impl OccupancyMap {
         }
         sc.done = done;
         sc.beams = beams;
-        let (tiles, created) = sc.finish(layer, fused);
+        let (changed, created) = sc.finish(layer, fused);
         self.layer_tiles += created;
+        let (tiles, cells) = changed.into_iter().unzip();
         Ok(ScanUpdate {
             dirty,
             tiles,
             version: layer.clock,
+            cells,
         })
     }
 
@@ -426,6 +432,8 @@ struct Active {
     layer: LayerTile,
     fused: FusedTile,
     changed: bool,
+    /// The cells whose value changed.
+    mask: TileMask,
     new_layer_tile: bool,
     new_fused_tile: bool,
 }
@@ -608,6 +616,7 @@ impl Scratch {
             t.layer.cells[c] = new as i16;
             t.fused.add(c, new - i32::from(old));
             t.changed = true;
+            t.mask.set(c);
         }
     }
 
@@ -655,6 +664,7 @@ impl Scratch {
             layer: layer_tile,
             fused: fused_tile,
             changed: false,
+            mask: TileMask::EMPTY,
             new_layer_tile,
             new_fused_tile,
         });
@@ -663,12 +673,12 @@ impl Scratch {
     }
 
     /// Puts the active tiles back, bumping the versions of changed ones. Returns the changed
-    /// tiles (sorted) and how many layer tiles were created.
+    /// tiles (sorted) with their changed cells, and how many layer tiles were created.
     fn finish(
         &mut self,
         layer: &mut Layer,
         fused: &mut BTreeMap<TileKey, FusedTile>,
-    ) -> (Vec<TileKey>, usize) {
+    ) -> (Vec<(TileKey, TileMask)>, usize) {
         let any = self.active.iter().any(|a| a.changed);
         if any {
             layer.clock += 1;
@@ -686,7 +696,7 @@ impl Scratch {
                         own.pre_last = layer.clock;
                     }
                 }
-                changed.push(a.key);
+                changed.push((a.key, a.mask));
             }
             // A layer tile exists once something was written to it; the fused tile exists iff
             // some layer tile does, so both are kept exactly when the layer tile is.
@@ -699,7 +709,7 @@ impl Scratch {
                 fused.insert(a.key, a.fused);
             }
         }
-        changed.sort_unstable();
+        changed.sort_unstable_by_key(|&(key, _)| key);
         (changed, created)
     }
 }

@@ -622,6 +622,30 @@ fn mirrors_refreshed_incrementally_equal_a_full_export() {
     let mut cells = Mirror::new(32);
     let mut lo = Mirror::new(0);
     let th = CellThresholds::default();
+    let t = th.fixed().unwrap();
+    // A third mirror refreshed only at the cells each update reports as changed, once it
+    // holds the update's region (as the agent does).
+    let mut masked = Mirror::new(32);
+    let refresh_masked = |m: &OccupancyMap,
+                          masked: &mut Mirror<Cell>,
+                          dirty: CellRect,
+                          cells: &[(TileKey, TileMask)]| {
+        if masked.rect().contains_rect(&dirty) {
+            let mut changed = Vec::new();
+            for (key, mask) in cells {
+                let r = m.refresh_mirror_cells(masked, *key, mask, |v| t.classify(v), &mut changed);
+                assert!(matches!(r, Ok(MirrorRefresh::Updated(_))), "{r:?}");
+            }
+            let expected: Vec<TileKey> = cells
+                .iter()
+                .filter(|(_, mask)| !mask.is_empty())
+                .map(|(k, _)| *k)
+                .collect();
+            assert!(changed.iter().all(|k| expected.contains(k)));
+        } else {
+            m.refresh_cells(masked, dirty, &th).unwrap();
+        }
+    };
     let mut reallocated = 0;
     for i in 0..12 {
         let pose = [i as f64 * 0.9 - 3.0, (i as f64).cos() * 2.0, i as f64 * 0.4];
@@ -630,6 +654,13 @@ fn mirrors_refreshed_incrementally_equal_a_full_export() {
             reallocated += 1;
         }
         m.refresh_logodds(&mut lo, up.dirty).unwrap();
+        let pairs: Vec<_> = up
+            .tiles
+            .iter()
+            .copied()
+            .zip(up.cells.iter().copied())
+            .collect();
+        refresh_masked(&m, &mut masked, up.dirty, &pairs);
     }
     // A delta from another robot refreshes its tile.
     let mut other = map();
@@ -637,10 +668,41 @@ fn mirrors_refreshed_incrementally_equal_a_full_export() {
         .insert_scan(B, [-2.0, 0.0, 0.0], &scan(vec![1.0; 60]))
         .unwrap();
     for d in other.deltas_since(B, 0) {
-        if let ApplyOutcome::Applied { dirty, .. } = m.apply_delta(&d).unwrap() {
+        if let ApplyOutcome::Applied {
+            dirty, cells: c, ..
+        } = m.apply_delta(&d).unwrap()
+        {
             m.refresh_cells(&mut cells, dirty, &th).unwrap();
             m.refresh_logodds(&mut lo, dirty).unwrap();
+            refresh_masked(&m, &mut masked, dirty, &[(d.tile, *c)]);
         }
+    }
+    // A newer version of a tile of B's reports just the cells of B's layer that differ.
+    let before = m.clone();
+    let up = other
+        .insert_scan(B, [-2.0, 0.2, 0.3], &scan(vec![1.5; 60]))
+        .unwrap();
+    let newer = other.deltas_since(B, up.version - 1);
+    assert!(!newer.is_empty());
+    for d in newer {
+        let ApplyOutcome::Applied {
+            dirty, cells: c, ..
+        } = m.apply_delta(&d).unwrap()
+        else {
+            panic!("a newer tile is applied");
+        };
+        let r = d.tile.rect();
+        for i in 0..TILE_CELLS {
+            let (x, y) = (r.x0 + (i % 64) as i64, r.y0 + (i / 64) as i64);
+            assert_eq!(
+                c.contains(i),
+                m.layer_logodds_at(B, x, y) != before.layer_logodds_at(B, x, y),
+                "cell ({x}, {y})"
+            );
+        }
+        m.refresh_cells(&mut cells, dirty, &th).unwrap();
+        m.refresh_logodds(&mut lo, dirty).unwrap();
+        refresh_masked(&m, &mut masked, dirty, &[(d.tile, *c)]);
     }
     assert!(
         reallocated < 12,
@@ -651,6 +713,10 @@ fn mirrors_refreshed_incrementally_equal_a_full_export() {
         &m.to_cells(cells.rect(), &th).unwrap()
     );
     assert_eq!(lo.grid().unwrap(), &m.to_logodds(lo.rect()).unwrap());
+    assert_eq!(
+        masked.grid().unwrap(),
+        &m.to_cells(masked.rect(), &th).unwrap()
+    );
     assert!(cells.rect().contains_rect(&m.bounds().unwrap()));
     assert_eq!(
         m.refresh_cells(&mut cells, CellRect::default(), &th)
@@ -818,6 +884,7 @@ proptest! {
         }
         let window = up.dirty.expanded(70).union(&before.tile_bounds().unwrap_or_default());
         let mut changed_tiles = BTreeSet::new();
+        let mut changed_cells = BTreeSet::new();
         for cy in window.y0..window.y1 {
             for cx in window.x0..window.x1 {
                 let old = i32::from((before.layer_logodds_at(A, cx, cy) * LOGODDS_SCALE) as i16);
@@ -834,11 +901,24 @@ proptest! {
                 if new != old {
                     prop_assert!(up.dirty.contains(cx, cy));
                     changed_tiles.insert(TileKey::of_cell(cx, cy));
+                    changed_cells.insert((cx, cy));
                 }
                 // One layer: the fused value is the layer value.
                 prop_assert_eq!(m.fused_fixed(cx, cy), new);
             }
         }
+        // The changed cells the scan reports, tile by tile, are exactly those.
+        prop_assert_eq!(up.cells.len(), up.tiles.len());
+        let mut reported = BTreeSet::new();
+        for (key, mask) in up.tiles.iter().zip(&up.cells) {
+            let r = key.rect();
+            for c in 0..TILE_CELLS {
+                if mask.contains(c) {
+                    reported.insert((r.x0 + (c % 64) as i64, r.y0 + (c / 64) as i64));
+                }
+            }
+        }
+        prop_assert_eq!(reported, changed_cells);
         prop_assert_eq!(up.tiles, changed_tiles.into_iter().collect::<Vec<_>>());
     }
 }
