@@ -180,6 +180,8 @@ pub struct Agent {
     coord: CoordState,
     peers: BTreeMap<RobotId, Peer>,
     scan_points: Vec<[f64; 2]>,
+    /// When, and at which pose, a scan last went into the map (`SensorConfig::insert_travel`).
+    last_insert: Option<(f64, Pose2)>,
     /// The latest scan's points that are not on a peer: what planning keeps out of its way.
     scan_walls: Vec<[f64; 2]>,
     clock: f64,
@@ -249,6 +251,7 @@ impl Agent {
             coord: CoordState::default(),
             peers: BTreeMap::new(),
             scan_points: Vec::new(),
+            last_insert: None,
             scan_walls: Vec::new(),
             clock: f64::NEG_INFINITY,
             planner: Planner::default(),
@@ -378,10 +381,28 @@ impl Agent {
                 }
             }
         }
-        self.map.insert_scan(pose, &mapped);
+        if self.insert_due(now, pose) {
+            self.map.insert_scan(pose, &mapped);
+            self.last_insert = Some((now, pose));
+        }
         if self.path_blocked() {
             self.replan = true;
         }
+    }
+
+    /// Whether a scan taken now at `pose` goes into the map (see
+    /// [`SensorConfig::insert_travel`](super::config::SensorConfig::insert_travel)).
+    fn insert_due(&self, now: f64, pose: Pose2) -> bool {
+        let s = &self.cfg.sensor;
+        self.last_insert.is_none_or(|(t, p)| {
+            let turned = (pose.yaw - p.yaw + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            now - t >= s.insert_interval
+                || now < t
+                || dist([pose.x, pose.y], [p.x, p.y]) >= s.insert_travel
+                || turned.abs() >= s.insert_turn
+        })
     }
 
     /// A peer's tile delta: merged into the map (idempotent; older versions are ignored).

@@ -109,6 +109,22 @@ pub struct SensorConfig {
     pub ig_fov: f64,
     /// Range of the simulated beams, metres; at most 10 000 cells.
     pub ig_range: f64,
+    /// A scan goes into the map only once the robot moved this far since the last scan that
+    /// did, metres (or turned `insert_turn`, or `insert_interval` passed); every scan still
+    /// feeds the safety envelope. For lasers much faster than the robot moves (gmapping and
+    /// slam_toolbox decimate the same way, by travel). Default 0: every scan goes in. With
+    /// 0.1 (at 10 Hz and 0.5 m/s about every other scan) a lockstep run of 8 robots on the
+    /// house took 19 % less CPU, but exploration got slower: t99 with 4 robots on the house,
+    /// paired over 30 seeds, hungarian 1.058 ± 0.020, burgard 1.026 ± 0.025, nearest
+    /// 1.149 ± 0.085.
+    pub insert_travel: f64,
+    /// See `insert_travel`, radians. Default 0.1 (beams 10 m out move 1 m); only matters when
+    /// `insert_travel` is above 0.
+    pub insert_turn: f64,
+    /// See `insert_travel`: a scan goes in at least this often, seconds, so a robot standing
+    /// still keeps its map current (space a peer left behind it). Default 1.0; only matters
+    /// when `insert_travel` is above 0.
+    pub insert_interval: f64,
 }
 
 /// Path following (pure pursuit) and speed limits.
@@ -212,6 +228,9 @@ impl Default for SensorConfig {
             ig_beams: 90,
             ig_fov: std::f64::consts::TAU,
             ig_range: 6.0,
+            insert_travel: 0.0,
+            insert_turn: 0.1,
+            insert_interval: 1.0,
         }
     }
 }
@@ -379,6 +398,9 @@ impl AgentConfig {
         within("sensor.p_max", s.p_max, 0.5, 1.0 - 1e-9)?;
         positive("sensor.max_range", s.max_range)?;
         within("sensor.heading_sigma", s.heading_sigma, 0.0, 0.5)?;
+        non_negative("sensor.insert_travel", s.insert_travel)?;
+        non_negative("sensor.insert_turn", s.insert_turn)?;
+        non_negative("sensor.insert_interval", s.insert_interval)?;
         // The simulated sensor's beams are traced once into a tree of cells (`BeamFan`): its
         // size is beams × range, so both are bounded.
         within(

@@ -602,3 +602,99 @@ fn a_new_goal_between_cycles_is_planned_on_the_last_one_and_given_up_only_on_a_f
     }
     assert_eq!(gave_up_at_cycle, Some(2), "given up on the second cycle");
 }
+
+#[test]
+fn scans_go_into_the_map_by_travel_turn_or_time_and_every_one_feeds_the_envelope() {
+    let id = RobotId(0);
+    let mut cfg = test_config(DecisionMode::Nearest);
+    cfg.sensor.insert_travel = 0.1;
+    let s = cfg.sensor.clone();
+    assert!(s.insert_turn > 0.0 && s.insert_interval > 0.0);
+    let decimating = cfg.clone();
+    let mut agent = Agent::new(id, cfg).unwrap();
+    let mut world = TestWorld::new(hall(false), vec![Pose2::new(2.0, 1.5, 0.0)], 0.2);
+    let clock = |a: &Agent| a.map().occupancy().layer_clock(id);
+    let sense = |agent: &mut Agent, world: &TestWorld, now: f64| {
+        agent.on_pose(now, world.poses[0]);
+        agent.on_scan(now, &world.scan(0, BEAMS, RANGE));
+    };
+    sense(&mut agent, &world, 0.0);
+    assert_eq!(clock(&agent), 1, "the first scan goes in");
+    // Standing still: the next scans are skipped until `insert_interval` has passed.
+    for k in 1..10 {
+        sense(&mut agent, &world, f64::from(k) * 0.1);
+    }
+    assert_eq!(clock(&agent), 1);
+    sense(&mut agent, &world, s.insert_interval);
+    assert_eq!(clock(&agent), 2, "a standing robot still refreshes its map");
+    // Short of the travel threshold: skipped; beyond it: inserted.
+    let t = s.insert_interval;
+    world.poses[0].x += 0.6 * s.insert_travel;
+    sense(&mut agent, &world, t + 0.1);
+    assert_eq!(clock(&agent), 2);
+    world.poses[0].x += 0.6 * s.insert_travel;
+    sense(&mut agent, &world, t + 0.2);
+    assert_eq!(clock(&agent), 3, "moved {} m", 1.2 * s.insert_travel);
+    // Turning on the spot, across ±π.
+    world.poses[0].yaw = std::f64::consts::PI - 0.01;
+    sense(&mut agent, &world, t + 0.3);
+    assert_eq!(clock(&agent), 4);
+    world.poses[0].yaw = -std::f64::consts::PI + 0.5 * s.insert_turn - 0.01;
+    sense(&mut agent, &world, t + 0.4);
+    assert_eq!(clock(&agent), 4, "a turn of half the threshold across ±π");
+    world.poses[0].yaw += s.insert_turn;
+    sense(&mut agent, &world, t + 0.5);
+    assert_eq!(clock(&agent), 5);
+    // By default every scan goes in.
+    let mut every = Agent::new(id, test_config(DecisionMode::Nearest)).unwrap();
+    let world = TestWorld::new(hall(false), vec![Pose2::new(2.0, 1.5, 0.0)], 0.2);
+    for k in 0..5 {
+        sense(&mut every, &world, f64::from(k) * 0.1);
+    }
+    assert_eq!(clock(&every), 5);
+
+    // A skipped scan still reaches the safety envelope: a wall that appears right in front of
+    // the robot (the map has open hall there) stops it on the same tick.
+    let mut world = TestWorld::new(hall(false), vec![Pose2::new(2.0, 1.5, 0.0)], 0.2);
+    let mut agent = Agent::new(id, decimating).unwrap();
+    let mut now = 0.0;
+    let mut moving = false;
+    for _ in 0..40 {
+        let out = sense_and_tick(&world, 0, &mut agent, now);
+        world.step(DT, &[out.cmd]);
+        now += DT;
+        if out.cmd.v > 0.1 && (world.poses[0].x - 2.0).abs() < 1.0 {
+            moving = true;
+            break;
+        }
+    }
+    assert!(moving, "the robot sets off");
+    // Sensed once more where it stands (this scan may or may not go in), then again, with the
+    // wall there, at the same time and pose: that one is skipped by the map.
+    agent.on_pose(now, world.poses[0]);
+    agent.on_scan(now, &world.scan(0, BEAMS, RANGE));
+    let v_before = agent.tick(now).cmd.v;
+    let inserted = clock(&agent);
+    let p = world.poses[0];
+    let (c, sn) = (p.yaw.cos(), p.yaw.sin());
+    let g = *world.map.geometry();
+    for i in 0..=6 {
+        for j in -16..=16 {
+            let (along, across) = (0.35 + 0.05 * f64::from(i), 0.05 * f64::from(j));
+            let (x, y) = (p.x + along * c - across * sn, p.y + along * sn + across * c);
+            let (cx, cy) = g.world_to_cell(x, y);
+            if let Some(cell) = world.map.get_mut(cx, cy) {
+                *cell = Cell::Occupied;
+            }
+        }
+    }
+    agent.on_pose(now, world.poses[0]);
+    agent.on_scan(now, &world.scan(0, BEAMS, RANGE));
+    assert_eq!(clock(&agent), inserted, "this scan is skipped by the map");
+    let out = agent.tick(now);
+    assert!(
+        out.cmd.v < 0.5 * v_before,
+        "the envelope saw the wall: {:?}, {v_before} m/s before",
+        out.cmd
+    );
+}
