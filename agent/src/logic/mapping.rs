@@ -250,8 +250,8 @@ impl MapState {
     ///
     /// `touched`, when known, lists every tile in which some cell may have changed, each with
     /// the cells that did (a scan's changed cells, a peer tile's): inside the window only those
-    /// cells are read, in both mirrors. Most cells a scan crosses near the robot are already
-    /// saturated, and most cells of a peer's newer tile are as they were.
+    /// cells are read, in both mirrors: a scan's changed tiles also hold every cell its beams
+    /// missed or left at the clamp, and a peer's newer tile mostly cells as they were.
     fn refresh(&mut self, dirty: CellRect, touched: Option<(&[TileKey], &[TileMask])>) {
         let class = self.class;
         self.changed.clear();
