@@ -8,7 +8,7 @@ use cairn_core::occupancy::{OccupancyError, TileDelta};
 use super::avoid::{self, Envelope, Obstacles, Verdict};
 use super::config::{AgentConfig, ConfigError, DecisionMode, MotionConfig};
 use super::coord::{Assigned, AssignmentOutcome, CoordState};
-use super::follow::{Follow, PathFollower};
+use super::follow::{Follow, PathFollower, wrap_angle};
 use super::mapping::MapState;
 use super::pose::PoseTracker;
 use super::targets::{self, PlanCycle, Planner, Scored};
@@ -395,13 +395,10 @@ impl Agent {
     fn insert_due(&self, now: f64, pose: Pose2) -> bool {
         let s = &self.cfg.sensor;
         self.last_insert.is_none_or(|(t, p)| {
-            let turned = (pose.yaw - p.yaw + std::f64::consts::PI)
-                .rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
             now - t >= s.insert_interval
                 || now < t
                 || dist([pose.x, pose.y], [p.x, p.y]) >= s.insert_travel
-                || turned.abs() >= s.insert_turn
+                || wrap_angle(pose.yaw - p.yaw).abs() >= s.insert_turn
         })
     }
 

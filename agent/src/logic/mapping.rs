@@ -256,11 +256,15 @@ impl MapState {
         let class = self.class;
         self.changed.clear();
         let touched = touched.filter(|_| self.cells.rect().contains_rect(&dirty));
-        let r = match touched {
+        let (r, g) = match touched {
             Some((tiles, masks)) => {
-                // Inside the window every refresh is an update in place.
+                // Inside the window every refresh is an update in place; a tile whose class
+                // changed gets its gain cells refreshed at once, at the same cells.
                 let mut r = Ok(MirrorRefresh::Updated(dirty));
+                let mut g = Ok(MirrorRefresh::Unchanged);
+                let mut sink = Vec::new();
                 for (key, mask) in tiles.iter().zip(masks) {
+                    let before = self.changed.len();
                     let one = self.map.refresh_mirror_cells(
                         &mut self.cells,
                         *key,
@@ -271,48 +275,43 @@ impl MapState {
                     if let Err(e) = one {
                         r = Err(e);
                     }
+                    if self.changed.len() > before {
+                        g = g.and(self.map.refresh_mirror_cells(
+                            &mut self.gain,
+                            *key,
+                            mask,
+                            |q| class.gain(q),
+                            &mut sink,
+                        ));
+                    }
                 }
-                r
+                (r, g)
             }
-            None => self.map.refresh_mirror_tracked(
-                &mut self.cells,
-                dirty,
-                |q| class.cell(q),
-                &mut self.changed,
-            ),
-        };
-        let g = match (r.as_ref(), touched) {
-            (Ok(MirrorRefresh::Updated(_)), Some((tiles, masks))) => {
-                let mut res = Ok(MirrorRefresh::Unchanged);
-                let mut sink = Vec::new();
-                for key in &self.changed {
-                    let Some(i) = tiles.iter().position(|t| t == key) else {
-                        continue;
-                    };
-                    res = res.and(self.map.refresh_mirror_cells(
-                        &mut self.gain,
-                        *key,
-                        &masks[i],
-                        |q| class.gain(q),
-                        &mut sink,
-                    ));
-                }
-                res
+            None => {
+                let r = self.map.refresh_mirror_tracked(
+                    &mut self.cells,
+                    dirty,
+                    |q| class.cell(q),
+                    &mut self.changed,
+                );
+                let g = match r {
+                    Ok(MirrorRefresh::Updated(_)) => {
+                        let mut res = Ok(MirrorRefresh::Unchanged);
+                        for key in &self.changed {
+                            let rect = key.rect().intersection(&dirty);
+                            res = res.and(
+                                self.map
+                                    .refresh_mirror(&mut self.gain, rect, |q| class.gain(q)),
+                            );
+                        }
+                        res
+                    }
+                    _ => self
+                        .map
+                        .refresh_mirror(&mut self.gain, dirty, |q| class.gain(q)),
+                };
+                (r, g)
             }
-            (Ok(MirrorRefresh::Updated(_)), None) => {
-                let mut res = Ok(MirrorRefresh::Unchanged);
-                for key in &self.changed {
-                    let rect = key.rect().intersection(&dirty);
-                    res = res.and(
-                        self.map
-                            .refresh_mirror(&mut self.gain, rect, |q| class.gain(q)),
-                    );
-                }
-                res
-            }
-            _ => self
-                .map
-                .refresh_mirror(&mut self.gain, dirty, |q| class.gain(q)),
         };
         if g.is_err() {
             self.mirror_errors += 1;

@@ -379,21 +379,15 @@ impl OccupancyMap {
         let unknown = f(0);
         let tile = self.fused.get(&key);
         let mut any = false;
-        for (y, &word) in cells.0.iter().enumerate() {
-            let mut bits = word;
-            let row =
-                (rect.y0 + y as i64 - frame.y0) as usize * width + (rect.x0 - frame.x0) as usize;
-            while bits != 0 {
-                let x = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                let v = match tile {
-                    Some(t) => f(self.clamp(t.sum[(y << TILE_SHIFT) | x])),
-                    None => unknown,
-                };
-                let d = &mut out[row + x];
-                any |= *d != v;
-                *d = v;
-            }
+        let origin = (rect.y0 - frame.y0) as usize * width + (rect.x0 - frame.x0) as usize;
+        for c in cells.cells() {
+            let v = match tile {
+                Some(t) => f(self.clamp(t.sum[c])),
+                None => unknown,
+            };
+            let d = &mut out[origin + (c >> TILE_SHIFT) * width + (c & (TILE_SIZE as usize - 1))];
+            any |= *d != v;
+            *d = v;
         }
         if any {
             changed.push(key);

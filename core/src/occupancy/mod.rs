@@ -153,6 +153,20 @@ impl TileMask {
     pub fn is_empty(&self) -> bool {
         self.0.iter().all(|&w| w == 0)
     }
+
+    /// The marked cells' row-major indices (`y·64 + x`), ascending.
+    pub fn cells(&self) -> impl Iterator<Item = usize> + '_ {
+        self.0.iter().enumerate().flat_map(|(y, &word)| {
+            let mut bits = word;
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let x = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    (y << TILE_SHIFT) | x
+                })
+            })
+        })
+    }
 }
 
 impl std::fmt::Debug for TileMask {

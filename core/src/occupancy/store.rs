@@ -431,8 +431,7 @@ struct Active {
     key: TileKey,
     layer: LayerTile,
     fused: FusedTile,
-    changed: bool,
-    /// The cells whose value changed.
+    /// The cells whose value changed (none: the tile did not change).
     mask: TileMask,
     new_layer_tile: bool,
     new_fused_tile: bool,
@@ -615,7 +614,6 @@ impl Scratch {
         if new != i32::from(old) {
             t.layer.cells[c] = new as i16;
             t.fused.add(c, new - i32::from(old));
-            t.changed = true;
             t.mask.set(c);
         }
     }
@@ -663,7 +661,6 @@ impl Scratch {
             key,
             layer: layer_tile,
             fused: fused_tile,
-            changed: false,
             mask: TileMask::EMPTY,
             new_layer_tile,
             new_fused_tile,
@@ -679,14 +676,15 @@ impl Scratch {
         layer: &mut Layer,
         fused: &mut BTreeMap<TileKey, FusedTile>,
     ) -> (Vec<(TileKey, TileMask)>, usize) {
-        let any = self.active.iter().any(|a| a.changed);
+        let any = self.active.iter().any(|a| !a.mask.is_empty());
         if any {
             layer.clock += 1;
         }
         let mut changed = Vec::new();
         let mut created = 0;
         for mut a in self.active.drain(..) {
-            if a.changed {
+            let changed_tile = !a.mask.is_empty();
+            if changed_tile {
                 a.layer.version = layer.clock;
                 if let Some(own) = a.layer.own.as_deref_mut() {
                     if own.first == 0 {
@@ -700,7 +698,7 @@ impl Scratch {
             }
             // A layer tile exists once something was written to it; the fused tile exists iff
             // some layer tile does, so both are kept exactly when the layer tile is.
-            let keep = !a.new_layer_tile || a.changed;
+            let keep = !a.new_layer_tile || changed_tile;
             if keep {
                 created += usize::from(a.new_layer_tile);
                 layer.tiles.insert(a.key, a.layer);

@@ -912,10 +912,9 @@ proptest! {
         let mut reported = BTreeSet::new();
         for (key, mask) in up.tiles.iter().zip(&up.cells) {
             let r = key.rect();
-            for c in 0..TILE_CELLS {
-                if mask.contains(c) {
-                    reported.insert((r.x0 + (c % 64) as i64, r.y0 + (c / 64) as i64));
-                }
+            for c in mask.cells() {
+                prop_assert!(mask.contains(c));
+                reported.insert((r.x0 + (c % 64) as i64, r.y0 + (c / 64) as i64));
             }
         }
         prop_assert_eq!(reported, changed_cells);
