@@ -385,6 +385,8 @@ pub async fn run(
                 ended: ended.to_owned(),
                 end_time: sim_seconds,
                 sample_interval: 1.0,
+                // The world process does not know the agents' speed limit, only the vehicles'.
+                max_speed: cfg.world.vehicle.max_v,
             },
         )?;
         rec.record.summary.wall_seconds = wall;

@@ -534,6 +534,7 @@ fn run_on_pool(
             ended: ended.to_owned(),
             end_time,
             sample_interval: sc.sample_interval,
+            max_speed: sc.agent.motion.max_v.min(sc.world.vehicle.max_v),
         },
     )
 }
@@ -553,6 +554,9 @@ pub struct RunMeta {
     pub end_time: f64,
     /// Interval of the coverage curve, seconds.
     pub sample_interval: f64,
+    /// The fastest a robot drives, m/s: the speed of the coverage bound
+    /// ([`World::coverage_bound`]).
+    pub max_speed: f64,
 }
 
 /// A finished run's figures from the world's ground truth: coverage and t50/t90/t99 over the
@@ -574,6 +578,7 @@ pub fn record(
         .map(|(i, _)| i)
         .collect();
     let cov = world.coverage(reachable)?;
+    let bound = world.coverage_bound(reachable, meta.max_speed)?;
     let mut times: Vec<f64> = {
         let seen = world.observations().first_seen();
         reachable_idx
@@ -629,6 +634,9 @@ pub fn record(
         t50: cov.t50,
         t90: cov.t90,
         t99: cov.t99,
+        t50_bound: bound.t50,
+        t90_bound: bound.t90,
+        t99_bound: bound.t99,
         coverage: cov.fraction,
         distance,
         overlap: cov.overlap,

@@ -50,6 +50,17 @@ pub struct RunSummary {
     pub t90: Option<f64>,
     /// Same for 99 %.
     pub t99: Option<f64>,
+    /// The fastest any fleet leaving from this run's start poses could have observed 50 % of
+    /// the reachable free cells, driving at the run's speed limit (`World::coverage_bound`): a
+    /// lower bound on `t50` for every strategy, to within the grid's discretisation.
+    #[serde(default)]
+    pub t50_bound: Option<f64>,
+    /// Same for 90 %.
+    #[serde(default)]
+    pub t90_bound: Option<f64>,
+    /// Same for 99 %.
+    #[serde(default)]
+    pub t99_bound: Option<f64>,
     /// Final fraction of the reachable free cells observed by at least one robot.
     pub coverage: f64,
     /// Metres driven by all robots together.
@@ -299,6 +310,7 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
             let _ = writeln!(md, "{row}");
         }
     }
+    bound_section(&mut md, &by);
     if !ctx.images.is_empty() {
         let _ = writeln!(md, "\n## Plots\n");
         for (file, caption) in &ctx.images {
@@ -306,6 +318,37 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
         }
     }
     md
+}
+
+/// The "lower bound" section: per strategy, the median over its runs of t99 / t99_bound (each run
+/// against the bound of its own start), and the bounds themselves (one per seed).
+fn bound_section(md: &mut String, by: &BTreeMap<(usize, String), Vec<&RunSummary>>) {
+    let mut seeds: BTreeMap<u64, Option<f64>> = BTreeMap::new();
+    for r in by.values().flatten() {
+        seeds.entry(r.seed).or_insert(r.t99_bound);
+    }
+    let bounds: Vec<Option<f64>> = seeds.values().copied().collect();
+    if bounds.iter().all(Option::is_none) {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## Against the lower bound\n\nThe bound is the fastest any fleet leaving from a run's \
+         start poses could observe the cells, driving straight at the speed limit with no turning \
+         and no knowledge to gather (`t99_bound` in report.json). Median t99 bound over seeds: {} s.\n",
+        time_cell(&bounds)
+    );
+    let _ = writeln!(
+        md,
+        "| strategy | t99 / t99 bound (runs that reached 99 %) |\n|---|---|"
+    );
+    for ((_, name), rs) in by {
+        let ratios: Vec<f64> = rs
+            .iter()
+            .filter_map(|r| Some(r.t99? / r.t99_bound.filter(|b| *b > 0.0)?))
+            .collect();
+        let _ = writeln!(md, "| {name} | {} |", cell(Spread::of(&ratios), 2));
+    }
 }
 
 #[cfg(test)]
@@ -320,6 +363,9 @@ mod tests {
             t50: Some(1.0),
             t90: Some(2.0),
             t99,
+            t50_bound: Some(0.5),
+            t90_bound: Some(1.0),
+            t99_bound: Some(1.5),
             coverage: 0.995,
             distance: 10.0,
             overlap: 0.25,

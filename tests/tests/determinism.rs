@@ -130,3 +130,40 @@ fn a_coordinator_config_reaches_every_run() {
     assert!(slowed <= 3 && default > slowed, "{default} {slowed}");
     std::fs::remove_dir_all(&base).unwrap();
 }
+
+#[test]
+fn no_run_beats_the_coverage_bound() {
+    // The bound is what any fleet could do at best (`World::coverage_bound`); real runs, which
+    // turn, avoid each other and must find the maze's dead ends, take longer. Seeds 7 and 3
+    // start in two of the maze's regions (about 1 400 and 5 700 reachable cells).
+    let base = std::env::temp_dir().join(format!("cairn-bound-{}", std::process::id()));
+    let cfg = BenchConfig {
+        map: repo_map("maps/derived/maze-49-x4.yaml"),
+        resolution: None,
+        robots: 4,
+        strategies: vec![Strategy::Hungarian, Strategy::Nearest],
+        seeds: vec![7, 3],
+        out: base.clone(),
+        max_time: 200.0,
+        threads: 2,
+        progress: false,
+        command: "bound test".to_owned(),
+        net: Default::default(),
+        trace: false,
+        coordinator: None,
+    };
+    run(&cfg).unwrap();
+    let report = std::fs::read_to_string(base.join("report.json")).unwrap();
+    let runs: Vec<serde_json::Value> = serde_json::from_str(&report).unwrap();
+    assert_eq!(runs.len(), 4);
+    for r in &runs {
+        for level in ["t50", "t90", "t99"] {
+            let t = r[level].as_f64().unwrap();
+            let bound = r[format!("{level}_bound").as_str()].as_f64().unwrap();
+            assert!(bound > 0.0 && t >= bound, "{level}: {r}");
+        }
+    }
+    let md = std::fs::read_to_string(base.join("report.md")).unwrap();
+    assert!(md.contains("## Against the lower bound"), "{md}");
+    std::fs::remove_dir_all(&base).unwrap();
+}

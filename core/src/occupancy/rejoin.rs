@@ -144,8 +144,11 @@ pub enum OwnMerge {
 
 impl OccupancyMap {
     /// Tracks this process's updates to `robot`'s layer (the map's own robot) so that copies of
-    /// what an earlier start of it shared can be merged back exactly: see the
-    /// [module docs](self). Call it before inserting any scan; idempotent.
+    /// what an earlier start of it shared can be merged back exactly. Per cell of every tile
+    /// this process scans, the layer keeps the composition of all its updates, `x ↦ clamp(x + s,
+    /// a, b)` (8 bytes per cell), so merging a copy `B` of the tile sets the cells to what they
+    /// would hold had the process never died and made its updates on top of `B`: nothing is
+    /// counted twice and nothing is lost. Call it before inserting any scan; idempotent.
     pub fn track_restarts(&mut self, robot: RobotId) -> Result<(), OccupancyError> {
         self.check_room(robot, false)?;
         let layer = self.layers.entry(robot).or_default();
@@ -159,7 +162,8 @@ impl OccupancyMap {
     }
 
     /// Whether a tracked layer wants a peer's copy of `tile` at `version`: a version this
-    /// process did not make, newer than the copy already merged (see the [module docs](self)).
+    /// process did not make, newer than the copy already merged (see
+    /// [`OccupancyMap::track_restarts`]).
     /// For other layers: whether `version` is above the one held.
     pub fn wants_own(&self, robot: RobotId, tile: TileKey, version: u64) -> bool {
         let Some(layer) = self.layers.get(&robot) else {
@@ -182,7 +186,7 @@ impl OccupancyMap {
     }
 
     /// Merges a peer's copy of a tile of a tracked layer, made by an earlier start of this
-    /// robot (see the [module docs](self)). Invalid deltas, and deltas beyond the limits,
+    /// robot (see [`OccupancyMap::track_restarts`]). Invalid deltas, and deltas beyond the limits,
     /// change nothing and return an error. An untracked layer gets the plain join
     /// ([`OccupancyMap::apply_delta`]).
     pub fn merge_own(&mut self, delta: &TileDelta) -> Result<OwnMerge, OccupancyError> {

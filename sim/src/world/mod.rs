@@ -16,6 +16,7 @@
 //! bisected to the contact point, the robot stops there with zero velocity, and the robot's
 //! collision counter goes up by one. Robots move in index order within each sub-step.
 
+mod bound;
 mod laser;
 mod observe;
 mod odometry;
@@ -30,6 +31,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::Deserialize;
 
+pub use bound::CoverageBound;
 pub use laser::{LaserConfig, LaserScan};
 pub use observe::{Coverage, Observations};
 pub use odometry::{OdometryConfig, OdometryReading};
@@ -620,6 +622,44 @@ impl World {
     /// denominator of coverage. Errors if `start` is not a free footprint position.
     pub fn reachable_free_cells(&self, start: [f64; 2]) -> Result<Grid<bool>, WorldError> {
         start::reachable(&self.blocked, self.config.vehicle.radius, start)
+    }
+
+    /// Lower bounds on t50/t90/t99 over the cells set in `reachable` for robots leaving from
+    /// this world's start poses and driving at most `max_speed` m/s: the fastest any fleet and
+    /// strategy could observe them (see [`CoverageBound`] and the `bound` module's docs). Errors
+    /// if `max_speed` is not positive and finite or `reachable` is not on this world's grid.
+    pub fn coverage_bound(
+        &self,
+        reachable: &Grid<bool>,
+        max_speed: f64,
+    ) -> Result<CoverageBound, WorldError> {
+        if reachable.geometry() != self.blocked.geometry() {
+            return Err(WorldError::GeometryMismatch);
+        }
+        if !(max_speed.is_finite() && max_speed > 0.0) {
+            return Err(WorldError::InvalidConfig(format!(
+                "the bound's speed must be > 0 m/s (got {max_speed})"
+            )));
+        }
+        let laser = &self.config.laser;
+        let per_turn = (f64::from(laser.beams) * std::f64::consts::TAU / laser.fov).ceil();
+        let sight = bound::Sight {
+            radius: self.config.vehicle.radius,
+            range: laser.range_max + laser.offset[0].hypot(laser.offset[1]),
+            rays: per_turn.clamp(360.0, 4096.0) as usize,
+        };
+        let starts: Vec<[f64; 2]> = self
+            .robots
+            .iter()
+            .map(|r| r.trajectory.first().map_or(r.pose, |s| s.pose).position())
+            .collect();
+        let d = bound::sight_distances(&self.blocked, sight, &starts, reachable);
+        let t = |i: usize| d[i].map(|m| m / max_speed);
+        Ok(CoverageBound {
+            t50: t(0),
+            t90: t(1),
+            t99: t(2),
+        })
     }
 
     /// Coverage, overlap and t50/t90/t99 over the cells set in `reachable` (usually from

@@ -789,3 +789,57 @@ fn scan_all_gives_what_scanning_in_turn_gives() {
     }
     assert!(a.observers().contains(&1) && a.observers().iter().any(|&n| n > 1));
 }
+
+#[test]
+fn the_coverage_bound_of_a_corridor_is_the_drive_to_within_laser_range_of_its_end() {
+    // A 30 m × 1 m corridor at 0.1 m, the robot at its west end, a 10 m laser, 0.5 m/s.
+    let w = world(
+        room(302, 12, 0.1),
+        1,
+        fixed(&[[0.5, 0.6, 0.0]]),
+        VehicleConfig::default(),
+    );
+    let reachable = ok(w.reachable_free_cells([0.5, 0.6]));
+    // All 3000 free cells but the three in each corner no body reaches.
+    assert_eq!(reachable.data().iter().filter(|&&r| r).count(), 2988);
+    let b = ok(w.coverage_bound(&reachable, 0.5));
+    let t = |v: Option<f64>| v.unwrap_or(f64::NAN);
+    // Half the cells lie west of x ≈ 15.1 m: seen from x ≈ 5.1 m, 4.5 m along (9 s).
+    assert!((8.6..9.6).contains(&t(b.t50)), "{b:?}");
+    // 99 % of them west of x ≈ 29.8 m: seen from x ≈ 19.8 m, 19.2 m along (38.5 s).
+    assert!((37.8..39.2).contains(&t(b.t99)), "{b:?}");
+    assert!(t(b.t50) < t(b.t90) && t(b.t90) < t(b.t99), "{b:?}");
+    // Twice the speed, half the time.
+    let fast = ok(w.coverage_bound(&reachable, 1.0));
+    assert!((t(fast.t99) - t(b.t99) / 2.0).abs() < 1e-9);
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(w.coverage_bound(&reachable, bad).is_err(), "{bad}");
+    }
+    let other = ok(
+        world(room(40, 40, 0.1), 1, fixed(&[[1.0, 1.0, 0.0]]), snappy())
+            .reachable_free_cells([1.0, 1.0]),
+    );
+    assert!(matches!(
+        w.coverage_bound(&other, 0.5),
+        Err(WorldError::GeometryMismatch)
+    ));
+}
+
+#[test]
+fn the_coverage_bound_does_not_see_through_walls() {
+    // Two 11 m × 1 m arms side by side, a wall between them open only at the far end: the
+    // bottom of the second arm is 1.1 m from the start through the wall, but cannot be seen
+    // before the robot has driven up the first arm, across, and down the second to within
+    // 10 m of the bottom: about 10.7 + 0.6 + 1.0 m, 24.6 s.
+    let mut map = room(23, 122, 0.1);
+    for y in 0..111 {
+        set(&mut map, 11, y, Cell::Occupied);
+    }
+    let w = world(map, 1, fixed(&[[0.6, 0.6, 0.0]]), VehicleConfig::default());
+    let reachable = ok(w.reachable_free_cells([0.6, 0.6]));
+    let b = ok(w.coverage_bound(&reachable, 0.5));
+    let t99 = b.t99.unwrap_or(f64::NAN);
+    assert!((24.0..25.5).contains(&t99), "{b:?}");
+    // The first arm and the passage are more than half of it, and seen from the first arm.
+    assert!(b.t50.is_some_and(|t| t < 5.0), "{b:?}");
+}
