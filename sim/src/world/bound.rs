@@ -119,13 +119,19 @@ pub(crate) fn sight_distances(
     let mut dist = vec![f64::INFINITY; g.len()];
     let mut heap = BinaryHeap::new();
     for s in starts {
+        // A robot's cell, or where its centre is legal but the cell's centre is not (a fixed
+        // pose close to a wall), the legal cells around it.
         let (x, y) = g.world_to_cell(s[0], s[1]);
-        if let Some(i) = g.index(x, y)
-            && legal[i]
-            && dist[i] > 0.0
+        let own = g.index(x, y).filter(|&i| legal[i]);
+        let around = (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (x + dx, y + dy)));
+        for i in own
+            .into_iter()
+            .chain(around.filter_map(|(x, y)| g.index(x, y).filter(|&i| legal[i] && own.is_none())))
         {
-            dist[i] = 0.0;
-            heap.push(Entry(0.0, i as u32));
+            if dist[i] > 0.0 {
+                dist[i] = 0.0;
+                heap.push(Entry(0.0, i as u32));
+            }
         }
     }
     let reach = sight.range / res;
