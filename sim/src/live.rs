@@ -61,6 +61,9 @@ pub struct LiveConfig {
     pub label: String,
     /// World settings (robots and seed are overridden).
     pub world: WorldConfig,
+    /// The robots' speed limit, m/s, for the report's coverage bound
+    /// ([`World::coverage_bound`]); the vehicles' limit if that is lower.
+    pub bound_speed: f64,
 }
 
 /// Simulation step, seconds.
@@ -144,6 +147,10 @@ pub async fn run(
     anyhow::ensure!(
         cfg.max_time.is_finite() && cfg.max_time > 0.0,
         "--max-time must be > 0"
+    );
+    anyhow::ensure!(
+        cfg.bound_speed.is_finite() && cfg.bound_speed > 0.0,
+        "--bound-speed must be > 0 m/s"
     );
     let fleet = Fleet::new(&cfg.fleet).context("fleet name")?;
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
@@ -385,8 +392,7 @@ pub async fn run(
                 ended: ended.to_owned(),
                 end_time: sim_seconds,
                 sample_interval: 1.0,
-                // The world process does not know the agents' speed limit, only the vehicles'.
-                max_speed: cfg.world.vehicle.max_v,
+                max_speed: cfg.bound_speed.min(cfg.world.vehicle.max_v),
             },
         )?;
         rec.record.summary.wall_seconds = wall;

@@ -110,6 +110,10 @@ struct WorldArgs {
     /// Strategy name to put in the report.
     #[arg(long, default_value = "hungarian")]
     label: String,
+    /// The robots' speed limit, m/s, for the report's lower bound on t50/t90/t99 (this process
+    /// does not see the agents' settings). Default: the agents' default `motion.max_v`.
+    #[arg(long)]
+    bound_speed: Option<f64>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -271,6 +275,9 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
         out: args.out,
         label: args.label,
         world: cairn_sim::world::WorldConfig::default(),
+        bound_speed: args
+            .bound_speed
+            .unwrap_or_else(|| cairn_agent::logic::AgentConfig::default().motion.max_v),
     };
     let outcome = runtime()?.block_on(cairn_sim::live::run(
         cfg,
