@@ -5,6 +5,7 @@
 //! thread count or on scheduling. The one wall-clock figure, `wall_seconds`, is measured around
 //! each run here (the runner itself never reads a clock).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -17,6 +18,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::lockstep::{self, LockstepError, RunOutput, Scenario};
 use crate::plot;
 use crate::report::{self, ReportContext, ReportError, RunSummary};
+use crate::world::CoverageBound;
 
 /// Errors of the bench command.
 #[derive(Debug, thiserror::Error)]
@@ -148,6 +150,8 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
     );
     let results: Mutex<Vec<Option<Result<RunOutput, BenchError>>>> =
         Mutex::new((0..jobs.len()).map(|_| None).collect());
+    // The coverage bound of each seed's start, shared by its strategies (outside the timed run).
+    let bounds: Mutex<BTreeMap<u64, CoverageBound>> = Mutex::new(BTreeMap::new());
     let next = AtomicUsize::new(0);
     let threads = cfg.threads.clamp(1, jobs.len());
     let per_run = (cfg.threads / threads).max(1);
@@ -168,10 +172,22 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
                         sc.coordinator = c.clone();
                     }
                     let t0 = Instant::now();
-                    let out = run_one(&sc, cfg, strategy, seed).map(|mut o| {
-                        o.record.summary.wall_seconds = t0.elapsed().as_secs_f64();
-                        o
-                    });
+                    let out = run_one(&sc, cfg, strategy, seed)
+                        .map(|mut o| {
+                            o.record.summary.wall_seconds = t0.elapsed().as_secs_f64();
+                            o
+                        })
+                        .and_then(|mut o| {
+                            let b = bound_of(&bounds, &sc).map_err(|source| BenchError::Run {
+                                strategy,
+                                seed,
+                                source,
+                            })?;
+                            let summary = &mut o.record.summary;
+                            (summary.t50_bound, summary.t90_bound, summary.t99_bound) =
+                                (b.t50, b.t90, b.t99);
+                            Ok(o)
+                        });
                     if let Ok(o) = &out {
                         bar.set_message(format!(
                             "{strategy} seed {seed}: coverage {:.1} % at {:.0} s",
@@ -205,6 +221,21 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
         }
     }
     write_outputs(cfg, &map, &outputs)
+}
+
+/// The coverage bound of `sc`'s start, from `cache` or computed into it.
+fn bound_of(
+    cache: &Mutex<BTreeMap<u64, CoverageBound>>,
+    sc: &Scenario,
+) -> Result<CoverageBound, LockstepError> {
+    if let Some(b) = cache.lock().ok().and_then(|c| c.get(&sc.seed).copied()) {
+        return Ok(b);
+    }
+    let b = lockstep::coverage_bound(sc)?;
+    if let Ok(mut c) = cache.lock() {
+        c.insert(sc.seed, b);
+    }
+    Ok(b)
 }
 
 /// One run, traced into `cfg.out` when `cfg.trace` is set.

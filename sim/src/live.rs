@@ -392,7 +392,7 @@ pub async fn run(
                 ended: ended.to_owned(),
                 end_time: sim_seconds,
                 sample_interval: 1.0,
-                max_speed: cfg.bound_speed.min(cfg.world.vehicle.max_v),
+                max_speed: Some(cfg.bound_speed.min(cfg.world.vehicle.max_v)),
             },
         )?;
         rec.record.summary.wall_seconds = wall;

@@ -49,7 +49,7 @@ use rayon::prelude::*;
 use crate::net::{Endpoint, NetConfig, NetError, Network};
 use crate::report::{RunRecord, RunSummary};
 use crate::rng;
-use crate::world::{self, World, WorldConfig, WorldError};
+use crate::world::{self, CoverageBound, World, WorldConfig, WorldError};
 
 /// Purpose tag of the network's seed (id 0); the live fault layer derives its seed the same way.
 pub use crate::rng::PURPOSE_NETWORK;
@@ -267,6 +267,22 @@ fn mode_for(strategy: Strategy) -> agent::DecisionMode {
 /// Runs one scenario to its end; see the module docs.
 pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
     run_observed(sc, |_| {})
+}
+
+/// The lower bound on t50/t90/t99 of a run of `sc` ([`World::coverage_bound`]): from the start
+/// poses the run places, at the agents' speed limit (or the vehicles', if lower). The same for
+/// every strategy of one seed.
+pub fn coverage_bound(sc: &Scenario) -> Result<CoverageBound, LockstepError> {
+    sc.validate()?;
+    let world_cfg = WorldConfig {
+        robots: sc.robots,
+        seed: sc.seed,
+        ..sc.world.clone()
+    };
+    let world = World::new(sc.map.clone(), world_cfg)?;
+    let reachable = world.reachable_free_cells(world.true_pose(0)?.position())?;
+    let speed = sc.agent.motion.max_v.min(sc.world.vehicle.max_v);
+    Ok(world.coverage_bound(&reachable, speed)?)
 }
 
 /// What an observer of a run sees, once per simulated second (before the coverage check).
@@ -534,7 +550,9 @@ fn run_on_pool(
             ended: ended.to_owned(),
             end_time,
             sample_interval: sc.sample_interval,
-            max_speed: sc.agent.motion.max_v.min(sc.world.vehicle.max_v),
+            // Left to the caller: it depends on the start only, and costs up to a second on a
+            // large map, which would count in the run's wall time ([`coverage_bound`]).
+            max_speed: None,
         },
     )
 }
@@ -555,8 +573,8 @@ pub struct RunMeta {
     /// Interval of the coverage curve, seconds.
     pub sample_interval: f64,
     /// The fastest a robot drives, m/s: the speed of the coverage bound
-    /// ([`World::coverage_bound`]).
-    pub max_speed: f64,
+    /// ([`World::coverage_bound`]); `None` leaves the bound out.
+    pub max_speed: Option<f64>,
 }
 
 /// A finished run's figures from the world's ground truth: coverage and t50/t90/t99 over the
@@ -578,7 +596,10 @@ pub fn record(
         .map(|(i, _)| i)
         .collect();
     let cov = world.coverage(reachable)?;
-    let bound = world.coverage_bound(reachable, meta.max_speed)?;
+    let bound = match meta.max_speed {
+        Some(v) => world.coverage_bound(reachable, v)?,
+        None => CoverageBound::default(),
+    };
     let mut times: Vec<f64> = {
         let seen = world.observations().first_seen();
         reachable_idx
