@@ -25,7 +25,10 @@ enum Command {
     /// Run every (strategy, seed) pair in the lockstep simulator and write a report.
     ///
     /// Writes DIR/report.json (one object per run), DIR/report.md (tables and plots),
-    /// DIR/coverage.png and one DIR/map-<strategy>-seed<seed>.png per strategy.
+    /// DIR/coverage.png and one DIR/map-<strategy>-seed<seed>.png per strategy. Each run also
+    /// gets t50_bound, t90_bound and t99_bound: the fastest any fleet leaving from its start
+    /// could have seen those fractions (straight to where each cell is in sight, at the speed
+    /// limit); report.md sets each strategy's t99 against it.
     Bench(BenchArgs),
     /// Serve N simulated robots over zenoh as real drivers would (odometry, laser scans,
     /// localisation, ground truth; consumes velocity commands).
