@@ -4,7 +4,9 @@
 //! Each iteration simulates one second (10 steps of 0.1 s, every robot scanning after every
 //! step), so criterion's throughput line "elem/s" reads directly as simulated seconds per wall
 //! second. Two worlds: an office (5 m rooms with 1 m doors, typical beam lengths of a few metres)
-//! and an empty hall (every beam runs its full 10 m or to the far wall: the worst case).
+//! and an empty hall (every beam runs its full 10 m or to the far wall: the worst case). The
+//! office also on two threads, scanning as the lockstep runner does (`World::scan_all`): the most
+//! the world alone allows a two-core machine, with agents that would cost nothing.
 
 #![allow(clippy::unwrap_used)]
 
@@ -42,10 +44,12 @@ struct Run {
     world: World,
     rngs: Vec<ChaCha8Rng>,
     commands: Vec<VelocityCommand>,
+    /// Scan side by side on this pool; `None`: one robot after the other.
+    pool: Option<rayon::ThreadPool>,
 }
 
 impl Run {
-    fn new(rooms: bool) -> Self {
+    fn new(rooms: bool, threads: usize) -> Self {
         let config = WorldConfig {
             robots: 8,
             seed: 1,
@@ -62,10 +66,17 @@ impl Run {
         let commands = (0..8)
             .map(|i| VelocityCommand::new(0.8, 0.1 * i as f64 - 0.4))
             .collect();
+        let pool = (threads > 1).then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+        });
         Self {
             world,
             rngs,
             commands,
+            pool,
         }
     }
 
@@ -74,8 +85,13 @@ impl Run {
     fn second(&mut self) {
         for _ in 0..10 {
             self.world.step(0.1, &self.commands).unwrap();
-            for i in 0..8 {
-                let scan = self.world.scan(i, &mut self.rngs[i]).unwrap();
+            let scans = match &self.pool {
+                Some(pool) => pool.install(|| self.world.scan_all(&mut self.rngs).unwrap()),
+                None => (0..8)
+                    .map(|i| self.world.scan(i, &mut self.rngs[i]).unwrap())
+                    .collect(),
+            };
+            for (i, scan) in scans.iter().enumerate() {
                 let front = scan.ranges[170..190]
                     .iter()
                     .copied()
@@ -94,8 +110,12 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("world_8_robots_360_beams_10hz");
     group.throughput(Throughput::Elements(1));
     group.sample_size(20);
-    for (name, rooms) in [("office_500x500", true), ("empty_hall_500x500", false)] {
-        let mut run = Run::new(rooms);
+    for (name, rooms, threads) in [
+        ("office_500x500", true, 1),
+        ("empty_hall_500x500", false, 1),
+        ("office_500x500_2_threads", true, 2),
+    ] {
+        let mut run = Run::new(rooms, threads);
         group.bench_function(name, |b| b.iter(|| run.second()));
     }
     group.finish();
