@@ -11,8 +11,8 @@
 //! is in one place at a time (it is the bound of an unlimited fleet leaving from the start
 //! positions).
 //!
-//! It is computed on the grid: `d` by Dijkstra over cell centres whose footprint is free
-//! (8-connected, no corner cutting; the positions the coverage denominator counts as
+//! It is computed on the grid: `d` by the planner's Dijkstra ([`CostField`]) over cell centres
+//! whose footprint is free (8-connected, no corner cutting; the positions the coverage denominator counts as
 //! reachable), visibility by casting as many rays per turn as the laser has beams (at least
 //! 360), through the same exact cell traversal as the world laser, from the first cell reached
 //! in each block of about 10 cm (every cell on grids of 10 cm or coarser). It is therefore a
@@ -22,15 +22,15 @@
 //! miss a cell at long range that a neighbouring position then sees — not an exact one. The
 //! lockstep tests check it against real runs (`t99 ≥ t99_bound`).
 //!
-//! Cost: one Dijkstra over the grid and a few hundred rays per block until 99 % is visible,
-//! about 0.6 s for the 500 × 500 house at 5 cm and 0.05 s for the maze.
+//! Cost: one Dijkstra over the grid per robot and a few hundred rays per block until 99 % is
+//! visible, about 0.7 s for the 500 × 500 house at 5 cm with 4 robots and 0.25 s for the maze.
 
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 use std::f64::consts::TAU;
 
 use cairn_core::Grid;
+use cairn_core::planning::{CostField, Passage, Traversability};
 
+use super::start::legal_centre;
 use super::vehicle::Blocked;
 
 /// Lower bounds on the times to observe 50, 90 and 99 % of the reachable cells, sim seconds;
@@ -56,24 +56,6 @@ pub(crate) struct Sight {
     pub rays: usize,
 }
 
-/// A heap entry: distance (metres) and cell, smallest distance first, ties by cell index.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Entry(f64, u32);
-
-impl Eq for Entry {}
-
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
-    }
-}
-
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
 /// The path lengths (metres) after which 50, 90 and 99 % of the `reachable` cells can have been
 /// seen by robots leaving from `starts` (world metres); see the module docs.
 pub(crate) fn sight_distances(
@@ -93,8 +75,7 @@ pub(crate) fn sight_distances(
     let legal: Vec<bool> = (0..g.len())
         .map(|i| {
             let (x, y) = g.coords(i);
-            let c = g.cell_center(i64::from(x), i64::from(y));
-            !blocked.disc_hits(c[0], c[1], sight.radius)
+            legal_centre(blocked, sight.radius, i64::from(x), i64::from(y))
         })
         .collect();
     let directions: Vec<(f64, f64)> = (0..sight.rays)
@@ -114,37 +95,57 @@ pub(crate) fn sight_distances(
     let stride = ((0.1 / g.resolution).floor() as i64).max(1);
     let blocks_w = (w + stride - 1) / stride;
     let mut looked = vec![false; (blocks_w * ((h + stride - 1) / stride)) as usize];
-    let res = g.resolution;
-    let diagonal = res * std::f64::consts::SQRT_2;
+    // Shortest paths: the planner's Dijkstra (8-connected, no corner cutting) on the legal
+    // centres, from every robot's cell, or where its centre is legal but the cell's centre is
+    // not (a fixed pose close to a wall) from the legal cells around it.
+    let passages = Grid::from_vec(
+        g,
+        legal
+            .iter()
+            .map(|&l| if l { Passage::Free } else { Passage::Blocked })
+            .collect(),
+    );
+    let Some(trav) = passages.and_then(|p| Traversability::from_passages(&p, 1.0).ok()) else {
+        return [None; 3];
+    };
     let mut dist = vec![f64::INFINITY; g.len()];
-    let mut heap = BinaryHeap::new();
     for s in starts {
-        // A robot's cell, or where its centre is legal but the cell's centre is not (a fixed
-        // pose close to a wall), the legal cells around it.
         let (x, y) = g.world_to_cell(s[0], s[1]);
-        let own = g.index(x, y).filter(|&i| legal[i]);
+        let own = g.index(x, y).filter(|&i| legal[i]).map(|_| (x, y));
         let around = (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (x + dx, y + dy)));
-        for i in own
-            .into_iter()
-            .chain(around.filter_map(|(x, y)| g.index(x, y).filter(|&i| legal[i] && own.is_none())))
-        {
-            if dist[i] > 0.0 {
-                dist[i] = 0.0;
-                heap.push(Entry(0.0, i as u32));
+        let cells: Vec<(i64, i64)> = match own {
+            Some(c) => vec![c],
+            None => around
+                .filter(|&(x, y)| g.index(x, y).is_some_and(|i| legal[i]))
+                .collect(),
+        };
+        for c in cells {
+            let Ok(field) = CostField::compute(&trav, c) else {
+                continue;
+            };
+            for (i, d) in dist.iter_mut().enumerate() {
+                let (x, y) = g.coords(i);
+                *d = d.min(field.cost(i64::from(x), i64::from(y)));
             }
         }
     }
-    let reach = sight.range / res;
+    // Nearest first (ties by cell index): each cell's first look is from its nearest place.
+    let mut order: Vec<u32> = (0..g.len() as u32)
+        .filter(|&i| dist[i as usize].is_finite())
+        .collect();
+    order.sort_by(|&a, &b| {
+        dist[a as usize]
+            .total_cmp(&dist[b as usize])
+            .then(a.cmp(&b))
+    });
+    let reach = sight.range / g.resolution;
     let mut count = 0usize;
     let mut out = [None; 3];
     let mut next = 0usize;
-    while let Some(Entry(d, i)) = heap.pop() {
-        let i = i as usize;
-        if d > dist[i] {
-            continue;
-        }
-        // `d` is final: look around from here (once per block) before going on.
-        let (x, y) = g.coords(i);
+    for i in order {
+        let d = dist[i as usize];
+        // Look around from here, once per block.
+        let (x, y) = g.coords(i as usize);
         let (x, y) = (i64::from(x), i64::from(y));
         let block = ((y / stride) * blocks_w + x / stride) as usize;
         if !looked[block] {
@@ -170,38 +171,6 @@ pub(crate) fn sight_distances(
             }
             if next == 3 {
                 break;
-            }
-        }
-        for (nx, ny) in [
-            (x + 1, y),
-            (x - 1, y),
-            (x, y + 1),
-            (x, y - 1),
-            (x + 1, y + 1),
-            (x + 1, y - 1),
-            (x - 1, y + 1),
-            (x - 1, y - 1),
-        ] {
-            if !(0..w).contains(&nx) || !(0..h).contains(&ny) {
-                continue;
-            }
-            let j = (ny * w + nx) as usize;
-            if !legal[j] {
-                continue;
-            }
-            let step = if nx != x && ny != y {
-                // No corner cutting: both cells beside the diagonal must be legal too.
-                if !legal[(y * w + nx) as usize] || !legal[(ny * w + x) as usize] {
-                    continue;
-                }
-                diagonal
-            } else {
-                res
-            };
-            let nd = d + step;
-            if nd < dist[j] {
-                dist[j] = nd;
-                heap.push(Entry(nd, j as u32));
             }
         }
     }

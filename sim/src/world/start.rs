@@ -43,16 +43,22 @@ impl Default for StartConfig {
     }
 }
 
+/// Whether cell `(x, y)` is in the grid and its centre a legal position for a disc of radius
+/// `r`: the one test of where a robot may stand that placement, the coverage denominator and
+/// the coverage bound share.
+pub(crate) fn legal_centre(blocked: &Blocked, r: f64, x: i64, y: i64) -> bool {
+    let g = blocked.geometry();
+    let c = g.cell_center(x, y);
+    g.contains(x, y) && !blocked.disc_hits(c[0], c[1], r)
+}
+
 /// Cells whose centre is a legal position for a disc of radius `r`, 4-connected to `seed`,
 /// in breadth-first order.
 fn component(blocked: &Blocked, r: f64, seed: (i64, i64)) -> (Vec<bool>, Vec<usize>) {
     let g = *blocked.geometry();
     let mut inside = vec![false; g.len()];
     let mut order = Vec::new();
-    let legal = |x: i64, y: i64| {
-        let c = g.cell_center(x, y);
-        g.contains(x, y) && !blocked.disc_hits(c[0], c[1], r)
-    };
+    let legal = |x: i64, y: i64| legal_centre(blocked, r, x, y);
     let Some(si) = g.index(seed.0, seed.1) else {
         return (inside, order);
     };
@@ -125,10 +131,7 @@ fn nearest_legal(blocked: &Blocked, r: f64, cell: (i64, i64)) -> Option<(i64, i6
     let g = *blocked.geometry();
     let cx = cell.0.clamp(0, i64::from(g.width) - 1);
     let cy = cell.1.clamp(0, i64::from(g.height) - 1);
-    let legal = |x: i64, y: i64| {
-        let c = g.cell_center(x, y);
-        !blocked.disc_hits(c[0], c[1], r)
-    };
+    let legal = |x: i64, y: i64| legal_centre(blocked, r, x, y);
     let max_ring = i64::from(g.width.max(g.height));
     for ring in 0..=max_ring {
         // Visit the ring's cells in a fixed order so ties resolve the same way every run.
@@ -274,8 +277,7 @@ fn place_auto<R: Rng + ?Sized>(
     let legal: Vec<usize> = (0..g.len())
         .filter(|&i| {
             let (x, y) = g.coords(i);
-            let c = g.cell_center(i64::from(x), i64::from(y));
-            !blocked.disc_hits(c[0], c[1], body)
+            legal_centre(blocked, body, i64::from(x), i64::from(y))
         })
         .collect();
     if legal.is_empty() {
