@@ -75,8 +75,7 @@ pub fn roll(p: Pose2, c: VelocityCommand, t: f64) -> Pose2 {
 pub fn clearance(x: f64, y: f64, obs: &Obstacles<'_>, reach: f64) -> f64 {
     let mut best = reach;
     for p in obs.points {
-        let d = (p[0] - x).hypot(p[1] - y);
-        if d < best {
+        if let Some(d) = nearer(p[0] - x, p[1] - y, best) {
             best = d;
         }
     }
@@ -101,14 +100,25 @@ pub fn clearance(x: f64, y: f64, obs: &Obstacles<'_>, reach: f64) -> f64 {
                 let y0 = g.origin[1] + j as f64 * res;
                 let dx = (x0 - x).max(0.0).max(x - (x0 + res));
                 let dy = (y0 - y).max(0.0).max(y - (y0 + res));
-                let d = dx.hypot(dy);
-                if d < best {
+                if let Some(d) = nearer(dx, dy, best) {
                     best = d;
                 }
             }
         }
     }
     best
+}
+
+/// `hypot(dx, dy)` if it is below `than`. The square is compared first, with a margin far
+/// wider than its rounding error and hypot's, so the result is exactly what comparing the
+/// hypot would give; only candidates near or below `than` pay for the hypot.
+#[inline]
+fn nearer(dx: f64, dy: f64, than: f64) -> Option<f64> {
+    if dx * dx + dy * dy > than * than * (1.0 + 1e-9) {
+        return None;
+    }
+    let d = dx.hypot(dy);
+    (d < than).then_some(d)
 }
 
 /// Whether the arc of `c` from `pose` keeps clear (see the module docs for the rule).

@@ -354,33 +354,59 @@ impl OccupancyMap {
         let fused = &mut self.fused;
         let q = self.q;
         sc.begin(lo, hi);
-        // The hot path stays in locals: the done-bit check is all most visits need (cells near
-        // the robot are crossed by many beams), and only a first visit goes to `apply`.
+        // Two passes mark the cells this scan updates, each once, in bitmaps over the window:
+        // the beams cross the same cells near the robot many times, and marking is one load
+        // and one store. A third pass applies the updates tile by tile in row-major order, so
+        // the tiles' arrays are walked in memory order instead of along the beams. Each cell
+        // gets exactly one update whatever the order, so the order does not change the result.
         let mut done = std::mem::take(&mut sc.done);
+        let mut hit = std::mem::take(&mut sc.hit);
         let beams = std::mem::take(&mut sc.beams);
         let (x0, y0, ntx, start) = (sc.x0, sc.y0, sc.ntx, sc.start);
-        let mut visit = |cx: i64, cy: i64, inc: i16| {
+        let word_of = |cx: i64, cy: i64| {
             let lx = (cx - x0) as usize;
             let ly = (cy - y0) as usize;
-            let word = &mut done[ly * ntx + (lx >> TILE_SHIFT)];
-            let bit = 1u64 << (lx & 63);
-            if *word & bit == 0 {
-                *word |= bit;
-                sc.apply(layer, fused, lx, ly, inc, &q);
-            }
+            (ly * ntx + (lx >> TILE_SHIFT), 1u64 << (lx & 63))
         };
         // Pass 1: hits, so that pass 2 cannot clear a cell some beam of this scan hit.
         for b in beams.iter().filter(|b| b.hit) {
-            visit(b.cell.0, b.cell.1, q.occ);
+            let (w, bit) = word_of(b.cell.0, b.cell.1);
+            done[w] |= bit;
+            hit[w] |= bit;
         }
-        // Pass 2: free space along every beam; the hit cells are already done, so skipped.
+        // Pass 2: free space along every beam; a hit cell stays a hit.
         for b in &beams {
             traverse(start, b.free_end, |cx, cy| {
-                visit(cx, cy, q.free);
+                let (w, bit) = word_of(cx, cy);
+                done[w] |= bit;
                 true
             });
         }
+        // Pass 3: the updates, tile by tile.
+        let nty = done.len() / (ntx * TILE_SIZE as usize);
+        for ty in 0..nty {
+            for tx in 0..ntx {
+                for r in 0..TILE_SIZE as usize {
+                    let w = (ty * TILE_SIZE as usize + r) * ntx + tx;
+                    let mut bits = done[w];
+                    while bits != 0 {
+                        let b = bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        let inc = if hit[w] >> b & 1 == 1 { q.occ } else { q.free };
+                        sc.apply(
+                            layer,
+                            fused,
+                            (tx << TILE_SHIFT) | b,
+                            (ty << TILE_SHIFT) | r,
+                            inc,
+                            &q,
+                        );
+                    }
+                }
+            }
+        }
         sc.done = done;
+        sc.hit = hit;
         sc.beams = beams;
         let (changed, created) = sc.finish(layer, fused);
         self.layer_tiles += created;
@@ -453,10 +479,11 @@ struct Scratch {
     /// Window tile → index into `active`, or `NONE`.
     slot: Vec<u32>,
     active: Vec<Active>,
-    /// One bit per window cell: already updated by this scan. A tile row of 64 cells is one
-    /// word, so the window row `ly` starts at word `ly * ntx`. Checking it first keeps the
-    /// common case (a cell near the robot that an earlier beam already updated) to one load.
+    /// One bit per window cell: updated by this scan. A tile row of 64 cells is one word, so
+    /// the window row `ly` starts at word `ly * ntx`.
     done: Vec<u64>,
+    /// Same layout as `done`: the cells some beam of this scan ends in with a hit.
+    hit: Vec<u64>,
 }
 
 impl Clone for Scratch {
@@ -584,11 +611,13 @@ impl Scratch {
         self.slot.resize(self.ntx * nty, NONE);
         self.done.clear();
         self.done.resize(self.ntx * nty * TILE_SIZE as usize, 0);
+        self.hit.clear();
+        self.hit.resize(self.ntx * nty * TILE_SIZE as usize, 0);
         self.active.clear();
     }
 
-    /// Applies `inc` to window cell `(lx, ly)` (the caller checked it is not done yet).
-    #[inline(never)]
+    /// Applies `inc` to window cell `(lx, ly)`, once per scan.
+    #[inline]
     fn apply(
         &mut self,
         layer: &mut Layer,

@@ -563,8 +563,8 @@ impl World {
         }
     }
 
-    /// The scan of [`World::scan`]; the cells the beams saw replace the contents of `seen`
-    /// instead of being recorded.
+    /// The scan of [`World::scan`]; the cells the beams saw that `robot` had not seen before
+    /// replace the contents of `seen` instead of being recorded.
     fn cast_scan<R: Rng + ?Sized>(
         &self,
         robot: usize,
@@ -605,7 +605,13 @@ impl World {
                     base + angle_min + f64::from(b) * inc,
                     laser.range_max,
                     &discs,
-                    |cell| seen.push(cell as u32),
+                    |cell| {
+                        // Marking a cell this robot saw before changes nothing; most cells a
+                        // scan crosses are such, so only the others are handed to `record`.
+                        if !self.observations.seen_by(robot, cell) {
+                            seen.push(cell as u32);
+                        }
+                    },
                 )
             };
             ranges.push(laser::measure(&laser, hit, dropped, rng));
