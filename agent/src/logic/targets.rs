@@ -188,29 +188,32 @@ fn reachable_on(
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
 }
 
-/// Marks discs of `radius` metres around `points` as occupied in a copy of `cells`: every cell
-/// whose centre is within `radius`, and always the cell holding the point (so `radius` 0 marks
-/// single cells).
-fn stamp(cells: &Grid<Cell>, points: &[[f64; 2]], radius: f64) -> Grid<Cell> {
-    let mut grid = cells.clone();
-    let g: GridGeometry = *grid.geometry();
+/// The cells a disc of `radius` metres around each of `points` covers: every cell whose centre
+/// is within `radius`, and always the cell holding the point (so `radius` 0 gives single
+/// cells). Cells may lie outside the grid and repeat.
+fn stamped_cells(g: &GridGeometry, points: &[[f64; 2]], radius: f64) -> Vec<(i64, i64)> {
     let k = (radius / g.resolution).ceil() as i64;
+    let mut out = Vec::new();
     for p in points {
         let (cx, cy) = g.world_to_cell(p[0], p[1]);
-        if let Some(c) = grid.get_mut(cx, cy) {
-            *c = Cell::Occupied;
-        }
+        out.push((cx, cy));
         for y in cy - k..=cy + k {
             for x in cx - k..=cx + k {
-                if dist(g.cell_center(x, y), *p) <= radius + 1e-9
-                    && let Some(c) = grid.get_mut(x, y)
-                {
-                    *c = Cell::Occupied;
+                if dist(g.cell_center(x, y), *p) <= radius + 1e-9 {
+                    out.push((x, y));
                 }
             }
         }
     }
-    grid
+    out
+}
+
+/// `cells` inflated by `radius` for planning (unknown cells blocked), with the cells `extra`
+/// as obstacles too.
+fn traversability(cells: &Grid<Cell>, extra: &[(i64, i64)], radius: f64) -> Option<Traversability> {
+    let mut trav = inflate(cells, radius, UnknownPolicy::Blocked).ok()?;
+    trav.block_discs(extra, radius).ok()?;
+    Some(trav)
 }
 
 impl Planner {
@@ -232,43 +235,43 @@ impl Planner {
         let radius = cfg.planning_radius();
         let (peer_pts, marks) = avoid.split_at(peers.min(avoid.len()));
         let g = *cells.geometry();
-        // Three independent pieces, side by side: the frontier targets; the peer-free
-        // traversability and its cost field; the traversability with peers.
+        // Two independent pieces, side by side: the frontier targets; the peer-free
+        // traversability with its cost field, and the traversability with peers. One
+        // inflation serves both maps: the marks, and the peers, are blocked into copies of it
+        // (`Traversability::block_discs`: the same maps as marking them before inflating).
         //
         // Targets are scored on the map without peers: a peer standing in a door or corridor
         // is gone by the time the robot gets there, and treating it as a wall made everything
         // behind it unreachable (in small rooms with several robots, every target). Only the
         // path actually followed now avoids them (`peer_trav`).
-        let field_of = || {
-            let trav = if marks.is_empty() {
-                inflate(cells, radius, UnknownPolicy::Blocked).ok()?
+        let mark_cells = stamped_cells(&g, marks, 0.0);
+        let fields_of = || {
+            let base = inflate(cells, radius, UnknownPolicy::Blocked).ok()?;
+            let peer_trav = if peer_pts.is_empty() {
+                None
             } else {
-                inflate(&stamp(cells, marks, 0.0), radius, UnknownPolicy::Blocked).ok()?
+                // A path must pass a peer with the envelope's margin to spare, or the envelope
+                // stops the robot beside it; one extra cell absorbs the grid's rounding.
+                let peer_stamp = cfg.avoid.peer_radius + cfg.avoid.safety_margin + cfg.resolution;
+                let mut extra = stamped_cells(&g, peer_pts, peer_stamp);
+                extra.extend_from_slice(&mark_cells);
+                let mut t = base.clone();
+                t.block_discs(&extra, radius).ok().map(|()| t)
             };
+            let mut trav = base;
+            trav.block_discs(&mark_cells, radius).ok()?;
             let here = g.world_to_cell(pose.x, pose.y);
             // The robot may stand inside the inflation margin (it was pushed there, or the map
             // changed under it); plan from the nearest cell it could be on.
             let reach = ((radius + cfg.avoid.peer_radius) / g.resolution).ceil() as i64 + 1;
             let start = nearest_traversable(&trav, here, reach)?;
             let field = CostField::compute(&trav, start).ok()?;
-            Some((trav, field))
+            Some((trav, field, peer_trav))
         };
-        let peer_trav_of = || {
-            if peer_pts.is_empty() {
-                return None;
-            }
-            // A path must pass a peer with the envelope's margin to spare, or the envelope
-            // stops the robot beside it; one extra cell absorbs the grid's rounding.
-            let peer_stamp = cfg.avoid.peer_radius + cfg.avoid.safety_margin + cfg.resolution;
-            let stamped = stamp(&stamp(cells, peer_pts, peer_stamp), marks, 0.0);
-            inflate(&stamped, radius, UnknownPolicy::Blocked).ok()
-        };
-        let (targets, (fields, peer_trav)) = rayon::join(
-            || map.frontier_targets(&frontier_config(cfg)),
-            || rayon::join(field_of, peer_trav_of),
-        );
+        let (targets, fields) =
+            rayon::join(|| map.frontier_targets(&frontier_config(cfg)), fields_of);
         let targets = targets?;
-        let (trav, field) = fields?;
+        let (trav, field, peer_trav) = fields?;
         let generation = map.generation();
         // The beams end at `max_range`; a cell of slack for where they start and stop.
         let reach = cfg.sensor.ig_range + 2.0 * g.resolution;
@@ -445,12 +448,8 @@ pub fn path_ignoring_peers(
 ) -> Option<Vec<[f64; 2]>> {
     let cells = map.cells()?;
     let radius = cfg.planning_radius();
-    let trav = if marks.is_empty() {
-        inflate(cells, radius, UnknownPolicy::Blocked).ok()?
-    } else {
-        inflate(&stamp(cells, marks, 0.0), radius, UnknownPolicy::Blocked).ok()?
-    };
     let g = *cells.geometry();
+    let trav = traversability(cells, &stamped_cells(&g, marks, 0.0), radius)?;
     let reach = (radius / g.resolution).ceil() as i64 + 1;
     let start = nearest_traversable(&trav, g.world_to_cell(pose.x, pose.y), reach)?;
     let k = (cfg.motion.viewpoint_search_radius / g.resolution).ceil() as i64;
@@ -574,17 +573,22 @@ mod tests {
             resolution: 0.1,
             origin: [0.0, 0.0],
         };
-        let grid = Grid::filled(g, Cell::Free);
-        let s = stamp(&grid, &[[0.55, 0.55]], 0.1);
-        let n = s.data().iter().filter(|c| **c == Cell::Occupied).count();
-        assert_eq!(n, 5); // the centre cell and its four neighbours
+        let set = |points: &[[f64; 2]], radius: f64| {
+            let mut cells = stamped_cells(&g, points, radius);
+            cells.sort_unstable();
+            cells.dedup();
+            cells
+        };
+        // The centre cell and its four neighbours.
+        assert_eq!(
+            set(&[[0.55, 0.55]], 0.1),
+            vec![(4, 5), (5, 4), (5, 5), (5, 6), (6, 5)]
+        );
         // Radius 0: the cell holding the point, wherever in the cell the point is.
-        let s = stamp(&grid, &[[0.52, 0.57], [0.31, 0.99]], 0.0);
-        let marked: Vec<(i64, i64)> = (0..10)
-            .flat_map(|y| (0..10).map(move |x| (x, y)))
-            .filter(|&(x, y)| s.get(x, y) == Some(&Cell::Occupied))
-            .collect();
-        assert_eq!(marked, vec![(5, 5), (3, 9)]);
+        assert_eq!(
+            set(&[[0.52, 0.57], [0.31, 0.99]], 0.0),
+            vec![(3, 9), (5, 5)]
+        );
     }
 
     #[test]

@@ -149,6 +149,55 @@ impl Traversability {
                 && self.is_traversable(from.0, from.1 + dy))
     }
 
+    /// Blocks what [`inflate`] blocks around an obstacle, for each in-grid cell of `cells`
+    /// (cells outside the grid are skipped): the cell itself and every cell whose centre lies
+    /// within `radius_m` of its centre.
+    ///
+    /// Inflation only ever adds blocked cells, so inflating a grid and then blocking the discs
+    /// of some extra cells gives exactly the map that marking those cells occupied and then
+    /// inflating gives. One inflation can so serve several sets of extra obstacles.
+    pub fn block_discs(
+        &mut self,
+        cells: &[(i64, i64)],
+        radius_m: f64,
+    ) -> Result<(), PlanningError> {
+        if !(radius_m.is_finite() && radius_m >= 0.0) {
+            return Err(PlanningError::InvalidRadius(radius_m));
+        }
+        let (w, h) = (
+            i64::from(self.geometry.width),
+            i64::from(self.geometry.height),
+        );
+        let spans = disc_spans(radius_m, self.geometry.resolution);
+        for &(x, y) in cells {
+            if !(0..w).contains(&x) || !(0..h).contains(&y) {
+                continue;
+            }
+            self.fill_disc(x, y, &spans);
+        }
+        Ok(())
+    }
+
+    /// Blocks the disc `spans` (see [`disc_spans`]) centred on in-grid cell `(x, y)`, clipped
+    /// to the grid.
+    #[inline]
+    fn fill_disc(&mut self, x: i64, y: i64, spans: &[(i64, i64)]) {
+        let (w, h) = (
+            i64::from(self.geometry.width),
+            i64::from(self.geometry.height),
+        );
+        for &(dy, span) in spans {
+            let yy = y + dy;
+            if !(0..h).contains(&yy) {
+                continue;
+            }
+            let x0 = (x - span).max(0) as usize;
+            let x1 = (x + span).min(w - 1) as usize;
+            let base = (yy as usize + 1) * self.stride + 1;
+            self.cells[base + x0..=base + x1].fill(Passage::Blocked as u8);
+        }
+    }
+
     #[inline]
     pub(crate) fn padded(&self, x: i64, y: i64) -> usize {
         (y as usize + 1) * self.stride + x as usize + 1
@@ -292,16 +341,7 @@ pub fn inflate(
                 }
                 continue;
             }
-            for &(dy, span) in &spans {
-                let yy = y as i64 + dy;
-                if yy < 0 || yy >= h as i64 {
-                    continue;
-                }
-                let x0 = (x as i64 - span).max(0) as usize;
-                let x1 = (x as i64 + span).min(w as i64 - 1) as usize;
-                let base = (yy as usize + 1) * t.stride + 1;
-                t.cells[base + x0..=base + x1].fill(Passage::Blocked as u8);
-            }
+            t.fill_disc(x as i64, y as i64, &spans);
         }
     }
     Ok(t)
@@ -365,6 +405,30 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        #[test]
+        fn blocking_discs_after_inflating_equals_inflating_the_marked_grid(
+            cells in proptest::collection::vec(0u8..3, 12 * 9),
+            extra in proptest::collection::vec((-2i64..14, -2i64..11), 0..6),
+            radius in 0.0f64..0.45,
+            policy in 0u8..3,
+        ) {
+            let data = cells.iter().map(|c| match c { 0 => Cell::Unknown, 1 => Cell::Free, _ => Cell::Occupied }).collect();
+            let grid = Grid::from_vec(geom(12, 9), data).unwrap();
+            let policy = match policy { 0 => UnknownPolicy::Blocked, 1 => UnknownPolicy::Obstacle, _ => UnknownPolicy::Penalty(2.5) };
+            let mut marked = grid.clone();
+            for &(x, y) in &extra {
+                if let Some(c) = marked.get_mut(x, y) {
+                    *c = Cell::Occupied;
+                }
+            }
+            let mut t = inflate(&grid, radius, policy).unwrap();
+            t.block_discs(&extra, radius).unwrap();
+            proptest::prop_assert!(t == inflate(&marked, radius, policy).unwrap());
+        }
+    }
+
     #[test]
     fn rejects_bad_parameters() {
         let grid = Grid::filled(geom(3, 3), Cell::Free);
@@ -375,6 +439,11 @@ mod tests {
         assert!(matches!(
             inflate(&grid, 0.1, UnknownPolicy::Penalty(0.5)),
             Err(PlanningError::InvalidPenalty(_))
+        ));
+        let mut t = inflate(&grid, 0.1, UnknownPolicy::Blocked).unwrap();
+        assert!(matches!(
+            t.block_discs(&[(1, 1)], f64::NAN),
+            Err(PlanningError::InvalidRadius(_))
         ));
     }
 
