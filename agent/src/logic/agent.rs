@@ -360,10 +360,11 @@ impl Agent {
         // envelope but left out of mapping (as unusable readings, so they neither mark the peer
         // as a wall nor clear the space behind it).
         let peers = self.fresh_peers(now);
+        let near = self.cfg.avoid.peer_radius + 2.0 * self.cfg.resolution;
         let near_peer = |p: [f64; 2]| {
             peers
                 .iter()
-                .any(|q| dist(*q, p) < self.cfg.avoid.peer_radius + 2.0 * self.cfg.resolution)
+                .any(|q| avoid::nearer(q[0] - p[0], q[1] - p[1], near).is_some())
         };
         self.scan_points.clear();
         self.scan_walls.clear();

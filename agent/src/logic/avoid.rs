@@ -113,7 +113,7 @@ pub fn clearance(x: f64, y: f64, obs: &Obstacles<'_>, reach: f64) -> f64 {
 /// wider than its rounding error and hypot's, so the result is exactly what comparing the
 /// hypot would give; only candidates near or below `than` pay for the hypot.
 #[inline]
-fn nearer(dx: f64, dy: f64, than: f64) -> Option<f64> {
+pub(crate) fn nearer(dx: f64, dy: f64, than: f64) -> Option<f64> {
     if dx * dx + dy * dy > than * than * (1.0 + 1e-9) {
         return None;
     }
