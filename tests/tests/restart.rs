@@ -117,8 +117,11 @@ fn agent_first_then_coordinator_restart() {
             "1",
             "--max-time",
             "90",
+            // High enough that the run outlasts the restart: at 0.8 the robot saw enough in
+            // about 3 s of its first scans, and on a loaded machine the world could end before
+            // the second coordinator published a round.
             "--end-coverage",
-            "0.8",
+            "0.98",
             "--out",
             &out_s,
         ],
@@ -166,7 +169,8 @@ fn agent_first_then_coordinator_restart() {
         epoch(&log2)
     );
 
-    // The world ends the run (80 % seen, or its time limit) and writes its report.
+    // The world ends the run (98 % seen, about 10 s in, or its time limit) and writes its
+    // report.
     let world = &mut procs.0[1];
     assert!(wait_exit(world, Duration::from_secs(150)).success());
     let report: serde_json::Value =
