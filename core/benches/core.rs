@@ -9,21 +9,29 @@ use cairn_core::raycast::traverse;
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 
-/// CPU time of the benchmark thread (Linux `/proc/thread-self/schedstat`, nanoseconds).
+/// CPU time of the benchmark thread (`CLOCK_THREAD_CPUTIME_ID`, nanoseconds).
 ///
 /// The machines these benches run on are often shared with parallel builds; wall time then
-/// counts the time other processes hold the core, CPU time does not. Where the file is
-/// missing (not Linux) this reads 0 and the figures are meaningless: use wall time there.
+/// counts the time other processes hold the core, CPU time does not. (An earlier version read
+/// `/proc/thread-self/schedstat`, which some kernels update only at scheduler ticks: an
+/// iteration under a tick then measured zero and criterion refused the benchmark.)
 struct CpuTime;
 
 /// Wall time's formatter, reused: both measure nanoseconds.
 static WALL: WallTime = WallTime;
 
 fn thread_cpu_ns() -> u64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .unwrap_or(0)
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec for the duration of the call, and
+    // CLOCK_THREAD_CPUTIME_ID is a clock every supported platform has.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return 0;
+    }
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
 impl Measurement for CpuTime {
