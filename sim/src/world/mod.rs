@@ -593,6 +593,7 @@ impl World {
         let angle_min = laser.angle_min();
         let inc = laser.angle_increment();
         let mut ranges = Vec::with_capacity(laser.beams as usize);
+        let mine = self.observations.seen_bits(robot);
         for b in 0..laser.beams {
             let dropped = rng.random::<f64>() < laser.dropout;
             let hit = if dropped {
@@ -608,7 +609,10 @@ impl World {
                     |cell| {
                         // Marking a cell this robot saw before changes nothing; most cells a
                         // scan crosses are such, so only the others are handed to `record`.
-                        if !self.observations.seen_by(robot, cell) {
+                        if mine
+                            .get(cell / 64)
+                            .is_none_or(|w| w >> (cell % 64) & 1 == 0)
+                        {
                             seen.push(cell as u32);
                         }
                     },

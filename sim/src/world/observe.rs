@@ -41,6 +41,14 @@ impl Observations {
         }
     }
 
+    /// `robot`'s seen bits: cell `i` is bit `i % 64` of word `i / 64` (empty for an unknown
+    /// robot).
+    pub(crate) fn seen_bits(&self, robot: usize) -> &[u64] {
+        self.bits
+            .get(robot * self.words..(robot + 1) * self.words)
+            .unwrap_or(&[])
+    }
+
     /// Whether `robot` has seen cell `index` (row-major). False for indices out of range.
     pub fn seen_by(&self, robot: usize, index: usize) -> bool {
         if index >= self.cells {
