@@ -609,10 +609,7 @@ impl World {
                     |cell| {
                         // Marking a cell this robot saw before changes nothing; most cells a
                         // scan crosses are such, so only the others are handed to `record`.
-                        if mine
-                            .get(cell / 64)
-                            .is_none_or(|w| w >> (cell % 64) & 1 == 0)
-                        {
+                        if !observe::is_set(mine, cell) {
                             seen.push(cell as u32);
                         }
                     },

@@ -25,7 +25,17 @@ impl Observations {
             first_seen: vec![f64::INFINITY; cells],
         }
     }
+}
 
+/// Whether cell `index` is set in a robot's seen bits (cell `i` is bit `i % 64` of word
+/// `i / 64`); false beyond them.
+#[inline]
+pub(crate) fn is_set(bits: &[u64], index: usize) -> bool {
+    bits.get(index / 64)
+        .is_some_and(|w| w >> (index % 64) & 1 == 1)
+}
+
+impl Observations {
     /// Records that `robot` saw cell `index` at `time` (seconds).
     #[inline]
     pub(crate) fn mark(&mut self, robot: usize, index: usize, time: f64) {
@@ -41,8 +51,7 @@ impl Observations {
         }
     }
 
-    /// `robot`'s seen bits: cell `i` is bit `i % 64` of word `i / 64` (empty for an unknown
-    /// robot).
+    /// `robot`'s seen bits, for [`is_set`] (empty for an unknown robot).
     pub(crate) fn seen_bits(&self, robot: usize) -> &[u64] {
         self.bits
             .get(robot * self.words..(robot + 1) * self.words)
@@ -51,12 +60,7 @@ impl Observations {
 
     /// Whether `robot` has seen cell `index` (row-major). False for indices out of range.
     pub fn seen_by(&self, robot: usize, index: usize) -> bool {
-        if index >= self.cells {
-            return false;
-        }
-        self.bits
-            .get(robot * self.words + index / 64)
-            .is_some_and(|w| w & (1u64 << (index % 64)) != 0)
+        index < self.cells && is_set(self.seen_bits(robot), index)
     }
 
     /// Per cell (row-major), how many robots have seen it.
