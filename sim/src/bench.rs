@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::lockstep::{self, LockstepError, RunOutput, Scenario};
 use crate::plot;
 use crate::report::{self, ReportContext, ReportError, RunSummary};
-use crate::world::CoverageBound;
+use crate::world::{CoverageBound, WorldFile};
 
 /// Errors of the bench command.
 #[derive(Debug, thiserror::Error)]
@@ -89,6 +89,14 @@ pub struct BenchConfig {
     /// Coordinator logic settings for every run instead of the lockstep defaults (the
     /// strategy is still each run's); from a coordinator config file's `[logic]`.
     pub coordinator: Option<cairn_coordinator::logic::CoordinatorConfig>,
+    /// The agents' settings for every run instead of the lockstep defaults, from an agent
+    /// config file: its `[agent]` logic (the mode is still each run's strategy, the resolution
+    /// the map's) and its `control_rate`. Without `coordinator`, the coordinator's `alpha` and
+    /// `sensor_range` follow the agents' `alpha` and `sensor.ig_range`, as in the defaults.
+    pub agent: Option<cairn_agent::config::AgentFile>,
+    /// The simulated robots' hardware for every run instead of the defaults (vehicles, laser and
+    /// scan rate, odometry and localisation noise, start placement), from a world config file.
+    pub world: Option<WorldFile>,
 }
 
 /// What a bench produced.
@@ -115,6 +123,36 @@ pub fn scenario(
         max_time,
         ..Scenario::new(map)
     }
+}
+
+/// The scenario of one run of `cfg`: [`scenario`] with the bench's network, threads per run
+/// and config files applied.
+pub fn scenario_of(
+    cfg: &BenchConfig,
+    map: Grid<Cell>,
+    strategy: Strategy,
+    seed: u64,
+    threads: usize,
+) -> Scenario {
+    let mut sc = Scenario {
+        net: cfg.net.clone(),
+        threads,
+        ..scenario(map, cfg.robots, strategy, seed, cfg.max_time)
+    };
+    if let Some(w) = &cfg.world {
+        sc.world = w.world(sc.robots, seed);
+        sc.scan_rate = w.scan_rate;
+    }
+    if let Some(a) = &cfg.agent {
+        sc.agent = a.agent.clone();
+        sc.control_rate = a.control_rate;
+        sc.coordinator.alpha = sc.agent.alpha;
+        sc.coordinator.sensor_range = sc.agent.sensor.ig_range;
+    }
+    if let Some(c) = &cfg.coordinator {
+        sc.coordinator = c.clone();
+    }
+    sc
 }
 
 /// Runs the bench and writes `report.json`, `report.md` and the PNGs into `cfg.out`.
@@ -163,14 +201,7 @@ pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
                     let Some(&(strategy, seed)) = jobs.get(k) else {
                         break;
                     };
-                    let mut sc = Scenario {
-                        net: cfg.net.clone(),
-                        threads: per_run,
-                        ..scenario(map.clone(), cfg.robots, strategy, seed, cfg.max_time)
-                    };
-                    if let Some(c) = &cfg.coordinator {
-                        sc.coordinator = c.clone();
-                    }
+                    let sc = scenario_of(cfg, map.clone(), strategy, seed, per_run);
                     let t0 = Instant::now();
                     let out = run_one(&sc, cfg, strategy, seed)
                         .map(|mut o| {

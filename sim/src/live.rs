@@ -2,7 +2,8 @@
 //! them. The only module of `cairn-sim` besides the demo launcher that talks to zenoh.
 //!
 //! Per robot, under `cairn/<fleet>/robot/<id>/`: publishes `odom` (every step, 20 Hz of sim
-//! time), `scan` and `localization` (truth plus noise, as from a localisation system; 10 Hz),
+//! time), `scan` (10 Hz, or the world file's `scan_rate`) and `localization` (truth plus noise,
+//! as from a localisation system; 10 Hz),
 //! and consumes `cmd_vel` with a deadman: a command older than its `timeout` (sim seconds) stops
 //! the robot. Publishes `cairn/<fleet>/sim/truth` (true poses, sim time, coverage) at 10 Hz. Sim
 //! time advances `rate` times faster than wall time (as far as the machine keeps up; the achieved
@@ -61,6 +62,9 @@ pub struct LiveConfig {
     pub label: String,
     /// World settings (robots and seed are overridden).
     pub world: WorldConfig,
+    /// Laser scans per second per robot, Hz, in (0, 20]: one scan every `round(20 / rate)`
+    /// steps of 0.05 s. Localisation stays at 10 Hz.
+    pub scan_rate: f64,
     /// The robots' speed limit, m/s, for the report's coverage bound
     /// ([`World::coverage_bound`]); the vehicles' limit if that is lower.
     pub bound_speed: f64,
@@ -152,6 +156,13 @@ pub async fn run(
         cfg.bound_speed.is_finite() && cfg.bound_speed > 0.0,
         "--bound-speed must be > 0 m/s"
     );
+    anyhow::ensure!(
+        cfg.scan_rate.is_finite() && cfg.scan_rate > 0.0 && cfg.scan_rate <= 1.0 / DT,
+        "scan_rate must be in (0, {}] Hz (got {})",
+        1.0 / DT,
+        cfg.scan_rate
+    );
+    let scan_every = ((1.0 / (cfg.scan_rate * DT)).round() as u64).max(1);
     let fleet = Fleet::new(&cfg.fleet).context("fleet name")?;
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
         .with_context(|| format!("loading {}", cfg.map.display()))?;
@@ -300,12 +311,13 @@ pub async fn run(
                     ])),
                 };
                 put(&link, &loc_keys[i], &loc).await;
-                // In the second half of the settle the lasers are quiet: the agents' clocks go
-                // on (odometry, localisation), so they publish their last changes and repair
-                // what was lost, but nothing new is observed.
-                if quiet {
-                    continue;
-                }
+            }
+        }
+        // In the second half of the settle the lasers are quiet: the agents' clocks go on
+        // (odometry, localisation), so they publish their last changes and repair what was
+        // lost, but nothing new is observed.
+        if k.is_multiple_of(scan_every) && !quiet {
+            for i in 0..n {
                 let scan = world.scan(i, &mut laser_rng[i])?;
                 let mut msg = scan_to_wire(i as u32, &scan);
                 msg.header = Some(link.header(&scan_keys[i], t));
@@ -414,6 +426,8 @@ pub async fn run(
             net: Default::default(),
             trace: false,
             coordinator: None,
+            agent: None,
+            world: None,
         };
         crate::bench::write_outputs(&bench_cfg, &map, std::slice::from_ref(&rec))?;
     }

@@ -117,6 +117,11 @@ struct WorldArgs {
     /// does not see the agents' settings). Default: the agents' default `motion.max_v`.
     #[arg(long)]
     bound_speed: Option<f64>,
+    /// The simulated robots' hardware from this file: vehicles, laser and scan rate, odometry
+    /// and localisation noise, start placement (annotated: deploy/world.toml; keys it leaves out
+    /// keep their defaults).
+    #[arg(long, value_name = "FILE")]
+    world_config: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -206,6 +211,18 @@ struct BenchArgs {
     /// each run's. Default: the lockstep defaults, which match the agents'.
     #[arg(long, value_name = "FILE")]
     coordinator_config: Option<PathBuf>,
+    /// The agents' logic for every run from this agent config file's `[agent]` section, and its
+    /// `control_rate` (format: deploy/agent.toml; keys it leaves out keep their defaults); the
+    /// mode is still each run's strategy and the resolution the map's. Without
+    /// --coordinator-config the coordinator's `alpha` and `sensor_range` follow the agents'
+    /// `alpha` and `sensor.ig_range`.
+    #[arg(long, value_name = "FILE")]
+    agent_config: Option<PathBuf>,
+    /// The simulated robots' hardware for every run from this file: vehicles, laser and scan
+    /// rate, odometry and localisation noise, start placement (annotated: deploy/world.toml;
+    /// keys it leaves out keep their defaults).
+    #[arg(long, value_name = "FILE")]
+    world_config: Option<PathBuf>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -262,7 +279,14 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 }
 
 fn world(args: WorldArgs) -> anyhow::Result<()> {
+    use anyhow::Context as _;
     cairn_transport::init_logging(false);
+    let file = match &args.world_config {
+        Some(p) => cairn_sim::world::WorldFile::load(p)
+            .with_context(|| format!("--world-config {}", p.display()))?,
+        None => cairn_sim::world::WorldFile::default(),
+    };
+    let (world, scan_rate) = (file.world(args.robots, args.seed), file.scan_rate);
     let cfg = cairn_sim::live::LiveConfig {
         map: args.map,
         resolution: args.resolution,
@@ -277,7 +301,8 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
         settle: args.settle,
         out: args.out,
         label: args.label,
-        world: cairn_sim::world::WorldConfig::default(),
+        world,
+        scan_rate,
         bound_speed: args
             .bound_speed
             .unwrap_or_else(|| cairn_agent::logic::AgentConfig::default().motion.max_v),
@@ -423,6 +448,20 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
                 cairn_coordinator::config::CoordinatorFile::load(p)
                     .with_context(|| format!("--coordinator-config {}", p.display()))?
                     .logic,
+            ),
+            None => None,
+        },
+        agent: match &args.agent_config {
+            Some(p) => Some(
+                cairn_agent::config::AgentFile::load(p)
+                    .with_context(|| format!("--agent-config {}", p.display()))?,
+            ),
+            None => None,
+        },
+        world: match &args.world_config {
+            Some(p) => Some(
+                cairn_sim::world::WorldFile::load(p)
+                    .with_context(|| format!("--world-config {}", p.display()))?,
             ),
             None => None,
         },

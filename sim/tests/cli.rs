@@ -74,3 +74,45 @@ fn a_bad_fault_plan_is_named_and_nothing_starts() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn bad_config_files_are_named_and_nothing_runs() {
+    let dir = std::env::temp_dir().join(format!("cairn-sim-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../maps/derived/maze-49-x4.yaml"
+    );
+    for (flag, text, needle) in [
+        ("--world-config", "[laser]\nbeams = 0\n", "laser.beams"),
+        ("--world-config", "scan_rate = 100.0\n", "scan_rate"),
+        ("--world-config", "[lazer]\n", "lazer"),
+        ("--agent-config", "[agent]\nalpha = -1.0\n", "alpha"),
+    ] {
+        let file = dir.join("cfg.toml");
+        std::fs::write(&file, text).unwrap();
+        let out = sim()
+            .args(["bench", "--quiet", "--seeds", "1", "--map", map, flag])
+            .arg(&file)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{needle}: {err}");
+        assert!(err.contains("cfg.toml"), "{err}");
+        assert!(!dir.join("out").exists(), "bench ran for {text}");
+    }
+    let file = dir.join("cfg.toml");
+    std::fs::write(&file, "[laser]\nbeams = 0\n").unwrap();
+    let out = sim()
+        .args(["world", "--map", map, "--world-config"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("laser.beams"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

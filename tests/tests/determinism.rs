@@ -58,6 +58,8 @@ fn bench_with(
         net: Default::default(),
         trace: false,
         coordinator,
+        agent: None,
+        world: None,
     };
     run(&cfg).unwrap();
     std::fs::read_to_string(dir.join("report.json")).unwrap()
@@ -151,6 +153,8 @@ fn no_run_beats_the_coverage_bound() {
         net: Default::default(),
         trace: false,
         coordinator: None,
+        agent: None,
+        world: None,
     };
     run(&cfg).unwrap();
     let report = std::fs::read_to_string(base.join("report.json")).unwrap();
@@ -165,5 +169,65 @@ fn no_run_beats_the_coverage_bound() {
     }
     let md = std::fs::read_to_string(base.join("report.md")).unwrap();
     assert!(md.contains("## Against the lower bound"), "{md}");
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn config_files_reach_every_run() {
+    // A slower vehicle (world file) halves the speed the bound assumes, so every bound doubles
+    // exactly; slower agents (agent file) drive less; fewer beams at a lower rate see less.
+    let base = std::env::temp_dir().join(format!("cairn-cfgfiles-{}", std::process::id()));
+    let bench = |dir: &str, agent: Option<&str>, world: Option<&str>| -> Vec<serde_json::Value> {
+        let cfg = BenchConfig {
+            map: repo_map("maps/derived/maze-49-x4.yaml"),
+            resolution: None,
+            robots: 2,
+            strategies: vec![Strategy::Hungarian],
+            seeds: vec![3],
+            out: base.join(dir),
+            max_time: 30.0,
+            threads: 2,
+            progress: false,
+            command: "config files test".to_owned(),
+            net: Default::default(),
+            trace: false,
+            coordinator: None,
+            agent: agent.map(|t| cairn_agent::config::AgentFile::parse(t, dir).unwrap()),
+            world: world.map(|t| cairn_sim::world::WorldFile::parse(t, dir).unwrap()),
+        };
+        run(&cfg).unwrap();
+        let report = std::fs::read_to_string(base.join(dir).join("report.json")).unwrap();
+        serde_json::from_str(&report).unwrap()
+    };
+    let plain = &bench("plain", None, None)[0];
+    // The agents' default speed limit is 0.5 m/s, the vehicles' 1.0: the bound uses 0.5.
+    let slow_vehicle = &bench("vehicle", None, Some("[vehicle]\nmax_v = 0.25\n"))[0];
+    for level in ["t50_bound", "t90_bound", "t99_bound"] {
+        let (a, b) = (
+            plain[level].as_f64().unwrap(),
+            slow_vehicle[level].as_f64().unwrap(),
+        );
+        assert_eq!(b, 2.0 * a, "{level}");
+    }
+    let slow_agents = &bench("agent", Some("[agent.motion]\nmax_v = 0.2\n"), None)[0];
+    let (d_plain, d_slow) = (
+        plain["distance"].as_f64().unwrap(),
+        slow_agents["distance"].as_f64().unwrap(),
+    );
+    let limit = 2.0 * 0.2 * slow_agents["sim_seconds"].as_f64().unwrap();
+    assert!(
+        d_slow <= limit + 1e-9 && d_slow < d_plain,
+        "{d_slow} {d_plain} {limit}"
+    );
+    let weak_laser = &bench(
+        "laser",
+        None,
+        Some("scan_rate = 5.0\n[laser]\nbeams = 30\n"),
+    )[0];
+    let (c_plain, c_weak) = (
+        plain["coverage"].as_f64().unwrap(),
+        weak_laser["coverage"].as_f64().unwrap(),
+    );
+    assert!(c_weak < c_plain, "{c_weak} {c_plain}");
     std::fs::remove_dir_all(&base).unwrap();
 }

@@ -21,7 +21,7 @@ use super::vehicle::Blocked;
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LaserConfig {
-    /// Number of beams. Default 360.
+    /// Number of beams, at most 10 000 (the wire contract's limit). Default 360.
     pub beams: u32,
     /// Field of view, radians, centred on the sensor's x axis. `2π` (the default) is a full
     /// circle without a duplicated beam at ±π.
@@ -68,8 +68,13 @@ impl LaserConfig {
     }
 
     pub(crate) fn validate(&self) -> Result<(), String> {
-        if self.beams == 0 {
-            return Err("laser.beams must be >= 1".into());
+        let most = cairn_proto::limits::MAX_BEAMS;
+        if self.beams == 0 || self.beams as usize > most {
+            // The wire contract's limit: a live world could not send a longer scan.
+            return Err(format!(
+                "laser.beams must be in 1..={most} (got {})",
+                self.beams
+            ));
         }
         if !(self.fov.is_finite() && self.fov > 0.0 && self.fov <= TAU + 1e-9) {
             return Err(format!(

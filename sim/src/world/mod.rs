@@ -17,6 +17,7 @@
 //! collision counter goes up by one. Robots move in index order within each sub-step.
 
 mod bound;
+mod file;
 mod laser;
 mod observe;
 mod odometry;
@@ -32,6 +33,7 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 pub use bound::CoverageBound;
+pub use file::WorldFile;
 pub use laser::{LaserConfig, LaserScan};
 pub use observe::{Coverage, Observations};
 pub use odometry::{OdometryConfig, OdometryReading};
