@@ -96,6 +96,8 @@ pub struct BenchConfig {
     pub agent: Option<cairn_agent::config::AgentFile>,
     /// The simulated robots' hardware for every run instead of the defaults (vehicles, laser and
     /// scan rate, odometry and localisation noise, start placement), from a world config file.
+    /// The agents are told its footprint radius and laser range (`robot_radius`,
+    /// `sensor.max_range`, and `sensor.ig_range` capped at it), over what `agent` says.
     pub world: Option<WorldFile>,
 }
 
@@ -139,18 +141,26 @@ pub fn scenario_of(
         threads,
         ..scenario(map, cfg.robots, strategy, seed, cfg.max_time)
     };
-    if let Some(w) = &cfg.world {
-        sc.world = w.world(sc.robots, seed);
-        sc.scan_rate = w.scan_rate;
-    }
     if let Some(a) = &cfg.agent {
         sc.agent = a.agent.clone();
         sc.control_rate = a.control_rate;
-        sc.coordinator.alpha = sc.agent.alpha;
-        sc.coordinator.sensor_range = sc.agent.sensor.ig_range;
     }
-    if let Some(c) = &cfg.coordinator {
-        sc.coordinator = c.clone();
+    if let Some(w) = &cfg.world {
+        sc.world = w.world(sc.robots, seed);
+        sc.scan_rate = w.scan_rate;
+        // The world file describes the robots as they are: the agents are told their footprint
+        // and their laser's range, and model no gain beyond it.
+        sc.agent.robot_radius = w.vehicle.radius;
+        sc.agent.sensor.max_range = w.laser.range_max;
+        sc.agent.sensor.ig_range = sc.agent.sensor.ig_range.min(w.laser.range_max);
+    }
+    match &cfg.coordinator {
+        Some(c) => sc.coordinator = c.clone(),
+        None => {
+            // As in the defaults, the coordinator weighs gains as the agents do.
+            sc.coordinator.alpha = sc.agent.alpha;
+            sc.coordinator.sensor_range = sc.agent.sensor.ig_range;
+        }
     }
     sc
 }
@@ -459,5 +469,76 @@ mod tests {
             vec![Strategy::Hungarian, Strategy::Nearest]
         );
         assert!(parse_strategies("hungarian,magic").is_err());
+    }
+
+    #[test]
+    fn config_files_shape_each_runs_scenario() {
+        let map = Grid::filled(
+            cairn_core::GridGeometry {
+                width: 20,
+                height: 20,
+                resolution: 0.1,
+                origin: [0.0, 0.0],
+            },
+            Cell::Free,
+        );
+        let mut cfg = BenchConfig {
+            map: PathBuf::new(),
+            resolution: None,
+            robots: 3,
+            strategies: vec![Strategy::Hungarian],
+            seeds: vec![1],
+            out: PathBuf::new(),
+            max_time: 10.0,
+            threads: 1,
+            progress: false,
+            command: String::new(),
+            net: Default::default(),
+            trace: false,
+            coordinator: None,
+            agent: None,
+            world: None,
+        };
+        let plain = scenario_of(&cfg, map.clone(), Strategy::Hungarian, 4, 1);
+        assert_eq!(plain.agent, Scenario::new(map.clone()).agent);
+        assert_eq!(plain.coordinator, Scenario::new(map.clone()).coordinator);
+
+        cfg.world = Some(
+            WorldFile::parse(
+                "scan_rate = 5.0\n[vehicle]\nradius = 0.3\n[laser]\nrange_max = 3.5\n",
+                "w",
+            )
+            .unwrap(),
+        );
+        cfg.agent = Some(
+            cairn_agent::config::AgentFile::parse(
+                "control_rate = 5.0\n[agent]\nalpha = 2.0\nrobot_radius = 0.1\n",
+                "a",
+            )
+            .unwrap(),
+        );
+        let sc = scenario_of(&cfg, map.clone(), Strategy::Nearest, 4, 1);
+        assert_eq!((sc.scan_rate, sc.control_rate), (5.0, 5.0));
+        assert_eq!(
+            (sc.world.vehicle.radius, sc.world.laser.range_max),
+            (0.3, 3.5)
+        );
+        // The world's footprint and range win over the agent file's; the gain range is capped.
+        assert_eq!(sc.agent.robot_radius, 0.3);
+        assert_eq!(sc.agent.sensor.max_range, 3.5);
+        assert_eq!(sc.agent.sensor.ig_range, 3.5);
+        assert_eq!(sc.agent.alpha, 2.0);
+        assert_eq!(
+            (sc.coordinator.alpha, sc.coordinator.sensor_range),
+            (2.0, 3.5)
+        );
+
+        let own = cairn_coordinator::logic::CoordinatorConfig {
+            alpha: 9.0,
+            ..Default::default()
+        };
+        cfg.coordinator = Some(own.clone());
+        let sc = scenario_of(&cfg, map, Strategy::Hungarian, 4, 1);
+        assert_eq!(sc.coordinator, own);
     }
 }

@@ -48,6 +48,9 @@ pub struct DemoConfig {
     pub bin_dir: Option<PathBuf>,
     /// Progress bar on stderr.
     pub progress: bool,
+    /// World config file for the world process (`--world-config`), validated before anything
+    /// starts.
+    pub world_config: Option<PathBuf>,
 }
 
 /// What a demo run produced.
@@ -167,6 +170,12 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
         .with_context(|| format!("loading {}", cfg.map.display()))?;
     let resolution = loaded.grid.resolution();
+    // The same for the world file; the agents get its footprint and laser range.
+    let world_file = match &cfg.world_config {
+        Some(p) => crate::world::WorldFile::load(p)
+            .with_context(|| format!("--world-config {}", p.display()))?,
+        None => crate::world::WorldFile::default(),
+    };
     let coordinator_bin = find_bin(&bin_dir, "cairn-coordinator")?;
     let agent_bin = find_bin(&bin_dir, "cairn-agent")?;
     let logs = cfg.out.join("logs");
@@ -186,7 +195,14 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     std::fs::write(
         &agent_toml,
         format!(
-            "# Written by cairn-sim demo: the agents' settings for this run.\nfleet = \"{fleet_name}\"\n\n[zenoh]\nconnect = [\"{endpoint}\"]\n\n[agent]\nmode = \"{mode}\"\nresolution = {resolution}\n"
+            "# Written by cairn-sim demo: the agents' settings for this run.\nfleet = \"{fleet_name}\"\n\n[zenoh]\nconnect = [\"{endpoint}\"]\n\n[agent]\nmode = \"{mode}\"\nresolution = {resolution}\nrobot_radius = {radius:?}\n\n[agent.sensor]\nmax_range = {range:?}\nig_range = {ig:?}\n",
+            radius = world_file.vehicle.radius,
+            range = world_file.laser.range_max,
+            // The gain model sees no farther than the laser does.
+            ig = cairn_agent::logic::AgentConfig::default()
+                .sensor
+                .ig_range
+                .min(world_file.laser.range_max),
         ),
     )?;
     let coord_toml = cfg.out.join("coordinator.toml");
@@ -253,6 +269,9 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     ];
     if let Some(r) = cfg.resolution {
         world_args.extend(["--resolution".into(), r.to_string()]);
+    }
+    if let Some(w) = &cfg.world_config {
+        world_args.extend(["--world-config".into(), w.display().to_string()]);
     }
     let mut world = spawn("world", &exe, &world_args, &logs)?;
 

@@ -165,6 +165,10 @@ struct DemoArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// The simulated robots' hardware, handed to the world process (annotated:
+    /// deploy/world.toml); checked before anything starts.
+    #[arg(long, value_name = "FILE")]
+    world_config: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -338,6 +342,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         wall_limit: args.wall_limit,
         bin_dir: args.bin_dir,
         progress: !args.quiet,
+        world_config: args.world_config,
     };
     let o = runtime()?.block_on(cairn_sim::demo::run(cfg))?;
     let s = &o.summary;

@@ -114,5 +114,16 @@ fn bad_config_files_are_named_and_nothing_runs() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("laser.beams"), "{err}");
+    let out = sim()
+        .args(["demo", "--quiet", "--map", map, "--world-config"])
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.join("demo"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("laser.beams"), "{err}");
+    assert!(!dir.join("demo").join("logs").exists(), "the demo started");
     std::fs::remove_dir_all(&dir).unwrap();
 }
