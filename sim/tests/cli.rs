@@ -83,47 +83,39 @@ fn bad_config_files_are_named_and_nothing_runs() {
         env!("CARGO_MANIFEST_DIR"),
         "/../maps/derived/maze-49-x4.yaml"
     );
+    let file = dir.join("cfg.toml");
+    // Runs `cmd` with the config file holding `text`; it must fail naming `needle` and the file.
+    let refused = |cmd: &mut Command, text: &str, needle: &str| {
+        std::fs::write(&file, text).unwrap();
+        let out = cmd.arg(&file).output().unwrap();
+        assert!(!out.status.success(), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(
+            err.contains(needle) && err.contains("cfg.toml"),
+            "{needle}: {err}"
+        );
+    };
+    let out = dir.join("out");
     for (flag, text, needle) in [
         ("--world-config", "[laser]\nbeams = 0\n", "laser.beams"),
         ("--world-config", "scan_rate = 100.0\n", "scan_rate"),
         ("--world-config", "[lazer]\n", "lazer"),
         ("--agent-config", "[agent]\nalpha = -1.0\n", "alpha"),
     ] {
-        let file = dir.join("cfg.toml");
-        std::fs::write(&file, text).unwrap();
-        let out = sim()
-            .args(["bench", "--quiet", "--seeds", "1", "--map", map, flag])
-            .arg(&file)
-            .arg("--out")
-            .arg(dir.join("out"))
-            .output()
-            .unwrap();
-        assert!(!out.status.success(), "{text}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(needle), "{needle}: {err}");
-        assert!(err.contains("cfg.toml"), "{err}");
-        assert!(!dir.join("out").exists(), "bench ran for {text}");
+        let mut bench = sim();
+        bench.args(["bench", "--quiet", "--seeds", "1", "--map", map, "--out"]);
+        refused(bench.arg(&out).arg(flag), text, needle);
+        assert!(!out.exists(), "bench ran for {text}");
     }
-    let file = dir.join("cfg.toml");
-    std::fs::write(&file, "[laser]\nbeams = 0\n").unwrap();
-    let out = sim()
-        .args(["world", "--map", map, "--world-config"])
-        .arg(&file)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("laser.beams"), "{err}");
-    let out = sim()
-        .args(["demo", "--quiet", "--map", map, "--world-config"])
-        .arg(&file)
-        .arg("--out")
-        .arg(dir.join("demo"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("laser.beams"), "{err}");
-    assert!(!dir.join("demo").join("logs").exists(), "the demo started");
+    let beams = "[laser]\nbeams = 0\n";
+    refused(
+        sim().args(["world", "--map", map, "--world-config"]),
+        beams,
+        "laser.beams",
+    );
+    let mut demo = sim();
+    demo.args(["demo", "--quiet", "--map", map, "--out"]);
+    refused(demo.arg(&out).arg("--world-config"), beams, "laser.beams");
+    assert!(!out.join("logs").exists(), "the demo started");
     std::fs::remove_dir_all(&dir).unwrap();
 }
