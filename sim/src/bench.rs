@@ -101,6 +101,36 @@ pub struct BenchConfig {
     pub world: Option<WorldFile>,
 }
 
+impl BenchConfig {
+    /// `cairn-sim bench`'s defaults on `map`, writing into `out`: 4 robots, all four
+    /// strategies, seeds 1 to 5, 900 s, 2 threads, no progress bar, a lossless network, no
+    /// trace, no config files.
+    pub fn new(map: PathBuf, out: PathBuf) -> Self {
+        Self {
+            map,
+            resolution: None,
+            robots: 4,
+            strategies: vec![
+                Strategy::Hungarian,
+                Strategy::Burgard,
+                Strategy::Nearest,
+                Strategy::Utility,
+            ],
+            seeds: (1..6).collect(),
+            out,
+            max_time: 900.0,
+            threads: 2,
+            progress: false,
+            command: String::new(),
+            net: Default::default(),
+            trace: false,
+            coordinator: None,
+            agent: None,
+            world: None,
+        }
+    }
+}
+
 /// What a bench produced.
 #[derive(Debug, Clone)]
 pub struct BenchOutcome {
@@ -148,20 +178,12 @@ pub fn scenario_of(
     if let Some(w) = &cfg.world {
         sc.world = w.world(sc.robots, seed);
         sc.scan_rate = w.scan_rate;
-        // The world file describes the robots as they are: the agents are told their footprint
-        // and their laser's range, and model no gain beyond it.
-        sc.agent.robot_radius = w.vehicle.radius;
-        sc.agent.sensor.max_range = w.laser.range_max;
-        sc.agent.sensor.ig_range = sc.agent.sensor.ig_range.min(w.laser.range_max);
+        w.inform(&mut sc.agent);
     }
-    match &cfg.coordinator {
-        Some(c) => sc.coordinator = c.clone(),
-        None => {
-            // As in the defaults, the coordinator weighs gains as the agents do.
-            sc.coordinator.alpha = sc.agent.alpha;
-            sc.coordinator.sensor_range = sc.agent.sensor.ig_range;
-        }
-    }
+    sc.coordinator = match &cfg.coordinator {
+        Some(c) => c.clone(),
+        None => lockstep::coordinator_for(&sc.agent),
+    };
     sc
 }
 
@@ -483,21 +505,9 @@ mod tests {
             Cell::Free,
         );
         let mut cfg = BenchConfig {
-            map: PathBuf::new(),
-            resolution: None,
             robots: 3,
-            strategies: vec![Strategy::Hungarian],
-            seeds: vec![1],
-            out: PathBuf::new(),
             max_time: 10.0,
-            threads: 1,
-            progress: false,
-            command: String::new(),
-            net: Default::default(),
-            trace: false,
-            coordinator: None,
-            agent: None,
-            world: None,
+            ..BenchConfig::new(PathBuf::new(), PathBuf::new())
         };
         let plain = scenario_of(&cfg, map.clone(), Strategy::Hungarian, 4, 1);
         assert_eq!(plain.agent, Scenario::new(map.clone()).agent);

@@ -171,11 +171,10 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         .with_context(|| format!("loading {}", cfg.map.display()))?;
     let resolution = loaded.grid.resolution();
     // The same for the world file; the agents get its footprint and laser range.
-    let world_file = match &cfg.world_config {
-        Some(p) => crate::world::WorldFile::load(p)
-            .with_context(|| format!("--world-config {}", p.display()))?,
-        None => crate::world::WorldFile::default(),
-    };
+    let mut agent = cairn_agent::logic::AgentConfig::default();
+    crate::world::WorldFile::from_flag(cfg.world_config.as_deref())?
+        .unwrap_or_default()
+        .inform(&mut agent);
     let coordinator_bin = find_bin(&bin_dir, "cairn-coordinator")?;
     let agent_bin = find_bin(&bin_dir, "cairn-agent")?;
     let logs = cfg.out.join("logs");
@@ -196,13 +195,9 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         &agent_toml,
         format!(
             "# Written by cairn-sim demo: the agents' settings for this run.\nfleet = \"{fleet_name}\"\n\n[zenoh]\nconnect = [\"{endpoint}\"]\n\n[agent]\nmode = \"{mode}\"\nresolution = {resolution}\nrobot_radius = {radius:?}\n\n[agent.sensor]\nmax_range = {range:?}\nig_range = {ig:?}\n",
-            radius = world_file.vehicle.radius,
-            range = world_file.laser.range_max,
-            // The gain model sees no farther than the laser does.
-            ig = cairn_agent::logic::AgentConfig::default()
-                .sensor
-                .ig_range
-                .min(world_file.laser.range_max),
+            radius = agent.robot_radius,
+            range = agent.sensor.max_range,
+            ig = agent.sensor.ig_range,
         ),
     )?;
     let coord_toml = cfg.out.join("coordinator.toml");

@@ -162,7 +162,7 @@ pub async fn run(
         1.0 / DT,
         cfg.scan_rate
     );
-    let scan_every = ((1.0 / (cfg.scan_rate * DT)).round() as u64).max(1);
+    let scan_every = lockstep::steps_per(cfg.scan_rate, DT);
     let fleet = Fleet::new(&cfg.fleet).context("fleet name")?;
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
         .with_context(|| format!("loading {}", cfg.map.display()))?;
@@ -409,7 +409,6 @@ pub async fn run(
         )?;
         rec.record.summary.wall_seconds = wall;
         let bench_cfg = crate::bench::BenchConfig {
-            map: cfg.map.clone(),
             resolution: cfg.resolution,
             robots: n,
             strategies: vec![
@@ -418,16 +417,10 @@ pub async fn run(
                     .unwrap_or(cairn_coordinator::logic::Strategy::Hungarian),
             ],
             seeds: vec![cfg.seed],
-            out: out.clone(),
             max_time: cfg.max_time,
             threads: 1,
-            progress: false,
             command: std::env::args().collect::<Vec<_>>().join(" "),
-            net: Default::default(),
-            trace: false,
-            coordinator: None,
-            agent: None,
-            world: None,
+            ..crate::bench::BenchConfig::new(cfg.map.clone(), out.clone())
         };
         crate::bench::write_outputs(&bench_cfg, &map, std::slice::from_ref(&rec))?;
     }

@@ -156,15 +156,27 @@ pub struct Scenario {
     pub threads: usize,
 }
 
+/// The coordinator's default settings for agents configured as `agent`: gains weighed as the
+/// agents weigh them (the same `alpha` and gain range).
+pub fn coordinator_for(agent: &agent::AgentConfig) -> CoordinatorConfig {
+    CoordinatorConfig {
+        alpha: agent.alpha,
+        sensor_range: agent.sensor.ig_range,
+        ..CoordinatorConfig::default()
+    }
+}
+
+/// Steps of `dt` seconds between two events at `rate_hz`: the nearest whole number, at least 1.
+/// The lockstep runner's scans and ticks and the live world's scans follow this one rule.
+pub(crate) fn steps_per(rate_hz: f64, dt: f64) -> u64 {
+    ((1.0 / (rate_hz * dt)).round() as u64).max(1)
+}
+
 impl Scenario {
     /// The defaults on `map`.
     pub fn new(map: Grid<Cell>) -> Self {
         let agent = agent::AgentConfig::default();
-        let coordinator = CoordinatorConfig {
-            alpha: agent.alpha,
-            sensor_range: agent.sensor.ig_range,
-            ..CoordinatorConfig::default()
-        };
+        let coordinator = coordinator_for(&agent);
         Self {
             map,
             robots: 4,
@@ -190,7 +202,7 @@ impl Scenario {
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(LockstepError::Scenario(format!("{name} must be > 0 Hz")));
         }
-        Ok(((1.0 / (rate_hz * self.dt)).round() as u64).max(1))
+        Ok(steps_per(rate_hz, self.dt))
     }
 
     fn validate(&self) -> Result<(), LockstepError> {

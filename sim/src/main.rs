@@ -283,13 +283,9 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 }
 
 fn world(args: WorldArgs) -> anyhow::Result<()> {
-    use anyhow::Context as _;
     cairn_transport::init_logging(false);
-    let file = match &args.world_config {
-        Some(p) => cairn_sim::world::WorldFile::load(p)
-            .with_context(|| format!("--world-config {}", p.display()))?,
-        None => cairn_sim::world::WorldFile::default(),
-    };
+    let file =
+        cairn_sim::world::WorldFile::from_flag(args.world_config.as_deref())?.unwrap_or_default();
     let (world, scan_rate) = (file.world(args.robots, args.seed), file.scan_rate);
     let cfg = cairn_sim::live::LiveConfig {
         map: args.map,
@@ -463,13 +459,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
             ),
             None => None,
         },
-        world: match &args.world_config {
-            Some(p) => Some(
-                cairn_sim::world::WorldFile::load(p)
-                    .with_context(|| format!("--world-config {}", p.display()))?,
-            ),
-            None => None,
-        },
+        world: cairn_sim::world::WorldFile::from_flag(args.world_config.as_deref())?,
     };
     let outcome = cairn_sim::bench::run(&cfg)?;
     for f in &outcome.files {

@@ -44,22 +44,19 @@ fn bench_with(
     coordinator: Option<CoordinatorConfig>,
 ) -> String {
     let cfg = BenchConfig {
-        // A real office map (384×384 at 0.05 m); 20 sim seconds keep the test fast.
-        map: repo_map("maps/turtlebot3/maps/map_office_raw.yaml"),
-        resolution: None,
         robots,
         strategies,
         seeds,
-        out: dir.to_owned(),
+        // 20 sim seconds keep the test fast.
         max_time: 20.0,
         threads,
-        progress: false,
         command: "determinism test".to_owned(),
-        net: Default::default(),
-        trace: false,
         coordinator,
-        agent: None,
-        world: None,
+        // A real office map (384×384 at 0.05 m).
+        ..BenchConfig::new(
+            repo_map("maps/turtlebot3/maps/map_office_raw.yaml"),
+            dir.to_owned(),
+        )
     };
     run(&cfg).unwrap();
     std::fs::read_to_string(dir.join("report.json")).unwrap()
@@ -140,21 +137,13 @@ fn no_run_beats_the_coverage_bound() {
     // start in two of the maze's regions (about 1 400 and 5 700 reachable cells).
     let base = std::env::temp_dir().join(format!("cairn-bound-{}", std::process::id()));
     let cfg = BenchConfig {
-        map: repo_map("maps/derived/maze-49-x4.yaml"),
-        resolution: None,
         robots: 4,
         strategies: vec![Strategy::Hungarian, Strategy::Nearest],
         seeds: vec![7, 3],
-        out: base.clone(),
         max_time: 200.0,
         threads: 2,
-        progress: false,
         command: "bound test".to_owned(),
-        net: Default::default(),
-        trace: false,
-        coordinator: None,
-        agent: None,
-        world: None,
+        ..BenchConfig::new(repo_map("maps/derived/maze-49-x4.yaml"), base.clone())
     };
     run(&cfg).unwrap();
     let report = std::fs::read_to_string(base.join("report.json")).unwrap();
@@ -179,21 +168,15 @@ fn config_files_reach_every_run() {
     let base = std::env::temp_dir().join(format!("cairn-cfgfiles-{}", std::process::id()));
     let bench = |dir: &str, agent: Option<&str>, world: Option<&str>| -> Vec<serde_json::Value> {
         let cfg = BenchConfig {
-            map: repo_map("maps/derived/maze-49-x4.yaml"),
-            resolution: None,
             robots: 2,
             strategies: vec![Strategy::Hungarian],
             seeds: vec![3],
-            out: base.join(dir),
             max_time: 30.0,
             threads: 2,
-            progress: false,
             command: "config files test".to_owned(),
-            net: Default::default(),
-            trace: false,
-            coordinator: None,
             agent: agent.map(|t| cairn_agent::config::AgentFile::parse(t, dir).unwrap()),
             world: world.map(|t| cairn_sim::world::WorldFile::parse(t, dir).unwrap()),
+            ..BenchConfig::new(repo_map("maps/derived/maze-49-x4.yaml"), base.join(dir))
         };
         run(&cfg).unwrap();
         let report = std::fs::read_to_string(base.join(dir).join("report.json")).unwrap();

@@ -3,6 +3,14 @@
 
 use cairn_core::Grid;
 
+/// Whether cell `index` is set in a robot's seen bits (cell `i` is bit `i % 64` of word
+/// `i / 64`); false beyond them.
+#[inline]
+pub(crate) fn is_set(bits: &[u64], index: usize) -> bool {
+    bits.get(index / 64)
+        .is_some_and(|w| w >> (index % 64) & 1 == 1)
+}
+
 /// Per-robot bitsets over the world's cells, plus per cell the number of robots that have seen it
 /// and the simulated time it was first seen.
 #[derive(Debug, Clone)]
@@ -25,17 +33,7 @@ impl Observations {
             first_seen: vec![f64::INFINITY; cells],
         }
     }
-}
 
-/// Whether cell `index` is set in a robot's seen bits (cell `i` is bit `i % 64` of word
-/// `i / 64`); false beyond them.
-#[inline]
-pub(crate) fn is_set(bits: &[u64], index: usize) -> bool {
-    bits.get(index / 64)
-        .is_some_and(|w| w >> (index % 64) & 1 == 1)
-}
-
-impl Observations {
     /// Records that `robot` saw cell `index` at `time` (seconds).
     #[inline]
     pub(crate) fn mark(&mut self, robot: usize, index: usize, time: f64) {
