@@ -7,11 +7,12 @@ use cairn_transport::ZenohSettings;
 use serde::Deserialize;
 
 use crate::logic::AgentConfig;
+use crate::node::NodeConfig;
 
 pub use cairn_transport::config::ConfigError;
 
 /// Everything `cairn-agent` reads from its config file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AgentFile {
     /// Fleet name: every key lives under `cairn/<fleet>/`.
@@ -35,13 +36,14 @@ pub struct AgentFile {
 
 impl Default for AgentFile {
     fn default() -> Self {
+        let node = NodeConfig::default();
         Self {
             fleet: "cairn".to_owned(),
             robot_id: None,
-            control_rate: 10.0,
-            status_period: 1.0,
-            cmd_timeout: 0.5,
-            digest_period: 2.0,
+            control_rate: node.control_rate,
+            status_period: node.status_period,
+            cmd_timeout: node.cmd_timeout,
+            digest_period: node.digest_period,
             zenoh: ZenohSettings::default(),
             agent: AgentConfig::default(),
         }
@@ -49,6 +51,16 @@ impl Default for AgentFile {
 }
 
 impl AgentFile {
+    /// The driver's settings in this file.
+    pub fn node_config(&self) -> NodeConfig {
+        NodeConfig {
+            control_rate: self.control_rate,
+            status_period: self.status_period,
+            cmd_timeout: self.cmd_timeout,
+            digest_period: self.digest_period,
+        }
+    }
+
     /// Reads and validates `path`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let cfg: AgentFile = cairn_transport::config::load_toml(path)?;

@@ -1,11 +1,15 @@
 //! Cairn robot agent: mapping, map sharing, frontiers, bids, path following.
 //!
-//! - [`logic`]: the pure decision state machine, shared with the lockstep simulator.
-//! - [`node`]: the pure driver between wire messages and the logic (sensor-clocked ticks).
-//! - [`transport`]: the only module that talks to zenoh.
-//! - [`config`]: the process's config file.
+//! - [`logic`]: the pure decision state machine.
+//! - [`node`]: its pure, sensor-clocked driver between wire messages and the logic (ticks,
+//!   digest and pull repair of lost tiles, own-layer recovery after a restart, status). The
+//!   live shell and the lockstep simulator both drive the agent through it.
+//! - [`transport`] (feature `live`): the only module that talks to zenoh.
+//! - [`config`] (feature `live`): the process's config file.
 
+#[cfg(feature = "live")]
 pub mod config;
 pub mod logic;
 pub mod node;
+#[cfg(feature = "live")]
 pub mod transport;

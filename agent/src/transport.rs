@@ -5,6 +5,9 @@
 //! zenoh callbacks (full → dropped and counted), outputs leave through a bounded channel to a
 //! publisher task (full → dropped and counted; tiles lost this way are repaired by the digest
 //! and pull exchange).
+//!
+//! Once subscribed and announced it prints one machine-readable line on stdout (logs go to
+//! stderr), `CAIRN_READY {"role":"agent","robot":N}`, for supervisors and tests.
 
 use std::future::Future;
 use std::sync::Arc;
@@ -19,11 +22,11 @@ use cairn_transport::faults::Deliver;
 use cairn_transport::{Counters, Inbox, Link, Received, RunOptions, inbox};
 use tokio::sync::mpsc;
 use zenoh::Wait;
-use zenoh::query::{ConsolidationMode, Query};
+use zenoh::query::Query;
 
 use crate::config::AgentFile;
 use crate::logic::{Agent, AgentConfig};
-use crate::node::{Input, Node, NodeConfig, Output};
+use crate::node::{Input, Node, Output};
 
 /// Capacity of the sensor inbox (odometry, scans, localisation): a few control periods; older
 /// samples are worthless once newer ones queue up.
@@ -47,16 +50,7 @@ pub async fn run(
     let agent =
         Agent::new(cairn_core::fleet::RobotId(id), agent_cfg).context("agent configuration")?;
     let counters = Counters::default();
-    let mut node = Node::new(
-        agent,
-        NodeConfig {
-            control_rate: file.control_rate,
-            status_period: file.status_period,
-            cmd_timeout: file.cmd_timeout,
-            digest_period: file.digest_period,
-        },
-        counters.clone(),
-    );
+    let mut node = Node::new(agent, file.node_config(), counters.clone());
 
     tracing::info!(robot = id, fleet = fleet.as_str(), connect = ?file.zenoh.connect, "opening zenoh session");
     let session = cairn_transport::open(&file.zenoh).await?;
@@ -131,31 +125,29 @@ pub async fn run(
     {
         let cb_link = link.clone();
         let key = pull_key.clone();
-        link.session()
-            .declare_queryable(&pull_key)
-            .callback(move |query: Query| {
-                let bytes = query
-                    .payload()
-                    .map(|p| p.to_bytes().into_owned())
-                    .unwrap_or_default();
-                match cairn_proto::decode_at::<v1::TileRequest>(&key, &bytes) {
-                    Ok(req) => {
-                        query_tx.push((query, req.into_inner()));
-                    }
-                    Err(e) => {
-                        cb_link.reject(MessageKind::TileRequest, &key, e.reason(), &e.to_string())
-                    }
+        link.declare_queryable(&pull_key, move |query: Query| {
+            let bytes = query
+                .payload()
+                .map(|p| p.to_bytes().into_owned())
+                .unwrap_or_default();
+            match cairn_proto::decode_at::<v1::TileRequest>(&key, &bytes) {
+                Ok(req) => {
+                    query_tx.push((query, req.into_inner()));
                 }
-            })
-            .background()
-            .await
-            .map_err(|e| anyhow::anyhow!("declaring the map/pull queryable: {e}"))?;
+                Err(e) => {
+                    cb_link.reject(MessageKind::TileRequest, &key, e.reason(), &e.to_string())
+                }
+            }
+        })
+        .await
+        .context("declaring the map/pull queryable")?;
     }
     let _token = link.declare_token(&keys::robot_alive(&fleet, id)).await?;
     tracing::info!(
         robot = id,
         "agent up: waiting for odometry, scans and localisation"
     );
+    println!("CAIRN_READY {{\"role\":\"agent\",\"robot\":{id}}}");
 
     let (out_tx, out_rx) = mpsc::channel::<(f64, Output)>(OUT_QUEUE);
     let publisher = tokio::spawn(publish_loop(
@@ -295,7 +287,7 @@ async fn publish_loop(
     }
 }
 
-async fn put<M: WireMessage + HasHeader>(
+async fn put<M: WireMessage>(
     link: &Link,
     key: &str,
     stamp: f64,
@@ -337,24 +329,8 @@ async fn get_tiles(
     request: v1::TileRequest,
     fleet_tx: Inbox<Input>,
 ) {
-    let bytes = match cairn_proto::encode_checked(&request) {
-        Ok(b) => b,
-        Err(e) => {
-            tracing::warn!("not sending an invalid pull request: {e}");
-            return;
-        }
-    };
     link.counters().incr("sent.pull");
-    let replies = match link
-        .session()
-        .get(&key)
-        .payload(bytes)
-        .encoding(MessageKind::TileRequest.content_type())
-        // Every reply carries the same key: without this, zenoh would keep only one.
-        .consolidation(ConsolidationMode::None)
-        .timeout(PULL_TIMEOUT)
-        .await
-    {
+    let replies = match link.query(&key, &request, PULL_TIMEOUT).await {
         Ok(r) => r,
         Err(e) => {
             tracing::debug!("pull from {key} failed: {e}");
@@ -386,28 +362,3 @@ async fn get_tiles(
         }
     }
 }
-
-/// Messages whose header the publisher fills in.
-trait HasHeader {
-    fn set_header(&mut self, h: v1::Header);
-}
-
-macro_rules! has_header {
-    ($($t:ty),*) => {$(
-        impl HasHeader for $t {
-            fn set_header(&mut self, h: v1::Header) {
-                self.header = Some(h);
-            }
-        }
-    )*};
-}
-
-has_header!(
-    v1::VelocityCommand,
-    v1::TileDelta,
-    v1::BidReport,
-    v1::Intent,
-    v1::PoseEstimate,
-    v1::RobotStatus,
-    v1::MapDigest
-);

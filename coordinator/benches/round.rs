@@ -62,6 +62,7 @@ fn bid(robot: u32, per: u32, round: u64, stamp: f64, seed: u64) -> v1::BidReport
         .collect();
     v1::BidReport {
         header: Some(v1::Header::new(SenderKind::Robot, robot, round, stamp)),
+        objective: cairn_core::fleet::Objective::default().fingerprint(),
         robot,
         epoch: 0,
         round: 0,

@@ -11,7 +11,7 @@ use crate::logic::CoordinatorConfig;
 pub use cairn_transport::config::ConfigError;
 
 /// Which clock the coordinator's rounds and bid ages run on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Clock {
     /// UNIX time: robots' drivers stamp their data with it.
@@ -23,7 +23,7 @@ pub enum Clock {
 }
 
 /// Everything `cairn-coordinator run` reads from its config file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CoordinatorFile {
     /// Fleet name: every key lives under `cairn/<fleet>/`.

@@ -7,8 +7,10 @@
 //! Output: assignments on `cairn/<fleet>/coord/assignment`. The loop wakes `tick_rate` times per
 //! second, hands everything queued to the logic, and publishes a round when the logic says one is
 //! due; publishing happens in a separate task, so a slow network never delays a round.
+//!
+//! Once subscribed and announced it prints one machine-readable line on stdout (logs go to
+//! stderr), `CAIRN_READY {"role":"coordinator","epoch":N}`, for supervisors and tests.
 
-use std::collections::BTreeSet;
 use std::future::Future;
 use std::time::Duration;
 
@@ -17,10 +19,11 @@ use cairn_core::fleet::RobotId;
 use cairn_faults::net::Endpoint;
 use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::{self, SenderKind};
-use cairn_transport::{Counters, Link, Presence, Received, RunOptions, inbox, wire};
+use cairn_transport::{Counters, Link, Presence, Received, RunOptions, inbox};
 use tokio::sync::mpsc;
 
 use crate::config::{Clock, CoordinatorFile, next_epoch};
+use crate::driver::Driver;
 use crate::logic::Coordinator;
 
 #[derive(Debug)]
@@ -43,7 +46,13 @@ pub async fn run(
 ) -> anyhow::Result<()> {
     let fleet = Fleet::new(&file.fleet).context("fleet name")?;
     let epoch = next_epoch(file.epoch_file.as_deref(), (unix_now() * 1000.0) as u64)?;
-    let mut coord = Coordinator::new(epoch, file.logic.clone()).context("coordinator logic")?;
+    let mut logic = file.logic.clone();
+    if logic.threads == 0 {
+        // Asked once here, not per round: on Linux the answer reads cgroup files.
+        logic.threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    }
+    let coord = Coordinator::new(epoch, logic).context("coordinator logic")?;
+    let mut driver = Driver::new(coord, file.id);
     let counters = Counters::default();
 
     tracing::info!(
@@ -86,6 +95,7 @@ pub async fn run(
         .declare_token(&keys::coordinator_alive(&fleet, file.id))
         .await?;
     tracing::info!(epoch, "coordinator up");
+    println!("CAIRN_READY {{\"role\":\"coordinator\",\"epoch\":{epoch}}}");
 
     let (out_tx, mut out_rx) = mpsc::channel::<(f64, v1::Assignment)>(64);
     let publisher = {
@@ -103,7 +113,6 @@ pub async fn run(
 
     let mut sim_time: Option<f64> = None;
     let start = unix_now();
-    let mut released: BTreeSet<RobotId> = BTreeSet::new();
     let mut period = tokio::time::interval(Duration::from_secs_f64(1.0 / file.tick_rate));
     period.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut report = tokio::time::interval(Duration::from_secs(10));
@@ -115,7 +124,8 @@ pub async fn run(
             _ = period.tick() => {}
             _ = report.tick() => {
                 tracing::info!(
-                    round = coord.round(), robots_up = ?coord.robots_up(), stats = ?coord.stats(),
+                    round = driver.coordinator().round(), robots_up = ?driver.coordinator().robots_up(),
+                    stats = ?driver.coordinator().stats(),
                     counters = ?counters.snapshot(), "coordinator status"
                 );
                 continue;
@@ -151,36 +161,26 @@ pub async fn run(
             let Some(id) = id else { continue };
             let robot = RobotId(id);
             if p.alive {
-                tracing::info!(%robot, "robot up");
-                released.remove(&robot);
-                coord.on_robot_up(now, robot);
+                driver.robot_up(now, robot);
             } else {
-                tracing::warn!(%robot, "robot lost (liveliness token gone): releasing its target");
-                released.insert(robot);
-                coord.on_robot_down(now, robot);
+                driver.robot_down(now, robot);
             }
         }
-        for b in bids {
-            coord.on_bid(now, wire::bid_from_wire(&b));
-        }
-        if let Some(a) = coord.tick(now) {
-            let rel: Vec<RobotId> = released.iter().copied().collect();
-            // The publisher stamps the header (sequence number per key).
-            let mut msg = wire::assignment_to_wire(&a, v1::Header::default(), file.id, &rel);
-            msg.targets = u32::try_from(coord.stats().last_targets).unwrap_or(u32::MAX);
-            tracing::debug!(
-                round = a.round,
-                entries = a.entries.len(),
-                unassigned = a.unassigned.len(),
-                "round"
-            );
-            if out_tx.try_send((now, msg)).is_err() {
-                counters.incr("dropped.assignment.queue_full");
+        for b in &bids {
+            if let Err(e) = driver.bid(now, b) {
+                counters.incr("rejected.bid.objective");
+                counters.incr("rejected.objective");
+                tracing::warn!("{e}");
             }
+        }
+        if let Some(msg) = driver.tick(now)
+            && out_tx.try_send((now, msg)).is_err()
+        {
+            counters.incr("dropped.assignment.queue_full");
         }
     }
     tracing::info!(
-        rounds = coord.stats().rounds, uptime_s = unix_now() - start,
+        rounds = driver.coordinator().stats().rounds, uptime_s = unix_now() - start,
         counters = ?counters.snapshot(), "coordinator shutting down"
     );
     drop(out_tx);

@@ -1,4 +1,6 @@
-//! Expected information gain of viewpoints and the utility of targets (seed 000).
+//! Expected information gain of viewpoints and the utility of targets (the next-best-view
+//! formulation of J. Sturm, *Visual Navigation for Flying Robots*, lecture "Exploration,
+//! Multi-Robot Coordination and Coverage", TU München, 2013).
 //!
 //! The expected gain of a viewpoint is the entropy, in bits, of the cells its sensor would
 //! observe from there on the current log-odds map: each beam is traced cell by cell with
@@ -10,8 +12,9 @@
 //! Beams stop at the grid's edge: the map is expected to be grown around the robots by at least
 //! the sensor range, otherwise the gain near the edge is underestimated.
 //!
-//! The utility of a target for a robot is `U = IG − α·cost` (seed 000), with `α` in bits per
-//! metre of path.
+//! The utility of a target for a robot is `U = IG − α·cost` (Sturm, 2013; the same trade-off of
+//! gain against travel cost as Burgard et al., IEEE Transactions on Robotics 2005), with `α` in
+//! bits per metre of path.
 
 use crate::frontier::Target;
 use crate::grid::Grid;
@@ -47,10 +50,12 @@ pub struct SensorSpec {
     pub max_range: f64,
     /// A beam stops in a cell whose occupancy probability exceeds this, in `(0, 1)`.
     pub occupied_prob: f64,
-    /// Seed 002's speed-up, adapted to a 2-D fan: beams are traced even ones first, and an odd
-    /// beam is skipped when both its neighbours ended in the same cell, since it would almost
-    /// surely end there too and cross cells its neighbours already counted. Approximate: it
-    /// can miss cells between the neighbours; see the crate's benches for the speed and error.
+    /// The ray-tracing speed-up of S. He, "Active Simultaneous Localization and Mapping in
+    /// Unstructured Environment with a Quadrotor" (appendix C), adapted to a 2-D fan: beams are
+    /// traced even ones first, and an odd beam is skipped when both its neighbours ended in the
+    /// same cell, since it would almost surely end there too and cross cells its neighbours
+    /// already counted. Approximate: it can miss cells between the neighbours; see the crate's
+    /// benches for the speed and error.
     pub skip_shadowed: bool,
 }
 
@@ -329,10 +334,11 @@ pub fn score_targets(
     Ok(out)
 }
 
-/// What a viewpoint would see, by seed 002's voxel classes adapted to a 2-D log-odds map.
+/// What a viewpoint would see, by the voxel classes of S. He, "Active Simultaneous Localization
+/// and Mapping in Unstructured Environment with a Quadrotor", adapted to a 2-D log-odds map.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ViewClasses {
-    /// Cells never observed (log-odds exactly 0): seed 002's *new* voxels.
+    /// Cells never observed (log-odds exactly 0): He's *new* voxels.
     pub new: u32,
     /// Probably-occupied cells with an unknown 4-neighbour: surface at the edge of the known.
     pub frontier: u32,
@@ -396,13 +402,15 @@ pub fn view_classes(
     Ok(out)
 }
 
-/// Seed 002's viewpoint utility (its eq. 11) on [`ViewClasses`]:
+/// The viewpoint utility of S. He, "Active Simultaneous Localization and Mapping in
+/// Unstructured Environment with a Quadrotor" (eq. 11), on [`ViewClasses`]:
 /// `(surface + c_frontier·frontier + c_new·new) / (max(|d_yaw|, min_turn) · visible)`.
 ///
 /// Adaptations, because a 2-D log-odds map has no TSDF weights and a ground robot no pitch:
-/// each surface cell counts 1 (the seed weighs it by how new its observations are), and the
+/// each surface cell counts 1 (the paper weighs it by how new its observations are), and the
 /// turning cost is floored at `min_turn` radians so that a viewpoint straight ahead does not
-/// divide by zero (a floor below `f64::EPSILON` is raised to it). Returns 0 when nothing is visible. The seed uses `c = 0.1` for both.
+/// divide by zero (a floor below `f64::EPSILON` is raised to it). Returns 0 when nothing is
+/// visible. The paper uses `c = 0.1` for both.
 pub fn class_utility(
     classes: &ViewClasses,
     d_yaw: f64,

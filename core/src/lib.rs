@@ -12,6 +12,7 @@
 pub mod assign;
 pub mod fleet;
 pub mod frontier;
+pub mod geom;
 pub mod grid;
 pub mod ig;
 pub mod mapio;
@@ -20,4 +21,5 @@ pub mod planning;
 pub mod raycast;
 
 pub use fleet::RobotId;
+pub use geom::{LaserScan, Pose2, VelocityCommand, wrap_angle};
 pub use grid::{Cell, CellRect, Grid, GridGeometry};

@@ -1,4 +1,5 @@
-//! Exact grid traversal of a segment (Amanatides & Woo, 1987, done in integers).
+//! Exact grid traversal of a segment (J. Amanatides and A. Woo, "A fast voxel traversal
+//! algorithm for ray tracing", Eurographics 1987; done in integers).
 //!
 //! Coordinates are continuous *grid* coordinates: cell `(x, y)` spans `[x, x+1) × [y, y+1)`.
 //! Convert world points with [`crate::GridGeometry::world_to_grid`].
@@ -31,6 +32,8 @@
 //! segment is shorter than 16 383 cells (always, for laser rays) and on `i128` above that, so
 //! exactness holds for any length.
 
+use crate::{Cell, Grid};
+
 /// Fractional bits of the fixed-point lattice the end points are snapped to.
 const FRAC_BITS: u32 = 16;
 /// One cell in fixed-point units.
@@ -47,6 +50,20 @@ fn snap(v: f64) -> Option<i64> {
     // v · 2^16 is exact in f64 (a power-of-two scale), so `floor` of it is the exact lattice
     // point below v, and `>> FRAC_BITS` of that equals `floor(v)`.
     (v.is_finite() && v.abs() <= MAX_COORD).then(|| (v * ONE as f64).floor() as i64)
+}
+
+/// Whether the straight line from `a` to `b` (world metres) crosses only free cells of `grid`:
+/// occupied and unknown cells, and everything outside the grid, block it, as they block a
+/// laser beam. Used for radio walls (a link needs line of sight).
+pub fn clear_line(grid: &Grid<Cell>, a: [f64; 2], b: [f64; 2]) -> bool {
+    let g = grid.geometry();
+    let (ga, gb) = (g.world_to_grid(a[0], a[1]), g.world_to_grid(b[0], b[1]));
+    let mut clear = true;
+    traverse(ga, gb, |x, y| {
+        clear = grid.get(x, y) == Some(&Cell::Free);
+        clear
+    });
+    clear
 }
 
 /// Visits every cell the segment `start → end` passes through, in order from the cell containing

@@ -1,5 +1,7 @@
-//! Exactness of the assignment solver: brute force on every shape up to 7×7, the seed's worked
-//! example, forbidden pairs, capacities, extreme magnitudes, warm starts and determinism.
+//! Exactness of the assignment solver: brute force on every shape up to 7×7, the worked 4×4
+//! example of J. Sturm's *Visual Navigation for Flying Robots* lecture on multi-robot
+//! coordination (TU München, 2013), forbidden pairs, capacities, extreme magnitudes, warm
+//! starts and determinism.
 #![allow(clippy::unwrap_used)]
 
 use cairn_core::assign::{
@@ -93,7 +95,7 @@ fn random_int_matrix(rng: &mut ChaCha8Rng, r: usize, c: usize, hi: i64, p_inf: f
 
 #[test]
 fn seed_example_has_optimum_8() {
-    // Robots a–d × targets W–Z from the lecture's worked example.
+    // Robots a–d × targets W–Z from the worked example of Sturm's lecture (TU München, 2013).
     let m = CostMatrix::new(
         4,
         4,

@@ -10,8 +10,9 @@
 //! seed         = splitmix64(splitmix64(splitmix64(root) ^ purpose_hash) ^ id)
 //! ```
 //!
-//! `splitmix64` is the output function of Steele, Lea and Flood's SplitMix64 generator
-//! (golden-gamma increment, then the two multiply–xorshift rounds); it is a bijection on `u64`
+//! `splitmix64` is the output function of the SplitMix64 generator of G. L. Steele, D. Lea and
+//! C. H. Flood, "Fast splittable pseudorandom number generators", OOPSLA 2014 (golden-gamma
+//! increment, then the two multiply–xorshift rounds); it is a bijection on `u64`
 //! with good avalanche, so nearby roots and ids give unrelated streams.
 
 use rand::SeedableRng;

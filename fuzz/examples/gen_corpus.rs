@@ -1,6 +1,6 @@
 //! Writes the seed corpus of the byte-level fuzz targets (`fuzz/seeds/<target>/`) from real
-//! messages: one or more valid messages of every kind, the samples of
-//! `proto/examples/dump_sample.rs`, and the tiles three agents would publish after laser scans
+//! messages: one or more valid messages of every kind, `cairn_proto::samples` (also written by
+//! `proto/examples/dump_sample.rs`), and the tiles three agents would publish after laser scans
 //! of the TurtleBot3 office map shipped in `maps/` (ray-marched against the map, inserted into
 //! `OccupancyMap`s, converted with the transport's `tile_to_wire`).
 //!
@@ -17,13 +17,21 @@ use cairn_core::occupancy::{OccupancyMap, Scan};
 use cairn_fuzz::input::{keyed_own, keyed_raw, push_tile_record};
 use cairn_fuzz::wire::{RESOLUTION, tile_to_wire};
 use cairn_proto::v1::*;
-use cairn_proto::{AnyMessage, MessageKind, RejectCounter, RejectReason, encode_checked};
+use cairn_proto::{
+    AnyMessage, HasHeader, MessageKind, RejectCounter, RejectReason, encode_checked, samples,
+};
 
 type Res<T = ()> = Result<T, Box<dyn std::error::Error>>;
 
 fn header(kind: SenderKind, id: u32, seq: u64) -> Header {
     Header::new(kind, id, seq, 12.5 + seq as f64 * 0.1)
         .with_incarnation(0x5eed_0000 + u64::from(id))
+}
+
+/// One of the shared samples, with this corpus's header.
+fn restamped<M: HasHeader>(mut m: M, kind: SenderKind, id: u32, seq: u64) -> M {
+    m.set_header(header(kind, id, seq));
+    m
 }
 
 fn pose(x: f64, y: f64, yaw: f64) -> Option<Pose2D> {
@@ -56,31 +64,8 @@ fn messages() -> Vec<AnyMessage> {
             });
         }
     }
-    let mut int8_tile = TileDelta {
-        header: Some(header(SenderKind::Robot, 7, 9)),
-        layer: 7,
-        tile_x: -1,
-        tile_y: 2,
-        version: 5,
-        geometry: Some(TileGeometry {
-            resolution: 0.05,
-            tile_size: 4,
-            origin_x: 0.0,
-            origin_y: 0.0,
-            logodds_scale: 0.05,
-        }),
-        ..Default::default()
-    };
-    int8_tile.set_cells(&[0, 0, 0, 0, 0, 0, 0, 0, -20, -20, -20, -20, 40, 40, 0, 0]);
     vec![
-        AnyMessage::Odometry(Odometry {
-            header: Some(header(SenderKind::Robot, 7, 42)),
-            robot: 7,
-            pose: pose(1.25, -3.5, 0.75),
-            v: 0.4,
-            w: -0.2,
-            covariance: None,
-        }),
+        AnyMessage::Odometry(restamped(samples::odometry(), SenderKind::Robot, 7, 42)),
         AnyMessage::Odometry(Odometry {
             header: Some(header(SenderKind::Simulator, 0, 43)),
             robot: 2,
@@ -89,24 +74,12 @@ fn messages() -> Vec<AnyMessage> {
             w: 1.5,
             covariance: cov(),
         }),
-        AnyMessage::LaserScan(LaserScan {
-            header: Some(header(SenderKind::Simulator, 0, 3)),
-            robot: 7,
-            angle_min: -1.5,
-            angle_increment: 0.5,
-            range_min: 0.1,
-            range_max: 12.0,
-            ranges: vec![
-                1.0,
-                f32::INFINITY,
-                f32::NAN,
-                11.5,
-                f32::NEG_INFINITY,
-                0.25,
-                3.0,
-            ],
-            sensor_offset: None,
-        }),
+        AnyMessage::LaserScan(restamped(
+            samples::laser_scan(),
+            SenderKind::Simulator,
+            0,
+            3,
+        )),
         AnyMessage::LaserScan(LaserScan {
             header: Some(header(SenderKind::Simulator, 0, 4)),
             robot: 1,
@@ -154,7 +127,7 @@ fn messages() -> Vec<AnyMessage> {
             distance: 12.75,
             rejected: rejected.to_wire(),
         }),
-        AnyMessage::TileDelta(int8_tile),
+        AnyMessage::TileDelta(restamped(samples::tile(), SenderKind::Robot, 7, 9)),
         AnyMessage::MapDigest(MapDigest {
             header: Some(header(SenderKind::Robot, 1, 20)),
             holder: 1,
@@ -167,6 +140,7 @@ fn messages() -> Vec<AnyMessage> {
         }),
         AnyMessage::BidReport(BidReport {
             header: Some(header(SenderKind::Robot, 1, 30)),
+            objective: 0x5eed,
             robot: 1,
             epoch: 2,
             round: 14,

@@ -56,6 +56,7 @@ fn tile(cells: &[i8]) -> TileDelta {
 fn bid() -> BidReport {
     BidReport {
         header: header(),
+        objective: 1,
         robot: 3,
         epoch: 1,
         round: 10,

@@ -42,17 +42,9 @@ pub fn encode_cells(cells: &[i8], encoding: CellEncoding) -> Vec<u8> {
 /// Picks the smaller of the raw and RLE int16 encodings (raw on a tie).
 pub fn encode_cells_i16_compact(cells: &[i16]) -> (CellEncoding, Vec<u8>) {
     let mut rle = Vec::new();
-    let mut i = 0;
-    while i < cells.len() {
-        let v = cells[i];
-        let run = cells[i..]
-            .iter()
-            .take(MAX_RUN)
-            .take_while(|&&c| c == v)
-            .count();
-        rle.push(run as u8);
+    for (run, v) in runs(cells) {
+        rle.push(run);
         rle.extend_from_slice(&v.to_le_bytes());
-        i += run;
     }
     if rle.len() < 2 * cells.len() {
         (CellEncoding::I16Rle, rle)
@@ -62,12 +54,31 @@ pub fn encode_cells_i16_compact(cells: &[i16]) -> (CellEncoding, Vec<u8>) {
     }
 }
 
+/// The runs of equal cells, each at most [`MAX_RUN`] long: `(length, value)`.
+fn runs<T: Copy + PartialEq>(cells: &[T]) -> impl Iterator<Item = (u8, T)> + '_ {
+    let mut i = 0;
+    std::iter::from_fn(move || {
+        let v = *cells.get(i)?;
+        let run = cells[i..]
+            .iter()
+            .take(MAX_RUN)
+            .take_while(|&&c| c == v)
+            .count();
+        i += run;
+        Some((run as u8, v))
+    })
+}
+
 /// Expands `bytes` to `count` int16 cells, checking the layout first; int8 encodings widen.
 pub fn decode_cells_i16(
     bytes: &[u8],
     encoding: CellEncoding,
     count: usize,
 ) -> Result<Vec<i16>, ProtoError> {
+    if !matches!(encoding, CellEncoding::I16 | CellEncoding::I16Rle) {
+        let narrow = decode_cells(bytes, encoding, count)?;
+        return Ok(narrow.into_iter().map(i16::from).collect());
+    }
     check_cells(bytes, encoding, count)?;
     Ok(match encoding {
         CellEncoding::I16 => bytes
@@ -82,10 +93,7 @@ pub fn decode_cells_i16(
             }
             cells
         }
-        _ => decode_cells(bytes, encoding, count)?
-            .into_iter()
-            .map(i16::from)
-            .collect(),
+        _ => unreachable!("int8 encodings are decoded above"),
     })
 }
 
@@ -100,20 +108,15 @@ pub fn encode_cells_compact(cells: &[i8]) -> (CellEncoding, Vec<u8>) {
 }
 
 fn encode_rle(cells: &[i8]) -> Vec<u8> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < cells.len() {
-        let q = cells[i];
-        let run = cells[i..]
-            .iter()
-            .take(MAX_RUN)
-            .take_while(|&&c| c == q)
-            .count();
-        out.push(run as u8);
-        out.push(q as u8);
-        i += run;
+    runs(cells).flat_map(|(run, q)| [run, q as u8]).collect()
+}
+
+fn inconsistent(detail: &'static str) -> ProtoError {
+    ProtoError::Inconsistent {
+        kind: MessageKind::TileDelta,
+        field: "cells",
+        detail,
     }
-    out
 }
 
 /// Checks that `bytes` expand to exactly `count` cells under `encoding`, without allocating.
@@ -122,56 +125,41 @@ pub(crate) fn check_cells(
     encoding: CellEncoding,
     count: usize,
 ) -> Result<(), ProtoError> {
-    let kind = MessageKind::TileDelta;
     match encoding {
         CellEncoding::I8 => {
             if bytes.len() != count {
-                return Err(ProtoError::Inconsistent {
-                    kind,
-                    field: "cells",
-                    detail: "raw int8 cells must be tile_size^2 bytes",
-                });
+                return Err(inconsistent("raw int8 cells must be tile_size^2 bytes"));
             }
         }
         CellEncoding::I16 => {
             if bytes.len() != 2 * count {
-                return Err(ProtoError::Inconsistent {
-                    kind,
-                    field: "cells",
-                    detail: "raw int16 cells must be 2 * tile_size^2 bytes",
-                });
+                return Err(inconsistent(
+                    "raw int16 cells must be 2 * tile_size^2 bytes",
+                ));
             }
         }
         CellEncoding::I16Rle => {
             if !bytes.len().is_multiple_of(3) {
-                return Err(ProtoError::Inconsistent {
-                    kind,
-                    field: "cells",
-                    detail: "int16 RLE cells must be (count, lo, hi) byte triples",
-                });
+                return Err(inconsistent(
+                    "int16 RLE cells must be (count, lo, hi) byte triples",
+                ));
             }
             if bytes.len() > 2 * count {
-                return Err(ProtoError::Inconsistent {
-                    kind,
-                    field: "cells",
-                    detail: "int16 RLE cells must not be longer than raw int16 cells",
-                });
+                return Err(inconsistent(
+                    "int16 RLE cells must not be longer than raw int16 cells",
+                ));
             }
             check_runs(bytes.chunks_exact(3).map(|t| t[0]), count)?;
         }
         CellEncoding::I8Rle => {
             if !bytes.len().is_multiple_of(2) {
-                return Err(ProtoError::Inconsistent {
-                    kind,
-                    field: "cells",
-                    detail: "RLE cells must be (count, value) byte pairs",
-                });
+                return Err(inconsistent("RLE cells must be (count, value) byte pairs"));
             }
             check_runs(bytes.chunks_exact(2).map(|p| p[0]), count)?;
         }
         CellEncoding::Unspecified => {
             return Err(ProtoError::MissingField {
-                kind,
+                kind: MessageKind::TileDelta,
                 field: "encoding",
             });
         }
@@ -181,20 +169,15 @@ pub(crate) fn check_cells(
 
 /// Checks RLE run lengths: none zero, summing to `count`.
 fn check_runs(runs: impl Iterator<Item = u8>, count: usize) -> Result<(), ProtoError> {
-    let bad = |detail| ProtoError::Inconsistent {
-        kind: MessageKind::TileDelta,
-        field: "cells",
-        detail,
-    };
     let mut total = 0usize;
     for run in runs {
         if run == 0 {
-            return Err(bad("RLE run of length 0"));
+            return Err(inconsistent("RLE run of length 0"));
         }
         total += usize::from(run);
     }
     if total != count {
-        return Err(bad("RLE runs must expand to tile_size^2 cells"));
+        return Err(inconsistent("RLE runs must expand to tile_size^2 cells"));
     }
     Ok(())
 }
@@ -217,11 +200,7 @@ pub fn decode_cells(
         }
         CellEncoding::I8 | CellEncoding::Unspecified => bytes.iter().map(|&b| b as i8).collect(),
         CellEncoding::I16 | CellEncoding::I16Rle => {
-            return Err(ProtoError::Inconsistent {
-                kind: MessageKind::TileDelta,
-                field: "cells",
-                detail: "int16 cells read as int8",
-            });
+            return Err(inconsistent("int16 cells read as int8"));
         }
     })
 }

@@ -5,16 +5,38 @@ use std::ops::Deref;
 use prost::Message;
 
 use crate::keys::{self, Key};
+use crate::kind::for_each_kind;
 use crate::v1::{Header, VersionProbe};
 use crate::{MIN_SUPPORTED_VERSION, MessageKind, PROTOCOL_VERSION, ProtoError};
 
+/// The common header every top-level message of the contract starts with.
+pub trait HasHeader {
+    /// The header (absent only in a broken message).
+    fn header(&self) -> Option<&Header>;
+
+    /// Sets the header (publishers stamp each message just before it leaves).
+    fn set_header(&mut self, header: Header);
+}
+
+macro_rules! has_header {
+    ($($t:ident $doc:literal),* $(,)?) => {$(
+        impl HasHeader for crate::v1::$t {
+            fn header(&self) -> Option<&Header> {
+                self.header.as_ref()
+            }
+            fn set_header(&mut self, header: Header) {
+                self.header = Some(header);
+            }
+        }
+    )*};
+}
+
+for_each_kind!(has_header);
+
 /// A top-level message of the contract.
-pub trait WireMessage: Message + Default + Clone + PartialEq {
+pub trait WireMessage: Message + Default + Clone + PartialEq + HasHeader {
     /// Which message this is.
     const KIND: MessageKind;
-
-    /// The common header (absent only in a broken message).
-    fn header(&self) -> Option<&Header>;
 
     /// The robot a robot-scoped message is about or comes from (`robot`, `layer`, `holder` or
     /// `requester`), compared with the key's robot id by [`decode_at`]. `None` for fleet-wide
@@ -141,111 +163,68 @@ pub(crate) fn check_version(got: u32) -> Result<(), ProtoError> {
     }
 }
 
-/// Any message of the contract, for processes that handle several kinds on one path (recorders,
-/// viewers, fault injectors).
-#[derive(Debug, Clone, PartialEq)]
-#[allow(clippy::large_enum_variant)]
-pub enum AnyMessage {
-    /// An odometry message.
-    Odometry(crate::v1::Odometry),
-    /// A laser scan.
-    LaserScan(crate::v1::LaserScan),
-    /// A velocity command.
-    VelocityCommand(crate::v1::VelocityCommand),
-    /// A pose estimate.
-    PoseEstimate(crate::v1::PoseEstimate),
-    /// A robot status.
-    RobotStatus(crate::v1::RobotStatus),
-    /// A map tile.
-    TileDelta(crate::v1::TileDelta),
-    /// A map digest.
-    MapDigest(crate::v1::MapDigest),
-    /// A tile request.
-    TileRequest(crate::v1::TileRequest),
-    /// A bid report.
-    BidReport(crate::v1::BidReport),
-    /// An assignment.
-    Assignment(crate::v1::Assignment),
-    /// An intent.
-    Intent(crate::v1::Intent),
-    /// Simulator ground truth.
-    GroundTruth(crate::v1::GroundTruth),
+macro_rules! any_message {
+    ($($k:ident $doc:literal),* $(,)?) => {
+        /// Any message of the contract, for processes that handle several kinds on one path
+        /// (recorders, viewers, fault injectors).
+        #[derive(Debug, Clone, PartialEq)]
+        #[allow(clippy::large_enum_variant)]
+        pub enum AnyMessage {
+            $(
+                #[doc = $doc]
+                $k(crate::v1::$k),
+            )*
+        }
+
+        impl AnyMessage {
+            /// The message's kind.
+            pub fn kind(&self) -> MessageKind {
+                match self {
+                    $(AnyMessage::$k(_) => MessageKind::$k,)*
+                }
+            }
+
+            /// The protobuf encoding.
+            pub fn encode(&self) -> Vec<u8> {
+                match self {
+                    $(AnyMessage::$k(m) => encode(m),)*
+                }
+            }
+
+            /// Decodes the protobuf encoding without validating it: only for tools that must
+            /// handle broken messages on purpose (the fault runner's mutated replays).
+            /// Everything that accepts input uses [`decode_any`].
+            pub fn decode_unvalidated(
+                kind: MessageKind,
+                bytes: &[u8],
+            ) -> Result<AnyMessage, prost::DecodeError> {
+                Ok(match kind {
+                    $(MessageKind::$k => AnyMessage::$k(crate::v1::$k::decode(bytes)?),)*
+                })
+            }
+        }
+
+        impl HasHeader for AnyMessage {
+            fn header(&self) -> Option<&Header> {
+                match self {
+                    $(AnyMessage::$k(m) => m.header(),)*
+                }
+            }
+            fn set_header(&mut self, header: Header) {
+                match self {
+                    $(AnyMessage::$k(m) => m.set_header(header),)*
+                }
+            }
+        }
+
+        /// [`decode`] for a kind known only at run time (e.g. from the zenoh encoding's schema
+        /// via [`MessageKind::from_content_type`]).
+        pub fn decode_any(kind: MessageKind, bytes: &[u8]) -> Result<AnyMessage, ProtoError> {
+            Ok(match kind {
+                $(MessageKind::$k => AnyMessage::$k(decode::<crate::v1::$k>(bytes)?.into_inner()),)*
+            })
+        }
+    };
 }
 
-impl AnyMessage {
-    /// The message's kind.
-    pub fn kind(&self) -> MessageKind {
-        match self {
-            AnyMessage::Odometry(_) => MessageKind::Odometry,
-            AnyMessage::LaserScan(_) => MessageKind::LaserScan,
-            AnyMessage::VelocityCommand(_) => MessageKind::VelocityCommand,
-            AnyMessage::PoseEstimate(_) => MessageKind::PoseEstimate,
-            AnyMessage::RobotStatus(_) => MessageKind::RobotStatus,
-            AnyMessage::TileDelta(_) => MessageKind::TileDelta,
-            AnyMessage::MapDigest(_) => MessageKind::MapDigest,
-            AnyMessage::TileRequest(_) => MessageKind::TileRequest,
-            AnyMessage::BidReport(_) => MessageKind::BidReport,
-            AnyMessage::Assignment(_) => MessageKind::Assignment,
-            AnyMessage::Intent(_) => MessageKind::Intent,
-            AnyMessage::GroundTruth(_) => MessageKind::GroundTruth,
-        }
-    }
-
-    /// The protobuf encoding.
-    pub fn encode(&self) -> Vec<u8> {
-        match self {
-            AnyMessage::Odometry(m) => encode(m),
-            AnyMessage::LaserScan(m) => encode(m),
-            AnyMessage::VelocityCommand(m) => encode(m),
-            AnyMessage::PoseEstimate(m) => encode(m),
-            AnyMessage::RobotStatus(m) => encode(m),
-            AnyMessage::TileDelta(m) => encode(m),
-            AnyMessage::MapDigest(m) => encode(m),
-            AnyMessage::TileRequest(m) => encode(m),
-            AnyMessage::BidReport(m) => encode(m),
-            AnyMessage::Assignment(m) => encode(m),
-            AnyMessage::Intent(m) => encode(m),
-            AnyMessage::GroundTruth(m) => encode(m),
-        }
-    }
-}
-
-/// [`decode`] for a kind known only at run time (e.g. from the zenoh encoding's schema via
-/// [`MessageKind::from_content_type`]).
-pub fn decode_any(kind: MessageKind, bytes: &[u8]) -> Result<AnyMessage, ProtoError> {
-    use crate::v1;
-    Ok(match kind {
-        MessageKind::Odometry => AnyMessage::Odometry(decode::<v1::Odometry>(bytes)?.into_inner()),
-        MessageKind::LaserScan => {
-            AnyMessage::LaserScan(decode::<v1::LaserScan>(bytes)?.into_inner())
-        }
-        MessageKind::VelocityCommand => {
-            AnyMessage::VelocityCommand(decode::<v1::VelocityCommand>(bytes)?.into_inner())
-        }
-        MessageKind::PoseEstimate => {
-            AnyMessage::PoseEstimate(decode::<v1::PoseEstimate>(bytes)?.into_inner())
-        }
-        MessageKind::RobotStatus => {
-            AnyMessage::RobotStatus(decode::<v1::RobotStatus>(bytes)?.into_inner())
-        }
-        MessageKind::TileDelta => {
-            AnyMessage::TileDelta(decode::<v1::TileDelta>(bytes)?.into_inner())
-        }
-        MessageKind::MapDigest => {
-            AnyMessage::MapDigest(decode::<v1::MapDigest>(bytes)?.into_inner())
-        }
-        MessageKind::TileRequest => {
-            AnyMessage::TileRequest(decode::<v1::TileRequest>(bytes)?.into_inner())
-        }
-        MessageKind::BidReport => {
-            AnyMessage::BidReport(decode::<v1::BidReport>(bytes)?.into_inner())
-        }
-        MessageKind::Assignment => {
-            AnyMessage::Assignment(decode::<v1::Assignment>(bytes)?.into_inner())
-        }
-        MessageKind::Intent => AnyMessage::Intent(decode::<v1::Intent>(bytes)?.into_inner()),
-        MessageKind::GroundTruth => {
-            AnyMessage::GroundTruth(decode::<v1::GroundTruth>(bytes)?.into_inner())
-        }
-    })
-}
+for_each_kind!(any_message);

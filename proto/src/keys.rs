@@ -199,6 +199,22 @@ pub enum Key {
 }
 
 impl Key {
+    /// The key's shape, which names its row of [`KEY_SPECS`].
+    pub fn shape(&self) -> KeyShape {
+        match self {
+            Key::Robot { topic, .. } => KeyShape::Robot(*topic),
+            Key::Assignment { .. } => KeyShape::Assignment,
+            Key::RobotAlive { .. } => KeyShape::RobotAlive,
+            Key::CoordinatorAlive { .. } => KeyShape::CoordinatorAlive,
+            Key::SimTruth { .. } => KeyShape::SimTruth,
+        }
+    }
+
+    /// The key's row of the key table.
+    pub fn spec(&self) -> &'static KeySpec {
+        KeySpec::of(self.shape())
+    }
+
     /// The fleet.
     pub fn fleet(&self) -> &Fleet {
         match self {
@@ -444,6 +460,110 @@ impl KeyShape {
     }
 }
 
+/// A party to a key: a process, or a part of one, that publishes it or reads it. The key table
+/// names every publisher and subscriber by these, and the code derives from them which traffic
+/// crosses the radio ([`KeySpec::radio`]) and who counts a forged message as rejected
+/// ([`Party::counts_rejections`]); `tests/tests/e2e.rs` compares them with what the processes
+/// really declare.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Party {
+    /// The robot's driver (or `cairn-sim world` standing in for it), on the key's robot.
+    Driver,
+    /// The robot's localisation system (or `cairn-sim world`), on the key's robot.
+    Localizer,
+    /// The `cairn-agent` of the key's robot.
+    OwnAgent,
+    /// The other robots' `cairn-agent`s (each declares the key for every robot, `robot/*/…`).
+    PeerAgents,
+    /// Every `cairn-agent`.
+    EveryAgent,
+    /// `cairn-coordinator` (for a publisher: the active one).
+    Coordinator,
+    /// `cairn-sim world`, the simulator's world server.
+    SimWorld,
+    /// `cairn-sim demo`, watching a run.
+    Demo,
+    /// `cairn-sim faults`, the fault runner and its referee.
+    FaultRunner,
+    /// The fault layer inside each process run under a fault plan.
+    FaultLayers,
+    /// Operators' tools; none in Cairn reads the key.
+    Operators,
+}
+
+/// Where a party runs, for telling radio traffic from wiring inside one machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Site {
+    /// On the key's robot.
+    Robot,
+    /// On the other robots.
+    OtherRobots,
+    /// Off the robots: the coordinator's machine, an operator's.
+    Base,
+    /// Inside the simulation (its world, the fault layers): no radio of its own.
+    Simulation,
+}
+
+impl Party {
+    /// Where the party runs.
+    pub fn site(self) -> Site {
+        match self {
+            Party::Driver | Party::Localizer | Party::OwnAgent => Site::Robot,
+            Party::PeerAgents | Party::EveryAgent => Site::OtherRobots,
+            Party::Coordinator | Party::Demo | Party::FaultRunner | Party::Operators => Site::Base,
+            Party::SimWorld | Party::FaultLayers => Site::Simulation,
+        }
+    }
+
+    /// Whether the party is a daemon that validates what it reads and counts every rejection
+    /// in its metrics (what the fault runner reads to judge hostile input).
+    pub fn counts_rejections(self) -> bool {
+        matches!(
+            self,
+            Party::OwnAgent | Party::PeerAgents | Party::EveryAgent | Party::Coordinator
+        )
+    }
+
+    /// The party as the README's key table names it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Party::Driver => "robot driver or cairn-sim world",
+            Party::Localizer => "robot's localisation system or cairn-sim world",
+            Party::OwnAgent => "that robot's cairn-agent",
+            Party::PeerAgents => "peers' cairn-agent",
+            Party::EveryAgent => "every cairn-agent",
+            Party::Coordinator => "cairn-coordinator",
+            Party::SimWorld => "cairn-sim world",
+            Party::Demo => "cairn-sim demo",
+            Party::FaultRunner => "cairn-sim faults",
+            Party::FaultLayers => "fault layers",
+            Party::Operators => "operators' tools (none in Cairn)",
+        }
+    }
+}
+
+/// How a key is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Access {
+    /// Publishers put, subscribers subscribe.
+    Topic,
+    /// The publisher declares a queryable; subscribers query it and it replies.
+    Queryable,
+    /// The publisher declares a liveliness token; subscribers watch it.
+    Token,
+}
+
+impl Access {
+    /// The access as the README's key table names it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Access::Topic => "put / subscribe",
+            Access::Queryable => "queryable / get",
+            Access::Token => "liveliness token",
+        }
+    }
+}
+
 /// One row of the key table: how a key is used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct KeySpec {
@@ -451,16 +571,45 @@ pub struct KeySpec {
     pub pattern: &'static str,
     /// The builder.
     pub shape: KeyShape,
-    /// Who publishes (or declares the token / queryable).
-    pub publisher: &'static str,
-    /// Who subscribes (or queries).
-    pub subscribers: &'static str,
-    /// Nominal rate.
+    /// Put and subscribe, queryable, or liveliness token.
+    pub access: Access,
+    /// Who publishes (or declares the token or the queryable).
+    pub publishers: &'static [Party],
+    /// Who subscribes (or queries, or watches the token).
+    pub subscribers: &'static [Party],
+    /// Nominal rate, and when it is sent.
     pub rate: &'static str,
     /// Payload messages; empty for liveliness tokens.
     pub payloads: &'static [MessageKind],
     /// QoS of the publisher; `None` for liveliness tokens.
     pub qos: Option<Qos>,
+}
+
+impl KeySpec {
+    /// The row of `shape` (every shape has exactly one).
+    pub fn of(shape: KeyShape) -> &'static KeySpec {
+        KEY_SPECS
+            .iter()
+            .find(|s| s.shape == shape)
+            .unwrap_or_else(|| unreachable!("every key shape has a row in KEY_SPECS"))
+    }
+
+    /// The publisher whose messages on this key cross the radio, or `None` if the key is
+    /// wiring within one machine (sensors and commands on the robot), the simulation's own
+    /// channel, or a liveliness token. A key is radio traffic when a robot's agent or the
+    /// coordinator publishes it and someone at another site reads it.
+    pub fn radio(&self) -> Option<Party> {
+        if self.access == Access::Token {
+            return None;
+        }
+        self.publishers.iter().copied().find(|p| {
+            matches!(p, Party::OwnAgent | Party::Coordinator)
+                && self
+                    .subscribers
+                    .iter()
+                    .any(|s| s.site() != p.site() && s.site() != Site::Simulation)
+        })
+    }
 }
 
 const fn qos(reliability: Reliability, congestion: Congestion, priority: Priority) -> Option<Qos> {
@@ -482,8 +631,9 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/odom",
         shape: KeyShape::Robot(RobotTopic::Odom),
-        publisher: "robot driver or cairn-sim",
-        subscribers: "that robot's cairn-agent",
+        access: Access::Topic,
+        publishers: &[Party::Driver],
+        subscribers: &[Party::OwnAgent],
         rate: "20-50 Hz",
         payloads: &[MessageKind::Odometry],
         qos: qos(BestEffort, Congestion::Drop, Priority::InteractiveHigh),
@@ -491,8 +641,9 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/scan",
         shape: KeyShape::Robot(RobotTopic::Scan),
-        publisher: "robot driver or cairn-sim",
-        subscribers: "that robot's cairn-agent",
+        access: Access::Topic,
+        publishers: &[Party::Driver],
+        subscribers: &[Party::OwnAgent],
         rate: "5-15 Hz",
         payloads: &[MessageKind::LaserScan],
         qos: qos(BestEffort, Congestion::Drop, Priority::DataHigh),
@@ -500,8 +651,9 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/cmd_vel",
         shape: KeyShape::Robot(RobotTopic::CmdVel),
-        publisher: "that robot's cairn-agent",
-        subscribers: "robot driver or cairn-sim",
+        access: Access::Topic,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::Driver],
         rate: "10 Hz",
         payloads: &[MessageKind::VelocityCommand],
         qos: qos(BestEffort, Congestion::Drop, Priority::RealTime),
@@ -509,17 +661,19 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/pose",
         shape: KeyShape::Robot(RobotTopic::Pose),
-        publisher: "that robot's cairn-agent",
-        subscribers: "cairn-coordinator, peers, viewers",
-        rate: "10 Hz",
+        access: Access::Topic,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::PeerAgents],
+        rate: "every control tick (10 Hz)",
         payloads: &[MessageKind::PoseEstimate],
         qos: qos(BestEffort, Congestion::Drop, Priority::InteractiveLow),
     },
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/localization",
         shape: KeyShape::Robot(RobotTopic::Localization),
-        publisher: "robot's localisation system or cairn-sim",
-        subscribers: "that robot's cairn-agent",
+        access: Access::Topic,
+        publishers: &[Party::Localizer],
+        subscribers: &[Party::OwnAgent],
         rate: "5-20 Hz",
         payloads: &[MessageKind::PoseEstimate],
         qos: qos(BestEffort, Congestion::Drop, Priority::InteractiveHigh),
@@ -527,8 +681,9 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/status",
         shape: KeyShape::Robot(RobotTopic::Status),
-        publisher: "that robot's cairn-agent",
-        subscribers: "cairn-coordinator, viewers, test harness",
+        access: Access::Topic,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::Operators],
         rate: "1 Hz",
         payloads: &[MessageKind::RobotStatus],
         qos: qos(Reliable, Congestion::Drop, Priority::DataLow),
@@ -536,44 +691,49 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/bid",
         shape: KeyShape::Robot(RobotTopic::Bid),
-        publisher: "that robot's cairn-agent",
-        subscribers: "cairn-coordinator",
-        rate: "every bid period (~1 Hz)",
+        access: Access::Topic,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::Coordinator],
+        rate: "every bid_period (2 s)",
         payloads: &[MessageKind::BidReport],
         qos: qos(Reliable, Congestion::Drop, Priority::InteractiveLow),
     },
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/intent",
         shape: KeyShape::Robot(RobotTopic::Intent),
-        publisher: "that robot's cairn-agent (no coordinator heard)",
-        subscribers: "peers' cairn-agent",
-        rate: "on change, and 1 Hz",
+        access: Access::Topic,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::PeerAgents],
+        rate: "when deciding alone: on a new goal, and every bid_period (2 s)",
         payloads: &[MessageKind::Intent],
         qos: qos(Reliable, Congestion::Drop, Priority::InteractiveLow),
     },
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/map/tiles",
         shape: KeyShape::Robot(RobotTopic::MapTiles),
-        publisher: "that robot's cairn-agent (its own layer)",
-        subscribers: "peers' cairn-agent, viewers",
-        rate: "on change, at most 1 Hz per tile",
+        access: Access::Topic,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::PeerAgents],
+        rate: "on change, each tile at most every delta_period (0.5 s)",
         payloads: &[MessageKind::TileDelta],
         qos: qos(Reliable, Congestion::Drop, Priority::Data),
     },
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/map/digest",
         shape: KeyShape::Robot(RobotTopic::MapDigest),
-        publisher: "that robot's cairn-agent",
-        subscribers: "peers' cairn-agent",
-        rate: "0.2-1 Hz",
+        access: Access::Topic,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::PeerAgents, Party::FaultRunner],
+        rate: "every digest_period (2 s)",
         payloads: &[MessageKind::MapDigest],
         qos: qos(BestEffort, Congestion::Drop, Priority::DataLow),
     },
     KeySpec {
         pattern: "cairn/<fleet>/robot/<id>/map/pull",
         shape: KeyShape::Robot(RobotTopic::MapPull),
-        publisher: "that robot's cairn-agent (queryable; replies)",
-        subscribers: "peers' cairn-agent (queries)",
+        access: Access::Queryable,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::PeerAgents, Party::FaultRunner],
         rate: "on demand",
         payloads: &[MessageKind::TileRequest, MessageKind::TileDelta],
         qos: qos(Reliable, Congestion::Drop, Priority::DataLow),
@@ -581,17 +741,19 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/coord/assignment",
         shape: KeyShape::Assignment,
-        publisher: "the active cairn-coordinator",
-        subscribers: "every cairn-agent, viewers",
-        rate: "every round (~1 Hz)",
+        access: Access::Topic,
+        publishers: &[Party::Coordinator],
+        subscribers: &[Party::EveryAgent, Party::SimWorld, Party::FaultRunner],
+        rate: "every round_period (2 s), sooner on events",
         payloads: &[MessageKind::Assignment],
         qos: qos(Reliable, Congestion::Block, Priority::InteractiveHigh),
     },
     KeySpec {
         pattern: "cairn/<fleet>/alive/robot/<id>",
         shape: KeyShape::RobotAlive,
-        publisher: "that robot's cairn-agent (liveliness token)",
-        subscribers: "cairn-coordinator, peers (liveliness)",
+        access: Access::Token,
+        publishers: &[Party::OwnAgent],
+        subscribers: &[Party::Coordinator, Party::Demo, Party::FaultRunner],
         rate: "while running",
         payloads: &[],
         qos: None,
@@ -599,8 +761,9 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/alive/coord/<id>",
         shape: KeyShape::CoordinatorAlive,
-        publisher: "a cairn-coordinator (liveliness token)",
-        subscribers: "every cairn-agent, standby coordinators (liveliness)",
+        access: Access::Token,
+        publishers: &[Party::Coordinator],
+        subscribers: &[],
         rate: "while running",
         payloads: &[],
         qos: None,
@@ -608,8 +771,14 @@ pub const KEY_SPECS: &[KeySpec] = &[
     KeySpec {
         pattern: "cairn/<fleet>/sim/truth",
         shape: KeyShape::SimTruth,
-        publisher: "cairn-sim",
-        subscribers: "evaluators, viewers, test harness",
+        access: Access::Topic,
+        publishers: &[Party::SimWorld],
+        subscribers: &[
+            Party::Coordinator,
+            Party::FaultLayers,
+            Party::Demo,
+            Party::FaultRunner,
+        ],
         rate: "10 Hz (sim time)",
         payloads: &[MessageKind::GroundTruth],
         qos: qos(BestEffort, Congestion::Drop, Priority::DataLow),
@@ -637,6 +806,7 @@ mod tests {
             let parsed = parse(&built).expect("built keys parse");
             assert_eq!(parsed.to_key_expr(), built);
             assert_eq!(parsed.payloads(), spec.payloads, "{spec:?}");
+            assert_eq!(parsed.spec(), spec);
             assert_eq!(parsed.fleet(), &f);
         }
     }
@@ -655,6 +825,42 @@ mod tests {
             assert_eq!(n, 1, "{shape:?}");
         }
         assert_eq!(KEY_SPECS.len(), RobotTopic::ALL.len() + 4);
+    }
+
+    #[test]
+    fn radio_traffic_is_what_crosses_between_machines() {
+        let radio: Vec<(KeyShape, Party)> = KEY_SPECS
+            .iter()
+            .filter_map(|s| s.radio().map(|p| (s.shape, p)))
+            .collect();
+        let robot = |t| (KeyShape::Robot(t), Party::OwnAgent);
+        assert_eq!(
+            radio,
+            vec![
+                robot(RobotTopic::Pose),
+                robot(RobotTopic::Status),
+                robot(RobotTopic::Bid),
+                robot(RobotTopic::Intent),
+                robot(RobotTopic::MapTiles),
+                robot(RobotTopic::MapDigest),
+                robot(RobotTopic::MapPull),
+                (KeyShape::Assignment, Party::Coordinator),
+            ]
+        );
+    }
+
+    #[test]
+    fn every_row_has_a_publisher_and_tokens_carry_nothing() {
+        for spec in KEY_SPECS {
+            assert!(!spec.publishers.is_empty(), "{}", spec.pattern);
+            assert_eq!(
+                spec.access == Access::Token,
+                spec.payloads.is_empty(),
+                "{}",
+                spec.pattern
+            );
+            assert_eq!(spec.access == Access::Token, spec.qos.is_none());
+        }
     }
 
     #[test]

@@ -2,73 +2,60 @@
 
 use std::fmt;
 
-/// One top-level message type of package `cairn.v1`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum MessageKind {
-    /// [`crate::v1::Odometry`]
-    Odometry,
-    /// [`crate::v1::LaserScan`]
-    LaserScan,
-    /// [`crate::v1::VelocityCommand`]
-    VelocityCommand,
-    /// [`crate::v1::PoseEstimate`]
-    PoseEstimate,
-    /// [`crate::v1::RobotStatus`]
-    RobotStatus,
-    /// [`crate::v1::TileDelta`]
-    TileDelta,
-    /// [`crate::v1::MapDigest`]
-    MapDigest,
-    /// [`crate::v1::TileRequest`]
-    TileRequest,
-    /// [`crate::v1::BidReport`]
-    BidReport,
-    /// [`crate::v1::Assignment`]
-    Assignment,
-    /// [`crate::v1::Intent`]
-    Intent,
-    /// [`crate::v1::GroundTruth`]
-    GroundTruth,
+/// Calls `$m!` with every top-level message of the contract, in [`MessageKind::ALL`] order, each
+/// with a short description, so that every per-kind table (this enum, [`crate::AnyMessage`], the
+/// header accessors) is written from one list and a new message cannot be left out of one.
+macro_rules! for_each_kind {
+    ($m:ident) => {
+        $m! {
+            Odometry "An odometry message.",
+            LaserScan "A laser scan.",
+            VelocityCommand "A velocity command.",
+            PoseEstimate "A pose estimate.",
+            RobotStatus "A robot status.",
+            TileDelta "A map tile.",
+            MapDigest "A map digest.",
+            TileRequest "A tile request.",
+            BidReport "A bid report.",
+            Assignment "An assignment.",
+            Intent "An intent.",
+            GroundTruth "Simulator ground truth.",
+        }
+    };
 }
+pub(crate) use for_each_kind;
+
+macro_rules! message_kind {
+    ($($k:ident $doc:literal),* $(,)?) => {
+        /// One top-level message type of package `cairn.v1`.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum MessageKind {
+            $(
+                #[doc = concat!("[`crate::v1::", stringify!($k), "`]")]
+                $k,
+            )*
+        }
+
+        impl MessageKind {
+            /// Every kind, in a fixed order.
+            pub const ALL: [MessageKind; 12] = [$(MessageKind::$k),*];
+
+            /// The message name in the `.proto` files.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(MessageKind::$k => stringify!($k),)*
+                }
+            }
+        }
+    };
+}
+
+for_each_kind!(message_kind);
 
 const KIB: usize = 1024;
 const MIB: usize = 1024 * 1024;
 
 impl MessageKind {
-    /// Every kind, in a fixed order.
-    pub const ALL: [MessageKind; 12] = [
-        MessageKind::Odometry,
-        MessageKind::LaserScan,
-        MessageKind::VelocityCommand,
-        MessageKind::PoseEstimate,
-        MessageKind::RobotStatus,
-        MessageKind::TileDelta,
-        MessageKind::MapDigest,
-        MessageKind::TileRequest,
-        MessageKind::BidReport,
-        MessageKind::Assignment,
-        MessageKind::Intent,
-        MessageKind::GroundTruth,
-    ];
-
-    /// The message name in the `.proto` files.
-    pub fn name(self) -> &'static str {
-        match self {
-            MessageKind::Odometry => "Odometry",
-            MessageKind::LaserScan => "LaserScan",
-            MessageKind::VelocityCommand => "VelocityCommand",
-            MessageKind::PoseEstimate => "PoseEstimate",
-            MessageKind::RobotStatus => "RobotStatus",
-            MessageKind::TileDelta => "TileDelta",
-            MessageKind::MapDigest => "MapDigest",
-            MessageKind::TileRequest => "TileRequest",
-            MessageKind::BidReport => "BidReport",
-            MessageKind::Assignment => "Assignment",
-            MessageKind::Intent => "Intent",
-            MessageKind::GroundTruth => "GroundTruth",
-        }
-    }
-
     /// Fully qualified protobuf name, e.g. `cairn.v1.Odometry` (the zenoh encoding's schema).
     pub fn full_name(self) -> String {
         format!("cairn.v1.{}", self.name())

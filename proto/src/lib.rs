@@ -11,6 +11,8 @@
 //! - [`keys`]: pure string builders and parsers for key expressions (no zenoh dependency), and the
 //!   key table ([`keys::KEY_SPECS`]) that the README renders.
 //! - [`cells`]: the tile cell encodings (int8 quantised log-odds, raw or run-length encoded).
+//! - [`samples`]: fixed valid messages shared by the golden tests, the sample dump for other
+//!   languages and the fuzz corpus.
 //!
 //! This crate depends on neither zenoh, tokio nor `cairn-core`: transports and conversions to core
 //! types live in the binaries.
@@ -29,6 +31,7 @@ mod error;
 pub mod keys;
 mod kind;
 pub mod limits;
+pub mod samples;
 mod validate;
 
 /// Generated protobuf types of package `cairn.v1`.
@@ -44,8 +47,8 @@ pub mod v1 {
 }
 
 pub use codec::{
-    AnyMessage, Validated, WireMessage, decode, decode_any, decode_at, encode, encode_checked,
-    probe,
+    AnyMessage, HasHeader, Validated, WireMessage, decode, decode_any, decode_at, encode,
+    encode_checked, probe,
 };
 pub use error::{ProtoError, RejectCounter, RejectReason};
 pub use kind::MessageKind;

@@ -280,401 +280,291 @@ impl TileDelta {
 
     /// The quantised cells (row-major, row 0 at the bottom), decoded from either encoding.
     pub fn cells_i8(&self) -> Result<Vec<i8>, ProtoError> {
-        let encoding = V(MessageKind::TileDelta).enumeration("encoding", self.encoding)?;
-        cells::decode_cells(&self.cells, encoding, self.cell_count())
+        cells::decode_cells(&self.cells, self.checked_encoding()?, self.cell_count())
     }
 
     /// Stores `cells` with the smaller of the two encodings.
     pub fn set_cells(&mut self, cells: &[i8]) {
-        let (encoding, bytes) = cells::encode_cells_compact(cells);
-        self.encoding = encoding as i32;
-        self.cells = bytes;
+        self.store_cells(cells::encode_cells_compact(cells));
     }
 
     /// The cells as int16 values of `logodds_scale` log-odds each, decoded from any encoding
     /// (int8 cells widen exactly).
     pub fn cells_i16(&self) -> Result<Vec<i16>, ProtoError> {
-        let encoding = V(MessageKind::TileDelta).enumeration("encoding", self.encoding)?;
-        cells::decode_cells_i16(&self.cells, encoding, self.cell_count())
+        cells::decode_cells_i16(&self.cells, self.checked_encoding()?, self.cell_count())
     }
 
     /// Stores int16 `cells` with the smaller of the raw and run-length int16 encodings.
     pub fn set_cells_i16(&mut self, cells: &[i16]) {
-        let (encoding, bytes) = cells::encode_cells_i16_compact(cells);
+        self.store_cells(cells::encode_cells_i16_compact(cells));
+    }
+
+    fn checked_encoding(&self) -> Result<CellEncoding, ProtoError> {
+        V(MessageKind::TileDelta).enumeration("encoding", self.encoding)
+    }
+
+    fn store_cells(&mut self, (encoding, bytes): (CellEncoding, Vec<u8>)) {
         self.encoding = encoding as i32;
         self.cells = bytes;
     }
 }
 
-impl WireMessage for Odometry {
-    const KIND: MessageKind = MessageKind::Odometry;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
-    }
-    fn subject(&self) -> Option<u32> {
-        Some(self.robot)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("robot", self.robot)?;
-        v.pose("pose", &self.pose)?;
-        v.speeds(self.v, self.w)?;
-        if let Some(c) = &self.covariance {
-            v.covariance("covariance", c)?;
-        }
-        Ok(())
-    }
-}
-
-impl WireMessage for LaserScan {
-    const KIND: MessageKind = MessageKind::LaserScan;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
-    }
-    fn subject(&self) -> Option<u32> {
-        Some(self.robot)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("robot", self.robot)?;
-        let n = self.ranges.len();
-        v.at_most("ranges", n, MAX_BEAMS)?;
-        if n == 0 {
-            return Err(v.inconsistent("ranges", "a scan has at least one beam"));
-        }
-        v.within("angle_min", self.angle_min, -TAU, TAU)?;
-        v.within("angle_increment", self.angle_increment, -TAU, TAU)?;
-        if self.angle_increment == 0.0 {
-            return Err(v.out_of_range("angle_increment"));
-        }
-        if self.angle_increment.abs() * (n - 1) as f64 > TAU + YAW_SLACK {
-            return Err(v.inconsistent("angle_increment", "the beams sweep more than a full turn"));
-        }
-        v.within("range_min", self.range_min, 0.0, MAX_RANGE)?;
-        v.within("range_max", self.range_max, 0.0, MAX_RANGE)?;
-        if self.range_max <= self.range_min {
-            return Err(v.inconsistent("range_max", "range_max must exceed range_min"));
-        }
-        for &r in &self.ranges {
-            if classify_range(r, self.range_min, self.range_max) == Beam::OutOfRange {
-                return Err(v.out_of_range("ranges"));
+/// Implements [`WireMessage`] for `$t`. `validate` checks the header first (so a newer peer's
+/// message is `bad_version` whatever else is wrong), then the subject as an id, then `$check`.
+macro_rules! wire_message {
+    ($t:ident, Some($subject:ident), $check:expr) => {
+        wire_message!(@impl $t, Some(stringify!($subject)), |m: &$t| Some(m.$subject), $check);
+    };
+    ($t:ident, None, $check:expr) => {
+        wire_message!(@impl $t, None, |_: &$t| None, $check);
+    };
+    (@impl $t:ident, $field:expr, $subject:expr, $check:expr) => {
+        impl WireMessage for $t {
+            const KIND: MessageKind = MessageKind::$t;
+            fn subject(&self) -> Option<u32> {
+                let subject: fn(&$t) -> Option<u32> = $subject;
+                subject(self)
+            }
+            fn validate(&self) -> R {
+                let v = V(Self::KIND);
+                v.header(&self.header)?;
+                let field: Option<&'static str> = $field;
+                if let (Some(field), Some(id)) = (field, self.subject()) {
+                    v.id(field, id)?;
+                }
+                let check: fn(V, &$t) -> R = $check;
+                check(v, self)
             }
         }
-        if self.sensor_offset.is_some() {
-            v.pose("sensor_offset", &self.sensor_offset)?;
-        }
-        Ok(())
-    }
+    };
 }
 
-impl WireMessage for VelocityCommand {
-    const KIND: MessageKind = MessageKind::VelocityCommand;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
+wire_message!(Odometry, Some(robot), |v, m| {
+    v.pose("pose", &m.pose)?;
+    v.speeds(m.v, m.w)?;
+    if let Some(c) = &m.covariance {
+        v.covariance("covariance", c)?;
     }
-    fn subject(&self) -> Option<u32> {
-        Some(self.robot)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("robot", self.robot)?;
-        v.speeds(self.v, self.w)?;
-        v.within("timeout", self.timeout, 0.0, MAX_CMD_TIMEOUT)
-    }
-}
+    Ok(())
+});
 
-impl WireMessage for PoseEstimate {
-    const KIND: MessageKind = MessageKind::PoseEstimate;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
+wire_message!(LaserScan, Some(robot), |v, m| {
+    let n = m.ranges.len();
+    v.at_most("ranges", n, MAX_BEAMS)?;
+    if n == 0 {
+        return Err(v.inconsistent("ranges", "a scan has at least one beam"));
     }
-    fn subject(&self) -> Option<u32> {
-        Some(self.robot)
+    v.within("angle_min", m.angle_min, -TAU, TAU)?;
+    v.within("angle_increment", m.angle_increment, -TAU, TAU)?;
+    if m.angle_increment == 0.0 {
+        return Err(v.out_of_range("angle_increment"));
     }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("robot", self.robot)?;
-        v.pose("pose", &self.pose)?;
-        let c = v.required("covariance", &self.covariance)?;
-        v.covariance("covariance", c)
+    if m.angle_increment.abs() * (n - 1) as f64 > TAU + YAW_SLACK {
+        return Err(v.inconsistent("angle_increment", "the beams sweep more than a full turn"));
     }
-}
+    v.within("range_min", m.range_min, 0.0, MAX_RANGE)?;
+    v.within("range_max", m.range_max, 0.0, MAX_RANGE)?;
+    if m.range_max <= m.range_min {
+        return Err(v.inconsistent("range_max", "range_max must exceed range_min"));
+    }
+    for &r in &m.ranges {
+        if classify_range(r, m.range_min, m.range_max) == Beam::OutOfRange {
+            return Err(v.out_of_range("ranges"));
+        }
+    }
+    if m.sensor_offset.is_some() {
+        v.pose("sensor_offset", &m.sensor_offset)?;
+    }
+    Ok(())
+});
 
-impl WireMessage for RobotStatus {
-    const KIND: MessageKind = MessageKind::RobotStatus;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
-    }
-    fn subject(&self) -> Option<u32> {
-        Some(self.robot)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("robot", self.robot)?;
-        let _: RobotState = v.enumeration("state", self.state)?;
-        let _: DecisionMode = v.enumeration("mode", self.mode)?;
-        v.pose("pose", &self.pose)?;
-        if let Some(t) = &self.target {
-            v.point("target.viewpoint", &t.viewpoint)?;
-            if (t.epoch == 0) != (t.round == 0) {
-                return Err(v.inconsistent(
-                    "target",
-                    "epoch and round are both 0 (self-chosen) or both set",
-                ));
-            }
-        }
-        v.within("distance", self.distance, 0.0, f64::MAX)?;
-        v.at_most("rejected", self.rejected.len(), MAX_REJECT_ENTRIES)?;
-        let mut reasons: Vec<&str> = Vec::with_capacity(self.rejected.len());
-        for r in &self.rejected {
-            let ok = !r.reason.is_empty()
-                && r.reason.len() <= MAX_REASON_LEN
-                && r.reason
-                    .bytes()
-                    .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
-            if !ok {
-                return Err(v.out_of_range("rejected[].reason"));
-            }
-            reasons.push(&r.reason);
-        }
-        reasons.sort_unstable();
-        if reasons.windows(2).any(|w| w[0] == w[1]) {
-            return Err(v.inconsistent("rejected[].reason", "reasons must be unique"));
-        }
-        Ok(())
-    }
-}
+wire_message!(VelocityCommand, Some(robot), |v, m| {
+    v.speeds(m.v, m.w)?;
+    v.within("timeout", m.timeout, 0.0, MAX_CMD_TIMEOUT)
+});
 
-impl WireMessage for TileDelta {
-    const KIND: MessageKind = MessageKind::TileDelta;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
-    }
-    fn subject(&self) -> Option<u32> {
-        Some(self.layer)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("layer", self.layer)?;
-        v.tile_coords("tile_x/tile_y", self.tile_x, self.tile_y)?;
-        if self.version == 0 {
-            return Err(v.out_of_range("version"));
+wire_message!(PoseEstimate, Some(robot), |v, m| {
+    v.pose("pose", &m.pose)?;
+    let c = v.required("covariance", &m.covariance)?;
+    v.covariance("covariance", c)
+});
+
+wire_message!(RobotStatus, Some(robot), |v, m| {
+    let _: RobotState = v.enumeration("state", m.state)?;
+    let _: DecisionMode = v.enumeration("mode", m.mode)?;
+    v.pose("pose", &m.pose)?;
+    if let Some(t) = &m.target {
+        v.point("target.viewpoint", &t.viewpoint)?;
+        if (t.epoch == 0) != (t.round == 0) {
+            return Err(v.inconsistent(
+                "target",
+                "epoch and round are both 0 (self-chosen) or both set",
+            ));
         }
-        let g = v.required("geometry", &self.geometry)?;
+    }
+    v.within("distance", m.distance, 0.0, f64::MAX)?;
+    v.at_most("rejected", m.rejected.len(), MAX_REJECT_ENTRIES)?;
+    let mut reasons: Vec<&str> = Vec::with_capacity(m.rejected.len());
+    for r in &m.rejected {
+        let ok = !r.reason.is_empty()
+            && r.reason.len() <= MAX_REASON_LEN
+            && r.reason
+                .bytes()
+                .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
+        if !ok {
+            return Err(v.out_of_range("rejected[].reason"));
+        }
+        reasons.push(&r.reason);
+    }
+    reasons.sort_unstable();
+    if reasons.windows(2).any(|w| w[0] == w[1]) {
+        return Err(v.inconsistent("rejected[].reason", "reasons must be unique"));
+    }
+    Ok(())
+});
+
+wire_message!(TileDelta, Some(layer), |v, m| {
+    v.tile_coords("tile_x/tile_y", m.tile_x, m.tile_y)?;
+    if m.version == 0 {
+        return Err(v.out_of_range("version"));
+    }
+    let g = v.required("geometry", &m.geometry)?;
+    v.within(
+        "geometry.resolution",
+        g.resolution,
+        MIN_RESOLUTION,
+        MAX_RESOLUTION,
+    )?;
+    if g.tile_size == 0 || g.tile_size > MAX_TILE_SIZE {
+        return Err(v.out_of_range("geometry.tile_size"));
+    }
+    v.coord("geometry.origin_x", g.origin_x)?;
+    v.coord("geometry.origin_y", g.origin_y)?;
+    let scale = f64::from(g.logodds_scale);
+    v.within(
+        "geometry.logodds_scale",
+        scale,
+        0.0,
+        f64::from(MAX_LOGODDS_SCALE),
+    )?;
+    if scale == 0.0 {
+        return Err(v.out_of_range("geometry.logodds_scale"));
+    }
+    let encoding = v.enumeration("encoding", m.encoding)?;
+    cells::check_cells(&m.cells, encoding, m.cell_count())
+});
+
+wire_message!(MapDigest, Some(holder), |v, m| {
+    v.at_most("tiles", m.tiles.len(), MAX_DIGEST_ENTRIES)?;
+    v.tile_versions("tiles", &m.tiles)
+});
+
+wire_message!(TileRequest, Some(requester), |v, m| {
+    v.at_most("wanted", m.wanted.len(), MAX_REQUEST_ENTRIES)?;
+    if m.wanted.is_empty() {
+        return Err(v.inconsistent("wanted", "a request names at least one tile"));
+    }
+    v.tile_versions("wanted", &m.wanted)
+});
+
+wire_message!(BidReport, Some(robot), |v, m| {
+    if (m.epoch == 0) != (m.round == 0) {
+        return Err(v.inconsistent(
+            "round",
+            "epoch and round are both 0 (none seen) or both set",
+        ));
+    }
+    v.within("map_stamp", m.map_stamp, 0.0, MAX_STAMP)?;
+    v.point("position", &m.position)?;
+    v.at_most("targets", m.targets.len(), MAX_TARGETS)?;
+    let mut ids: Vec<u32> = Vec::with_capacity(m.targets.len());
+    for t in &m.targets {
+        v.point("targets[].centroid", &t.centroid)?;
+        v.point("targets[].viewpoint", &t.viewpoint)?;
+        if t.size == 0 {
+            return Err(v.out_of_range("targets[].size"));
+        }
         v.within(
-            "geometry.resolution",
-            g.resolution,
-            MIN_RESOLUTION,
-            MAX_RESOLUTION,
-        )?;
-        if g.tile_size == 0 || g.tile_size > MAX_TILE_SIZE {
-            return Err(v.out_of_range("geometry.tile_size"));
-        }
-        v.coord("geometry.origin_x", g.origin_x)?;
-        v.coord("geometry.origin_y", g.origin_y)?;
-        let scale = f64::from(g.logodds_scale);
-        v.within(
-            "geometry.logodds_scale",
-            scale,
+            "targets[].information_gain",
+            t.information_gain,
             0.0,
-            f64::from(MAX_LOGODDS_SCALE),
+            f64::MAX,
         )?;
-        if scale == 0.0 {
-            return Err(v.out_of_range("geometry.logodds_scale"));
+        if t.path_cost.is_nan() {
+            return Err(ProtoError::NonFinite {
+                kind: v.0,
+                field: "targets[].path_cost",
+            });
         }
-        let encoding = v.enumeration("encoding", self.encoding)?;
-        cells::check_cells(&self.cells, encoding, self.cell_count())
+        if t.path_cost < 0.0 {
+            return Err(v.out_of_range("targets[].path_cost"));
+        }
+        let reachable = t.path_cost.is_finite();
+        let utility_ok = t.utility.is_finite() || (!reachable && t.utility == f64::NEG_INFINITY);
+        if !utility_ok {
+            return Err(ProtoError::NonFinite {
+                kind: v.0,
+                field: "targets[].utility",
+            });
+        }
+        ids.push(t.id);
     }
-}
+    ids.sort_unstable();
+    if ids.windows(2).any(|w| w[0] == w[1]) {
+        return Err(v.inconsistent("targets[].id", "target ids must be unique within a report"));
+    }
+    Ok(())
+});
 
-impl WireMessage for MapDigest {
-    const KIND: MessageKind = MessageKind::MapDigest;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
+wire_message!(Assignment, None, |v, m| {
+    v.id("coordinator", m.coordinator)?;
+    if m.epoch == 0 {
+        return Err(v.out_of_range("epoch"));
     }
-    fn subject(&self) -> Option<u32> {
-        Some(self.holder)
+    if m.round == 0 {
+        return Err(v.out_of_range("round"));
     }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("holder", self.holder)?;
-        v.at_most("tiles", self.tiles.len(), MAX_DIGEST_ENTRIES)?;
-        v.tile_versions("tiles", &self.tiles)
+    v.at_most("entries", m.entries.len(), MAX_ROBOTS)?;
+    v.at_most("unassigned", m.unassigned.len(), MAX_ROBOTS)?;
+    v.at_most("released", m.released.len(), MAX_ROBOTS)?;
+    v.ascending_ids("entries[].robot", m.entries.iter().map(|e| e.robot))?;
+    v.ascending_ids("unassigned", m.unassigned.iter().copied())?;
+    v.ascending_ids("released", m.released.iter().copied())?;
+    for e in &m.entries {
+        v.point("entries[].viewpoint", &e.viewpoint)?;
+        v.point("entries[].centroid", &e.centroid)?;
     }
-}
+    let mut all: Vec<u32> = m.entries.iter().map(|e| e.robot).collect();
+    all.extend(&m.unassigned);
+    all.extend(&m.released);
+    all.sort_unstable();
+    if all.windows(2).any(|w| w[0] == w[1]) {
+        return Err(v.inconsistent(
+            "entries/unassigned/released",
+            "a robot appears in at most one list",
+        ));
+    }
+    Ok(())
+});
 
-impl WireMessage for TileRequest {
-    const KIND: MessageKind = MessageKind::TileRequest;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
+wire_message!(Intent, Some(robot), |v, m| {
+    v.point("viewpoint", &m.viewpoint)?;
+    v.point("centroid", &m.centroid)?;
+    v.within("valid_for", m.valid_for, 0.0, MAX_INTENT_VALIDITY)?;
+    if m.valid_for == 0.0 {
+        return Err(v.out_of_range("valid_for"));
     }
-    fn subject(&self) -> Option<u32> {
-        Some(self.requester)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("requester", self.requester)?;
-        v.at_most("wanted", self.wanted.len(), MAX_REQUEST_ENTRIES)?;
-        if self.wanted.is_empty() {
-            return Err(v.inconsistent("wanted", "a request names at least one tile"));
-        }
-        v.tile_versions("wanted", &self.wanted)
-    }
-}
+    Ok(())
+});
 
-impl WireMessage for BidReport {
-    const KIND: MessageKind = MessageKind::BidReport;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
+wire_message!(GroundTruth, None, |v, m| {
+    v.within("sim_time", m.sim_time, 0.0, MAX_STAMP)?;
+    v.at_most("robots", m.robots.len(), MAX_ROBOTS)?;
+    v.ascending_ids("robots[].robot", m.robots.iter().map(|r| r.robot))?;
+    for r in &m.robots {
+        v.pose("robots[].pose", &r.pose)?;
+        v.speeds(r.v, r.w)?;
     }
-    fn subject(&self) -> Option<u32> {
-        Some(self.robot)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("robot", self.robot)?;
-        if (self.epoch == 0) != (self.round == 0) {
-            return Err(v.inconsistent(
-                "round",
-                "epoch and round are both 0 (none seen) or both set",
-            ));
-        }
-        v.within("map_stamp", self.map_stamp, 0.0, MAX_STAMP)?;
-        v.point("position", &self.position)?;
-        v.at_most("targets", self.targets.len(), MAX_TARGETS)?;
-        let mut ids: Vec<u32> = Vec::with_capacity(self.targets.len());
-        for t in &self.targets {
-            v.point("targets[].centroid", &t.centroid)?;
-            v.point("targets[].viewpoint", &t.viewpoint)?;
-            if t.size == 0 {
-                return Err(v.out_of_range("targets[].size"));
-            }
-            v.within(
-                "targets[].information_gain",
-                t.information_gain,
-                0.0,
-                f64::MAX,
-            )?;
-            if t.path_cost.is_nan() {
-                return Err(ProtoError::NonFinite {
-                    kind: Self::KIND,
-                    field: "targets[].path_cost",
-                });
-            }
-            if t.path_cost < 0.0 {
-                return Err(v.out_of_range("targets[].path_cost"));
-            }
-            let reachable = t.path_cost.is_finite();
-            let utility_ok =
-                t.utility.is_finite() || (!reachable && t.utility == f64::NEG_INFINITY);
-            if !utility_ok {
-                return Err(ProtoError::NonFinite {
-                    kind: Self::KIND,
-                    field: "targets[].utility",
-                });
-            }
-            ids.push(t.id);
-        }
-        ids.sort_unstable();
-        if ids.windows(2).any(|w| w[0] == w[1]) {
-            return Err(v.inconsistent("targets[].id", "target ids must be unique within a report"));
-        }
-        Ok(())
-    }
-}
-
-impl WireMessage for Assignment {
-    const KIND: MessageKind = MessageKind::Assignment;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
-    }
-    fn subject(&self) -> Option<u32> {
-        None
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("coordinator", self.coordinator)?;
-        if self.epoch == 0 {
-            return Err(v.out_of_range("epoch"));
-        }
-        if self.round == 0 {
-            return Err(v.out_of_range("round"));
-        }
-        v.at_most("entries", self.entries.len(), MAX_ROBOTS)?;
-        v.at_most("unassigned", self.unassigned.len(), MAX_ROBOTS)?;
-        v.at_most("released", self.released.len(), MAX_ROBOTS)?;
-        v.ascending_ids("entries[].robot", self.entries.iter().map(|e| e.robot))?;
-        v.ascending_ids("unassigned", self.unassigned.iter().copied())?;
-        v.ascending_ids("released", self.released.iter().copied())?;
-        for e in &self.entries {
-            v.point("entries[].viewpoint", &e.viewpoint)?;
-            v.point("entries[].centroid", &e.centroid)?;
-        }
-        let mut all: Vec<u32> = self.entries.iter().map(|e| e.robot).collect();
-        all.extend(&self.unassigned);
-        all.extend(&self.released);
-        all.sort_unstable();
-        if all.windows(2).any(|w| w[0] == w[1]) {
-            return Err(v.inconsistent(
-                "entries/unassigned/released",
-                "a robot appears in at most one list",
-            ));
-        }
-        Ok(())
-    }
-}
-
-impl WireMessage for Intent {
-    const KIND: MessageKind = MessageKind::Intent;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
-    }
-    fn subject(&self) -> Option<u32> {
-        Some(self.robot)
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.id("robot", self.robot)?;
-        v.point("viewpoint", &self.viewpoint)?;
-        v.point("centroid", &self.centroid)?;
-        v.within("valid_for", self.valid_for, 0.0, MAX_INTENT_VALIDITY)?;
-        if self.valid_for == 0.0 {
-            return Err(v.out_of_range("valid_for"));
-        }
-        Ok(())
-    }
-}
-
-impl WireMessage for GroundTruth {
-    const KIND: MessageKind = MessageKind::GroundTruth;
-    fn header(&self) -> Option<&Header> {
-        self.header.as_ref()
-    }
-    fn subject(&self) -> Option<u32> {
-        None
-    }
-    fn validate(&self) -> R {
-        let v = V(Self::KIND);
-        v.header(&self.header)?;
-        v.within("sim_time", self.sim_time, 0.0, MAX_STAMP)?;
-        v.at_most("robots", self.robots.len(), MAX_ROBOTS)?;
-        v.ascending_ids("robots[].robot", self.robots.iter().map(|r| r.robot))?;
-        for r in &self.robots {
-            v.pose("robots[].pose", &r.pose)?;
-            v.speeds(r.v, r.w)?;
-        }
-        v.within("coverage", self.coverage, 0.0, 1.0)?;
-        Ok(())
-    }
-}
+    v.within("coverage", m.coverage, 0.0, 1.0)?;
+    Ok(())
+});

@@ -2,27 +2,13 @@
 //! (field numbers, types and the header layout are the contract other languages rely on).
 #![allow(clippy::unwrap_used)]
 
+use cairn_proto::samples::odometry;
 use cairn_proto::v1::*;
-use cairn_proto::{MessageKind, decode_any, encode};
+use cairn_proto::{MessageKind, decode_any, encode, samples};
 use prost::Message;
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-fn odometry() -> Odometry {
-    Odometry {
-        header: Some(Header::new(SenderKind::Robot, 7, 42, 12.5)),
-        robot: 7,
-        pose: Some(Pose2D {
-            x: 1.25,
-            y: -3.5,
-            yaw: 0.75,
-        }),
-        v: 0.4,
-        w: -0.2,
-        covariance: None,
-    }
 }
 
 fn assignment() -> Assignment {
@@ -43,23 +29,12 @@ fn assignment() -> Assignment {
     }
 }
 
+/// The shared sample tile, on the log-odds scale its golden bytes were recorded with.
 fn tile() -> TileDelta {
-    let mut t = TileDelta {
-        header: Some(Header::new(SenderKind::Robot, 7, 9, 12.5)),
-        layer: 7,
-        tile_x: -1,
-        tile_y: 2,
-        version: 5,
-        geometry: Some(TileGeometry {
-            resolution: 0.05,
-            tile_size: 4,
-            origin_x: 0.0,
-            origin_y: 0.0,
-            logodds_scale: 0.25,
-        }),
-        ..Default::default()
-    };
-    t.set_cells(&[0, 0, 0, 0, 0, 0, 0, 0, -20, -20, -20, -20, 40, 40, 0, 0]);
+    let mut t = samples::tile();
+    if let Some(g) = t.geometry.as_mut() {
+        g.logodds_scale = 0.25;
+    }
     t
 }
 

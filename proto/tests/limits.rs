@@ -197,6 +197,7 @@ fn the_largest_bid_fits() {
         .collect();
     fits(&BidReport {
         header: header(),
+        objective: u64::MAX,
         robot: MAX_ID,
         epoch: u64::MAX,
         round: u64::MAX,

@@ -2,7 +2,7 @@
 //! code. On a mismatch the test prints the table it expects.
 #![allow(clippy::unwrap_used)]
 
-use cairn_proto::keys::{KEY_SPECS, KeySpec};
+use cairn_proto::keys::{KEY_SPECS, KeySpec, Party};
 
 const README: &str = include_str!("../README.md");
 const BEGIN: &str = "<!-- key-table:begin -->";
@@ -26,10 +26,21 @@ fn render(spec: &KeySpec) -> Vec<String> {
         ),
         None => ("-".to_owned(), "-".to_owned(), "-".to_owned()),
     };
+    let parties = |ps: &[Party]| {
+        if ps.is_empty() {
+            "none".to_owned()
+        } else {
+            ps.iter()
+                .map(|p| p.describe())
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    };
     vec![
         spec.pattern.to_owned(),
-        spec.publisher.to_owned(),
-        spec.subscribers.to_owned(),
+        spec.access.describe().to_owned(),
+        parties(spec.publishers),
+        parties(spec.subscribers),
         spec.rate.to_owned(),
         payload,
         rel,
@@ -40,7 +51,7 @@ fn render(spec: &KeySpec) -> Vec<String> {
 
 fn expected_table() -> String {
     let mut out = String::from(
-        "| key | publisher | subscribers | rate | payload | reliability | congestion | priority |\n|---|---|---|---|---|---|---|---|\n",
+        "| key | access | publishers | subscribers | rate | payload | reliability | congestion | priority |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for spec in KEY_SPECS {
         let cells = render(spec);

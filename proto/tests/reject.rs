@@ -6,8 +6,8 @@ mod support;
 use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::*;
 use cairn_proto::{
-    MessageKind, ProtoError, RejectReason, WireMessage, decode, decode_at, encode, encode_checked,
-    probe,
+    MessageKind, ProtoError, RejectReason, WireMessage, decode, decode_any, decode_at, encode,
+    encode_checked, probe, samples,
 };
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
@@ -27,6 +27,9 @@ fn reason<M: WireMessage>(msg: &M) -> RejectReason {
     }
 }
 
+// The shared samples moved to robot 3 at stamp 10, with boundary ranges (exactly `range_min`
+// and `range_max`) and a sensor offset that the tests below mutate.
+
 fn odom() -> Odometry {
     Odometry {
         header: Some(Header::new(SenderKind::Robot, 3, 1, 10.0)),
@@ -38,7 +41,7 @@ fn odom() -> Odometry {
         }),
         v: 0.3,
         w: -0.1,
-        covariance: None,
+        ..samples::odometry()
     }
 }
 
@@ -46,36 +49,21 @@ fn scan() -> LaserScan {
     LaserScan {
         header: Some(Header::new(SenderKind::Simulator, 0, 1, 10.0)),
         robot: 3,
-        angle_min: -1.5,
         angle_increment: 0.01,
-        range_min: 0.1,
-        range_max: 12.0,
         ranges: vec![1.0, 12.0, f32::INFINITY, f32::NAN, f32::NEG_INFINITY, 0.1],
         sensor_offset: Some(Pose2D {
             x: 0.1,
             y: 0.0,
             yaw: 0.0,
         }),
+        ..samples::laser_scan()
     }
 }
 
 fn tile() -> TileDelta {
-    let mut t = TileDelta {
-        header: Some(Header::new(SenderKind::Robot, 3, 1, 10.0)),
-        layer: 3,
-        tile_x: -2,
-        tile_y: 5,
-        version: 7,
-        geometry: Some(TileGeometry {
-            resolution: 0.05,
-            tile_size: 4,
-            origin_x: 0.0,
-            origin_y: 0.0,
-            logodds_scale: 0.05,
-        }),
-        encoding: CellEncoding::I8 as i32,
-        cells: vec![0; 16],
-    };
+    let mut t = samples::tile();
+    t.header = Some(Header::new(SenderKind::Robot, 3, 1, 10.0));
+    (t.layer, t.tile_x, t.tile_y, t.version) = (3, -2, 5, 7);
     t.set_cells(&[0, 0, 0, -40, 80, 0, 0, 0, 0, 0, 0, 0, 1, 2, 3, 4]);
     t
 }
@@ -118,21 +106,8 @@ fn reason_names_are_stable() {
 fn oversized_payloads_are_rejected_before_parsing() {
     for kind in MessageKind::ALL {
         let bytes = vec![0u8; kind.max_payload() + 1];
-        let err = match kind {
-            MessageKind::Odometry => decode::<Odometry>(&bytes).map(|_| ()),
-            MessageKind::LaserScan => decode::<LaserScan>(&bytes).map(|_| ()),
-            MessageKind::VelocityCommand => decode::<VelocityCommand>(&bytes).map(|_| ()),
-            MessageKind::PoseEstimate => decode::<PoseEstimate>(&bytes).map(|_| ()),
-            MessageKind::RobotStatus => decode::<RobotStatus>(&bytes).map(|_| ()),
-            MessageKind::TileDelta => decode::<TileDelta>(&bytes).map(|_| ()),
-            MessageKind::MapDigest => decode::<MapDigest>(&bytes).map(|_| ()),
-            MessageKind::TileRequest => decode::<TileRequest>(&bytes).map(|_| ()),
-            MessageKind::BidReport => decode::<BidReport>(&bytes).map(|_| ()),
-            MessageKind::Assignment => decode::<Assignment>(&bytes).map(|_| ()),
-            MessageKind::Intent => decode::<Intent>(&bytes).map(|_| ()),
-            MessageKind::GroundTruth => decode::<GroundTruth>(&bytes).map(|_| ()),
-        }
-        .unwrap_err();
+        // `decode_any` dispatches to `decode::<M>` of the kind's own message type.
+        let err = decode_any(kind, &bytes).unwrap_err();
         assert_eq!(err.reason(), RejectReason::Oversized, "{kind}");
     }
     // encode_checked refuses to produce what receivers would refuse.

@@ -17,14 +17,44 @@ fn round_trip<M: WireMessage + std::fmt::Debug>(msg: &M) -> Result<(), TestCaseE
     Ok(())
 }
 
+/// [`round_trip`], and the decoded message equals the original (for messages without floats
+/// that may be NaN).
+fn decodes_equal<M: WireMessage + std::fmt::Debug>(msg: &M) -> Result<(), TestCaseError> {
+    round_trip(msg)?;
+    prop_assert_eq!(&decode::<M>(&encode(msg)).unwrap().into_inner(), msg);
+    Ok(())
+}
+
+/// One property test per message kind, named after its strategy in `support`.
+macro_rules! decodes_equal {
+    ($($kind:ident),* $(,)?) => {
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(48))]
+            $(
+                #[test]
+                fn $kind(m in support::$kind()) {
+                    decodes_equal(&m)?;
+                }
+            )*
+        }
+    };
+}
+
+decodes_equal!(
+    odometry,
+    velocity_command,
+    pose_estimate,
+    robot_status,
+    map_digest,
+    tile_request,
+    bid_report,
+    assignment,
+    intent,
+    ground_truth
+);
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
-
-    #[test]
-    fn odometry(m in support::odometry()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::Odometry>(&encode(&m)).unwrap().into_inner(), m);
-    }
 
     #[test]
     fn laser_scan(m in support::laser_scan()) {
@@ -35,65 +65,11 @@ proptest! {
     }
 
     #[test]
-    fn velocity_command(m in support::velocity_command()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::VelocityCommand>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
-    fn pose_estimate(m in support::pose_estimate()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::PoseEstimate>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
-    fn robot_status(m in support::robot_status()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::RobotStatus>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
     fn tile_delta(m in support::tile_delta()) {
         round_trip(&m)?;
         let back = decode::<cairn_proto::v1::TileDelta>(&encode(&m)).unwrap().into_inner();
         prop_assert_eq!(back.cells_i8().unwrap(), m.cells_i8().unwrap());
         prop_assert_eq!(back, m);
-    }
-
-    #[test]
-    fn map_digest(m in support::map_digest()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::MapDigest>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
-    fn tile_request(m in support::tile_request()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::TileRequest>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
-    fn bid_report(m in support::bid_report()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::BidReport>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
-    fn assignment(m in support::assignment()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::Assignment>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
-    fn intent(m in support::intent()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::Intent>(&encode(&m)).unwrap().into_inner(), m);
-    }
-
-    #[test]
-    fn ground_truth(m in support::ground_truth()) {
-        round_trip(&m)?;
-        prop_assert_eq!(decode::<cairn_proto::v1::GroundTruth>(&encode(&m)).unwrap().into_inner(), m);
     }
 
     /// Re-packing a tile's cells with the compact encoding keeps the cells and never grows them.

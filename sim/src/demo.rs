@@ -8,16 +8,20 @@
 //! Success: every process exited 0 and the coverage reached `min_coverage`.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
-use std::process::Stdio;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
+use cairn_agent::logic::DecisionMode;
 use cairn_coordinator::logic::Strategy;
 use cairn_proto::keys::{self, Fleet};
 use cairn_proto::v1::{self, SenderKind};
 use cairn_transport::{Counters, Link, Presence, Received, ZenohSettings, inbox};
-use tokio::process::{Child, Command};
+
+use crate::supervise::{Binaries, FleetLaunch, Supervisor, WorldRun, free_port};
+
+/// How long a process has to exit after SIGINT before it is killed.
+pub(crate) const STOP_GRACE: Duration = Duration::from_secs(10);
 
 /// Settings of a demo run.
 #[derive(Debug, Clone)]
@@ -62,84 +66,6 @@ pub struct DemoOutcome {
     pub wall_seconds: f64,
 }
 
-pub(crate) struct Proc {
-    pub(crate) name: String,
-    pub(crate) child: Child,
-}
-
-pub(crate) fn free_port() -> anyhow::Result<u16> {
-    // The port is free now; the coordinator binds it a moment later. On the rare collision the
-    // coordinator fails to start and the demo says so.
-    let l = std::net::TcpListener::bind("127.0.0.1:0").context("finding a free loopback port")?;
-    Ok(l.local_addr()?.port())
-}
-
-pub(crate) fn find_bin(dir: &Path, name: &str) -> anyhow::Result<PathBuf> {
-    let p = dir.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
-    if p.is_file() {
-        Ok(p)
-    } else {
-        bail!(
-            "{} not found: build all binaries first (`cargo build --release --bins`), or pass \
-             --bin-dir",
-            p.display()
-        )
-    }
-}
-
-pub(crate) fn spawn(
-    name: &str,
-    program: &Path,
-    args: &[String],
-    logs: &Path,
-) -> anyhow::Result<Proc> {
-    let log_path = logs.join(format!("{name}.log"));
-    let log = std::fs::File::create(&log_path)
-        .with_context(|| format!("creating {}", log_path.display()))?;
-    let err = log.try_clone()?;
-    let child = Command::new(program)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::from(log))
-        .stderr(Stdio::from(err))
-        .env(
-            "RUST_LOG",
-            std::env::var("RUST_LOG").unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .kill_on_drop(true)
-        .spawn()
-        .with_context(|| format!("starting {}", program.display()))?;
-    Ok(Proc {
-        name: name.to_owned(),
-        child,
-    })
-}
-
-pub(crate) fn interrupt(p: &Proc) {
-    if let Some(pid) = p.child.id() {
-        // SAFETY: kill(2) with a pid we own and a valid signal number has no memory effects.
-        unsafe {
-            libc::kill(pid as libc::pid_t, libc::SIGINT);
-        }
-    }
-}
-
-/// Waits for `p` up to `limit`; kills it after that. Returns its exit description if abnormal.
-pub(crate) async fn finish(p: &mut Proc, limit: Duration) -> Option<String> {
-    match tokio::time::timeout(limit, p.child.wait()).await {
-        Ok(Ok(status)) if status.success() => None,
-        Ok(Ok(status)) => Some(format!("{} exited with {status}", p.name)),
-        Ok(Err(e)) => Some(format!("{}: {e}", p.name)),
-        Err(_) => {
-            let _ = p.child.kill().await;
-            Some(format!(
-                "{} did not stop within {limit:?} of SIGINT and was killed",
-                p.name
-            ))
-        }
-    }
-}
-
 /// The coverage progress bar of `demo` and `faults` (hidden unless `show`); position in ‰.
 pub(crate) fn coverage_bar(show: bool) -> indicatif::ProgressBar {
     if !show {
@@ -161,114 +87,53 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         cfg.robots >= 1 && cfg.robots <= 64,
         "--robots must be in 1..=64"
     );
-    let exe = std::env::current_exe().context("locating cairn-sim")?;
-    let bin_dir = match &cfg.bin_dir {
-        Some(d) => d.clone(),
-        None => exe.parent().map(Path::to_path_buf).unwrap_or_default(),
-    };
     // Load the map once here, so a broken file fails before anything starts.
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
         .with_context(|| format!("loading {}", cfg.map.display()))?;
-    let resolution = loaded.grid.resolution();
     // The same for the world file; the agents get its footprint and laser range.
     let mut agent = cairn_agent::logic::AgentConfig::default();
     crate::world::WorldFile::from_flag(cfg.world_config.as_deref())?
         .unwrap_or_default()
         .inform(&mut agent);
-    let coordinator_bin = find_bin(&bin_dir, "cairn-coordinator")?;
-    let agent_bin = find_bin(&bin_dir, "cairn-agent")?;
+    agent.resolution = loaded.grid.resolution();
+    agent.mode = match cfg.strategy {
+        Strategy::Hungarian | Strategy::Burgard => DecisionMode::Coordinated,
+        Strategy::Nearest => DecisionMode::Nearest,
+        Strategy::Utility => DecisionMode::Utility,
+    };
+    let bins = Binaries::beside_this(cfg.bin_dir.as_deref())?;
     let logs = cfg.out.join("logs");
-    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    let mut sup = Supervisor::new(&logs)?;
     let _ = std::fs::remove_file(cfg.out.join("report.json"));
 
-    let port = free_port()?;
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
     let fleet_name = format!("demo{}", std::process::id() % 100_000);
     let fleet = Fleet::new(&fleet_name)?;
-    let mode = match cfg.strategy {
-        Strategy::Hungarian | Strategy::Burgard => "coordinated",
-        Strategy::Nearest => "nearest",
-        Strategy::Utility => "utility",
+    let world = WorldRun {
+        map: cfg.map.clone(),
+        resolution: cfg.resolution,
+        rate: cfg.rate,
+        max_time: cfg.max_time,
+        end_coverage: cfg.end_coverage,
+        min_time: None,
+        settle: None,
+        seed: Some(cfg.seed),
+        label: Some(cfg.strategy.name().into()),
+        out: cfg.out.clone(),
+        world_config: cfg.world_config.clone(),
     };
-    let agent_toml = cfg.out.join("agent.toml");
-    std::fs::write(
-        &agent_toml,
-        format!(
-            "# Written by cairn-sim demo: the agents' settings for this run.\nfleet = \"{fleet_name}\"\n\n[zenoh]\nconnect = [\"{endpoint}\"]\n\n[agent]\nmode = \"{mode}\"\nresolution = {resolution}\nrobot_radius = {radius:?}\n\n[agent.sensor]\nmax_range = {range:?}\nig_range = {ig:?}\n",
-            radius = agent.robot_radius,
-            range = agent.sensor.max_range,
-            ig = agent.sensor.ig_range,
-        ),
-    )?;
-    let coord_toml = cfg.out.join("coordinator.toml");
-    let strategy = if cfg.strategy.is_coordinated() {
-        cfg.strategy
-    } else {
-        Strategy::Hungarian
-    };
-    std::fs::write(
-        &coord_toml,
-        format!(
-            "# Written by cairn-sim demo: the coordinator's settings for this run.\nfleet = \"{fleet_name}\"\nclock = \"sim\"\n\n[zenoh]\nmode = \"router\"\nlisten = [\"{endpoint}\"]\n\n[logic]\nstrategy = \"{}\"\n",
-            strategy.name()
-        ),
-    )?;
+    let robots = u32::try_from(cfg.robots).context("--robots")?;
+    let mut launch = FleetLaunch::new(bins, &fleet_name, &endpoint, robots, &cfg.out, world);
+    launch.written_by = "cairn-sim demo".into();
+    launch.agent = agent;
+    // Uncoordinated strategies still get a coordinator (it has nothing to do): the demo runs
+    // the same processes whatever the strategy.
+    if cfg.strategy.is_coordinated() {
+        launch.logic.strategy = cfg.strategy;
+    }
 
     let started = Instant::now();
-    let mut procs: Vec<Proc> = Vec::new();
-    procs.push(spawn(
-        "coordinator",
-        &coordinator_bin,
-        &[
-            "run".into(),
-            "--config".into(),
-            coord_toml.display().to_string(),
-        ],
-        &logs,
-    )?);
-    for i in 0..cfg.robots {
-        procs.push(spawn(
-            &format!("agent-{i}"),
-            &agent_bin,
-            &[
-                "--robot-id".into(),
-                i.to_string(),
-                "--config".into(),
-                agent_toml.display().to_string(),
-            ],
-            &logs,
-        )?);
-    }
-    let mut world_args: Vec<String> = vec![
-        "world".into(),
-        "--map".into(),
-        cfg.map.display().to_string(),
-        "--robots".into(),
-        cfg.robots.to_string(),
-        "--connect".into(),
-        endpoint.clone(),
-        "--fleet".into(),
-        fleet_name.clone(),
-        "--rate".into(),
-        cfg.rate.to_string(),
-        "--max-time".into(),
-        cfg.max_time.to_string(),
-        "--end-coverage".into(),
-        cfg.end_coverage.to_string(),
-        "--seed".into(),
-        cfg.seed.to_string(),
-        "--label".into(),
-        cfg.strategy.name().into(),
-        "--out".into(),
-        cfg.out.display().to_string(),
-    ];
-    if let Some(r) = cfg.resolution {
-        world_args.extend(["--resolution".into(), r.to_string()]);
-    }
-    if let Some(w) = &cfg.world_config {
-        world_args.extend(["--world-config".into(), w.display().to_string()]);
-    }
-    let mut world = spawn("world", &exe, &world_args, &logs)?;
+    launch.start(&mut sup)?;
 
     // Watch the run from our own client session.
     let counters = Counters::default();
@@ -291,9 +156,10 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     let wall_limit = Duration::from_secs_f64(cfg.wall_limit);
     let mut failure: Option<String> = None;
     let mut poll = tokio::time::interval(Duration::from_millis(200));
-    let world_status = loop {
+    // The world's end (explored or out of time), or `None` if the run failed first.
+    let world_end = 'watch: loop {
         tokio::select! {
-            status = world.child.wait() => break Some(status),
+            exit = sup.wait("world") => break exit,
             _ = poll.tick() => {}
         }
         while let Ok((t, c)) = truth_rx.try_recv() {
@@ -315,10 +181,11 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
             alive.len(),
             cfg.robots
         ));
-        for p in procs.iter_mut() {
-            if let Ok(Some(status)) = p.child.try_wait() {
-                failure.get_or_insert(format!("{} exited early with {status}", p.name));
+        for exit in sup.poll() {
+            if exit.name == "world" {
+                break 'watch Some(exit);
             }
+            failure.get_or_insert(exit.to_string());
         }
         if failure.is_some() {
             break None;
@@ -332,27 +199,23 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         }
     };
     bar.finish_and_clear();
-    match world_status {
-        Some(Ok(s)) if s.success() => {}
-        Some(Ok(s)) => {
-            failure.get_or_insert(format!("world exited with {s}"));
-        }
-        Some(Err(e)) => {
-            failure.get_or_insert(format!("world: {e}"));
+    match world_end {
+        Some(exit) => {
+            if let Some(f) = exit.finish_problem() {
+                failure.get_or_insert(f);
+            }
         }
         None => {
-            interrupt(&world);
-            if let Some(f) = finish(&mut world, Duration::from_secs(10)).await {
+            if let Some(exit) = sup.stop("world", STOP_GRACE).await
+                && let Some(f) = exit.finish_problem()
+            {
                 tracing::warn!("{f}");
             }
         }
     }
-    for p in &procs {
-        interrupt(p);
-    }
-    for p in procs.iter_mut() {
-        if let Some(f) = finish(p, Duration::from_secs(10)).await {
-            failure.get_or_insert(f);
+    for exit in sup.stop_all(STOP_GRACE).await {
+        if !exit.stopped_cleanly() {
+            failure.get_or_insert(exit.to_string());
         }
     }
     let _ = link.session().close().await;

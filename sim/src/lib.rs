@@ -1,14 +1,12 @@
-//! Cairn simulator: worlds from real maps, simulated vehicles and lasers, a simulated lossy
-//! network, the lockstep benchmark runner and the demo.
+//! Cairn's live simulation harness: the `cairn-sim` binary, the world served over zenoh
+//! (`cairn-sim world`), the demo launcher, the fault runner and the process supervision they
+//! share with the multi-process tests. The deterministic parts (world, lockstep runner, bench,
+//! reports) are the `cairn-lockstep` crate, re-exported here.
 
-pub mod bench;
 pub mod demo;
 pub mod faults;
 pub mod live;
-pub mod lockstep;
 pub mod mapcmd;
-pub mod plot;
-pub mod report;
-pub mod world;
+pub mod supervise;
 
-pub use cairn_faults::{net, rng};
+pub use cairn_lockstep::{bench, drivers, net, plot, report, rng, runner, world};

@@ -22,8 +22,8 @@ use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::{self, SenderKind};
 use cairn_transport::{Counters, Link, Received, ZenohSettings, inbox};
 
-use crate::lockstep::{self, RunMeta};
-use crate::rng;
+use crate::drivers::{CommandHold, SensorFeed, pose_to_wire};
+use crate::runner::{self, RunMeta};
 use crate::world::{self, World, WorldConfig};
 
 /// Settings of a live world.
@@ -72,16 +72,6 @@ pub struct LiveConfig {
 
 /// Simulation step, seconds.
 const DT: f64 = 0.05;
-/// Command timeout when a command says 0 (the driver's default), sim seconds.
-const DEFAULT_CMD_TIMEOUT: f64 = 0.5;
-
-#[derive(Debug, Clone, Copy)]
-struct Held {
-    cmd: world::VelocityCommand,
-    /// Sim time until which the command holds.
-    until: f64,
-}
-
 /// How a live run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LiveOutcome {
@@ -93,43 +83,6 @@ pub struct LiveOutcome {
     pub sim_seconds: f64,
     /// Achieved real-time factor.
     pub rate: f64,
-}
-
-fn scan_to_wire(robot: u32, s: &world::LaserScan) -> v1::LaserScan {
-    v1::LaserScan {
-        header: None,
-        robot,
-        angle_min: s.angle_min,
-        angle_increment: s.angle_increment,
-        range_min: 0.0,
-        range_max: s.range_max,
-        ranges: s
-            .ranges
-            .iter()
-            .map(|&r| {
-                if r.is_finite() && r > s.range_max as f32 {
-                    f32::INFINITY
-                } else {
-                    r.max(0.0)
-                }
-            })
-            .collect(),
-        sensor_offset: None,
-    }
-}
-
-fn pose_to_wire(p: world::Pose2) -> v1::Pose2D {
-    v1::Pose2D {
-        x: p.x,
-        y: p.y,
-        yaw: world::wrap_angle(p.yaw),
-    }
-}
-
-fn cov(m: [[f64; 3]; 3]) -> v1::Covariance3 {
-    v1::Covariance3 {
-        m: m.iter().flatten().copied().collect(),
-    }
 }
 
 async fn put<M: cairn_proto::WireMessage>(link: &Link, key: &str, msg: &M) {
@@ -162,7 +115,6 @@ pub async fn run(
         1.0 / DT,
         cfg.scan_rate
     );
-    let scan_every = lockstep::steps_per(cfg.scan_rate, DT);
     let fleet = Fleet::new(&cfg.fleet).context("fleet name")?;
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
         .with_context(|| format!("loading {}", cfg.map.display()))?;
@@ -177,12 +129,8 @@ pub async fn run(
     let reachable = world.reachable_free_cells(start)?;
     let reachable_cells = reachable.data().iter().filter(|r| **r).count() as u64;
     let n = cfg.robots;
-    let mut laser_rng: Vec<_> = (0..n)
-        .map(|i| rng::stream(cfg.seed, rng::PURPOSE_LASER, i as u64))
-        .collect();
-    let mut pose_rng: Vec<_> = (0..n)
-        .map(|i| rng::stream(cfg.seed, rng::PURPOSE_POSE, i as u64))
-        .collect();
+    let mut feed = SensorFeed::new(cfg.seed, n, cfg.scan_rate, DT);
+    let mut hold = CommandHold::new(n);
 
     let counters = Counters::default();
     tracing::info!(map = %cfg.map.display(), robots = n, rate = cfg.rate, connect = ?cfg.zenoh.connect, "world starting");
@@ -216,7 +164,6 @@ pub async fn run(
     let loc_keys: Vec<String> = (0..n).map(|i| key(i, RobotTopic::Localization)).collect();
     let truth_key = keys::sim_truth(&fleet);
 
-    let mut held: Vec<Option<Held>> = vec![None; n];
     let mut coverage = 0.0;
     let wall_start = Instant::now();
     let step_wall = Duration::from_secs_f64(DT / cfg.rate);
@@ -246,83 +193,33 @@ pub async fn run(
             rounds.insert(r);
         }
         while let Ok(c) = cmds_rx.try_recv() {
-            let i = c.robot as usize;
-            if i >= n {
-                // A well-formed command for a robot this world does not have.
+            if hold.command(t, &c).is_err() {
                 link.reject(
                     cairn_proto::MessageKind::VelocityCommand,
                     "cmd_vel",
                     cairn_proto::RejectReason::OutOfRange,
                     "unknown robot",
                 );
-                continue;
             }
-            let timeout = if c.timeout > 0.0 {
-                c.timeout
-            } else {
-                DEFAULT_CMD_TIMEOUT
-            };
-            held[i] = Some(Held {
-                cmd: world::VelocityCommand::new(c.v, c.w),
-                until: t + timeout,
-            });
         }
-        let cmds: Vec<world::VelocityCommand> = held
-            .iter()
-            .map(|h| match h {
-                Some(h) if h.until >= t && settle_until.is_none() => h.cmd,
-                _ => world::VelocityCommand::new(0.0, 0.0),
-            })
-            .collect();
-        // Sensors at t.
-        for (i, odom_key) in odom_keys.iter().enumerate() {
-            let s = world.state(i)?;
-            let o = world.odometry(i)?;
-            let mut odom = v1::Odometry {
-                header: Some(link.header(odom_key, t)),
-                robot: i as u32,
-                pose: Some(pose_to_wire(o.pose)),
-                v: s.velocity.v,
-                w: s.velocity.w,
-                covariance: Some(cov(o.covariance)),
-            };
-            if odom
-                .covariance
-                .as_ref()
-                .is_some_and(|c| c.m.iter().any(|v| !v.is_finite()))
-            {
-                odom.covariance = None;
-            }
-            put(&link, odom_key, &odom).await;
-        }
+        let cmds = if settle_until.is_none() {
+            hold.current(t)
+        } else {
+            vec![world::VelocityCommand::STOP; n]
+        };
         let quiet = settle_until.is_some_and(|u| t >= u - cfg.settle / 2.0);
-        if k.is_multiple_of(2) {
-            for i in 0..n {
-                let p = world.pose_estimate(i, &mut pose_rng[i])?;
-                let sig = world.config().pose_noise;
-                let loc = v1::PoseEstimate {
-                    header: Some(link.header(&loc_keys[i], t)),
-                    robot: i as u32,
-                    pose: Some(pose_to_wire(p)),
-                    covariance: Some(cov([
-                        [sig.sigma_xy.powi(2).max(1e-9), 0.0, 0.0],
-                        [0.0, sig.sigma_xy.powi(2).max(1e-9), 0.0],
-                        [0.0, 0.0, sig.sigma_yaw.powi(2).max(1e-9)],
-                    ])),
-                };
-                put(&link, &loc_keys[i], &loc).await;
-            }
+        let readings = feed.read(&mut world, k, !quiet)?;
+        for (i, mut m) in readings.odometry.into_iter().enumerate() {
+            m.header = Some(link.header(&odom_keys[i], t));
+            put(&link, &odom_keys[i], &m).await;
         }
-        // In the second half of the settle the lasers are quiet: the agents' clocks go on
-        // (odometry, localisation), so they publish their last changes and repair what was
-        // lost, but nothing new is observed.
-        if k.is_multiple_of(scan_every) && !quiet {
-            for i in 0..n {
-                let scan = world.scan(i, &mut laser_rng[i])?;
-                let mut msg = scan_to_wire(i as u32, &scan);
-                msg.header = Some(link.header(&scan_keys[i], t));
-                put(&link, &scan_keys[i], &msg).await;
-            }
+        for (i, mut m) in readings.localization.into_iter().enumerate() {
+            m.header = Some(link.header(&loc_keys[i], t));
+            put(&link, &loc_keys[i], &m).await;
+        }
+        for (i, mut m) in readings.scans.into_iter().enumerate() {
+            m.header = Some(link.header(&scan_keys[i], t));
+            put(&link, &scan_keys[i], &m).await;
         }
         if k.is_multiple_of(check_every) {
             coverage = world.coverage(&reachable)?.fraction;
@@ -393,7 +290,7 @@ pub async fn run(
     );
     if let Some(out) = &cfg.out {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-        let mut rec = lockstep::record(
+        let mut rec = runner::record(
             &world,
             &map,
             &reachable,

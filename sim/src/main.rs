@@ -216,10 +216,11 @@ struct BenchArgs {
     #[arg(long, value_name = "FILE")]
     coordinator_config: Option<PathBuf>,
     /// The agents' logic for every run from this agent config file's `[agent]` section, and its
-    /// `control_rate` (format: deploy/agent.toml; keys it leaves out keep their defaults); the
-    /// mode is still each run's strategy and the resolution the map's. Without
-    /// --coordinator-config the coordinator's `alpha` and `sensor_range` follow the agents'
-    /// `alpha` and `sensor.ig_range`.
+    /// driver settings (`control_rate`, `digest_period`, ...; format: deploy/agent.toml; keys it
+    /// leaves out keep their defaults); the mode is still each run's strategy and the resolution
+    /// the map's. Agents and coordinator share one objective (`[agent.objective]`, or the
+    /// coordinator file's `[logic.objective]` without this flag); two files that disagree are
+    /// refused.
     #[arg(long, value_name = "FILE")]
     agent_config: Option<PathBuf>,
     /// The simulated robots' hardware for every run from this file: vehicles, laser and scan
@@ -431,6 +432,13 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         }
         None => Default::default(),
     };
+    let agent_file = match &args.agent_config {
+        Some(p) => Some(
+            cairn_agent::config::AgentFile::load(p)
+                .with_context(|| format!("--agent-config {}", p.display()))?,
+        ),
+        None => None,
+    };
     let cfg = cairn_sim::bench::BenchConfig {
         map: args.map,
         resolution: args.resolution,
@@ -452,13 +460,8 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
             ),
             None => None,
         },
-        agent: match &args.agent_config {
-            Some(p) => Some(
-                cairn_agent::config::AgentFile::load(p)
-                    .with_context(|| format!("--agent-config {}", p.display()))?,
-            ),
-            None => None,
-        },
+        agent: agent_file.as_ref().map(|f| f.agent.clone()),
+        node: agent_file.as_ref().map(|f| f.node_config()),
         world: cairn_sim::world::WorldFile::from_flag(args.world_config.as_deref())?,
     };
     let outcome = cairn_sim::bench::run(&cfg)?;

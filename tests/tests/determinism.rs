@@ -6,8 +6,8 @@
 use std::path::PathBuf;
 
 use cairn_coordinator::logic::{CoordinatorConfig, Strategy};
-use cairn_sim::bench::{BenchConfig, run};
-use cairn_sim::report::strip_wall_clock;
+use cairn_lockstep::bench::{BenchConfig, run};
+use cairn_lockstep::report::strip_wall_clock;
 
 fn repo_map(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -167,6 +167,7 @@ fn config_files_reach_every_run() {
     // exactly; slower agents (agent file) drive less; fewer beams at a lower rate see less.
     let base = std::env::temp_dir().join(format!("cairn-cfgfiles-{}", std::process::id()));
     let bench = |dir: &str, agent: Option<&str>, world: Option<&str>| -> Vec<serde_json::Value> {
+        let agent = agent.map(|t| cairn_agent::config::AgentFile::parse(t, dir).unwrap());
         let cfg = BenchConfig {
             robots: 2,
             strategies: vec![Strategy::Hungarian],
@@ -174,8 +175,9 @@ fn config_files_reach_every_run() {
             max_time: 30.0,
             threads: 2,
             command: "config files test".to_owned(),
-            agent: agent.map(|t| cairn_agent::config::AgentFile::parse(t, dir).unwrap()),
-            world: world.map(|t| cairn_sim::world::WorldFile::parse(t, dir).unwrap()),
+            node: agent.as_ref().map(|f| f.node_config()),
+            agent: agent.map(|f| f.agent),
+            world: world.map(|t| cairn_lockstep::world::WorldFile::parse(t, dir).unwrap()),
             ..BenchConfig::new(repo_map("maps/derived/maze-49-x4.yaml"), base.join(dir))
         };
         run(&cfg).unwrap();

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use cairn_core::grid::{Cell, Grid};
 use cairn_faults::FaultPlan;
 use cairn_faults::net::{Endpoint, LineOfSight, NetConfig, Network};
-use cairn_proto::keys::{self, Fleet, Key, RobotTopic};
+use cairn_proto::keys::{self, Access, Fleet, Key, Party};
 use cairn_proto::v1;
 
 use crate::{Counters, Inbox, Link, LinkError, Presence, Received, inbox};
@@ -38,31 +38,28 @@ pub type Deliver = Arc<dyn Fn() + Send + Sync>;
 const PUMP_PERIOD: Duration = Duration::from_millis(5);
 
 /// The endpoint that sends radio traffic on `key`, or `None` for traffic that is not radio
-/// (on-robot sensor and command wiring, simulator truth, liveliness, unknown keys).
+/// (on-robot sensor and command wiring, simulator truth, liveliness, unknown keys): the key
+/// table's [`KeySpec::radio`](cairn_proto::keys::KeySpec::radio).
 pub fn radio_sender(key: &str) -> Option<Endpoint> {
-    match keys::parse(key).ok()? {
-        Key::Robot { robot, topic, .. } => match topic {
-            RobotTopic::Pose
-            | RobotTopic::Status
-            | RobotTopic::Bid
-            | RobotTopic::Intent
-            | RobotTopic::MapTiles
-            | RobotTopic::MapDigest
-            | RobotTopic::MapPull => Some(Endpoint::Robot(robot)),
-            RobotTopic::Odom | RobotTopic::Scan | RobotTopic::CmdVel | RobotTopic::Localization => {
-                None
-            }
-        },
-        Key::Assignment { .. } => Some(Endpoint::Coordinator),
-        Key::RobotAlive { .. } | Key::CoordinatorAlive { .. } | Key::SimTruth { .. } => None,
-    }
+    let key = keys::parse(key).ok()?;
+    party_endpoint(&key, key.spec().radio()?)
 }
 
 /// The endpoint whose liveliness token `key` is.
 fn presence_endpoint(key: &str) -> Option<Endpoint> {
-    match keys::parse(key).ok()? {
-        Key::RobotAlive { robot, .. } => Some(Endpoint::Robot(robot)),
-        Key::CoordinatorAlive { .. } => Some(Endpoint::Coordinator),
+    let key = keys::parse(key).ok()?;
+    let spec = key.spec();
+    if spec.access != Access::Token {
+        return None;
+    }
+    party_endpoint(&key, *spec.publishers.first()?)
+}
+
+/// The fault network's endpoint of a key's publisher.
+fn party_endpoint(key: &Key, party: Party) -> Option<Endpoint> {
+    match party {
+        Party::OwnAgent => key.robot().map(Endpoint::Robot),
+        Party::Coordinator => Some(Endpoint::Coordinator),
         _ => None,
     }
 }
@@ -70,16 +67,7 @@ fn presence_endpoint(key: &str) -> Option<Endpoint> {
 /// A line-of-sight test on a world map: occupied and unknown cells block, as they block the
 /// simulated laser.
 pub fn line_of_sight(grid: Grid<Cell>) -> LineOfSight {
-    Box::new(move |a: [f64; 2], b: [f64; 2]| {
-        let g = grid.geometry();
-        let (ga, gb) = (g.world_to_grid(a[0], a[1]), g.world_to_grid(b[0], b[1]));
-        let mut clear = true;
-        cairn_core::raycast::traverse(ga, gb, |x, y| {
-            clear = grid.get(x, y) == Some(&Cell::Free);
-            clear
-        });
-        clear
-    })
+    Box::new(move |a: [f64; 2], b: [f64; 2]| cairn_core::raycast::clear_line(&grid, a, b))
 }
 
 /// The world's clock as this process sees it; see the module docs.

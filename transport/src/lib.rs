@@ -8,11 +8,10 @@
 //! conversions between wire messages and `cairn-core` types ([`wire`]), and the fault layer that applies
 //! a fault plan to received radio traffic ([`faults`]).
 //!
-//! Everything but [`wire`] needs zenoh and tokio and is behind the default `zenoh` feature;
-//! without it (`default-features = false`) the crate is the wire conversions alone, which the
+//! Everything but [`wire`], [`metrics`] and [`config`] needs zenoh and tokio and is behind the default `zenoh` feature;
+//! without it (`default-features = false`) the crate is the wire conversions, counters and config-file reading alone, which the
 //! fuzz targets (`fuzz/`) use so that they test the code the agents run without building zenoh.
 
-#[cfg(feature = "zenoh")]
 pub mod config;
 #[cfg(feature = "zenoh")]
 mod daemon;
@@ -22,7 +21,6 @@ pub mod faults;
 pub mod inbox;
 #[cfg(feature = "zenoh")]
 pub mod link;
-#[cfg(feature = "zenoh")]
 pub mod metrics;
 #[cfg(feature = "zenoh")]
 pub mod settings;
@@ -37,8 +35,7 @@ pub use faults::FaultLayer;
 #[cfg(feature = "zenoh")]
 pub use inbox::{Inbox, inbox};
 #[cfg(feature = "zenoh")]
-pub use link::{Link, LinkError, Presence, Received};
-#[cfg(feature = "zenoh")]
+pub use link::{DECLARATIONS_ENV, DECLARED_PREFIX, Declared, Link, LinkError, Presence, Received};
 pub use metrics::Counters;
 #[cfg(feature = "zenoh")]
 pub use settings::{Mode, SettingsError, ZenohSettings};

@@ -11,10 +11,11 @@
 //! each sender's header sequence numbers, [`crate::faults::ReplayFilter`]), and hand what passed
 //! to an [`Inbox`] without blocking zenoh.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
-use cairn_proto::keys::{self, Congestion, Key, KeyShape, Priority, Qos};
+use cairn_proto::keys::{self, Congestion, Priority, Qos};
 use cairn_proto::v1::{Header, SenderKind};
 use cairn_proto::{MessageKind, ProtoError, RejectReason, WireMessage};
 use zenoh::sample::SampleKind;
@@ -59,20 +60,10 @@ pub struct Presence {
 }
 
 /// The QoS of the contract's key `key` (the defaults of a sensor stream if the key is not one).
-/// Called on every publish, so it matches the parsed key's shape against the table without
-/// building any strings.
 pub fn qos_of(key: &str) -> Qos {
-    let shape = match keys::parse(key) {
-        Ok(Key::Robot { topic, .. }) => Some(KeyShape::Robot(topic)),
-        Ok(Key::Assignment { .. }) => Some(KeyShape::Assignment),
-        Ok(Key::RobotAlive { .. }) => Some(KeyShape::RobotAlive),
-        Ok(Key::CoordinatorAlive { .. }) => Some(KeyShape::CoordinatorAlive),
-        Ok(Key::SimTruth { .. }) => Some(KeyShape::SimTruth),
-        Err(_) => None,
-    };
-    shape
-        .and_then(|sh| keys::KEY_SPECS.iter().find(|s| s.shape == sh))
-        .and_then(|s| s.qos)
+    keys::parse(key)
+        .ok()
+        .and_then(|k| k.spec().qos)
         .unwrap_or(Qos {
             reliability: keys::Reliability::BestEffort,
             congestion: Congestion::Drop,
@@ -100,6 +91,64 @@ fn zenoh_priority(p: Priority) -> zenoh::qos::Priority {
     }
 }
 
+/// What a process declared on a key: the roles of the key table ([`keys::KeySpec`]) as the
+/// process really takes them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Declared {
+    /// Published on the key (reported at the first put).
+    Publisher,
+    /// Subscribed to it.
+    Subscriber,
+    /// Declared a queryable on it.
+    Queryable,
+    /// Queried it (reported at the first query).
+    Query,
+    /// Declared a liveliness token on it.
+    Token,
+    /// Watched liveliness tokens matching it.
+    LivelinessSubscriber,
+}
+
+impl Declared {
+    /// Every declaration, in a fixed order.
+    pub const ALL: [Declared; 6] = [
+        Declared::Publisher,
+        Declared::Subscriber,
+        Declared::Queryable,
+        Declared::Query,
+        Declared::Token,
+        Declared::LivelinessSubscriber,
+    ];
+
+    /// The name in a [`DECLARED_PREFIX`] line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Declared::Publisher => "publisher",
+            Declared::Subscriber => "subscriber",
+            Declared::Queryable => "queryable",
+            Declared::Query => "query",
+            Declared::Token => "token",
+            Declared::LivelinessSubscriber => "liveliness_subscriber",
+        }
+    }
+
+    /// The declaration a [`DECLARED_PREFIX`] line names.
+    pub fn parse(s: &str) -> Option<Declared> {
+        Declared::ALL.into_iter().find(|d| d.as_str() == s)
+    }
+}
+
+/// Start of the line a process prints on stdout for each of its declarations when the
+/// environment variable [`DECLARATIONS_ENV`] is set: `CAIRN_DECLARED {"as":"subscriber",
+/// "key":"cairn/f/robot/*/pose"}` (one JSON object). Tests compare them with the key table.
+pub const DECLARED_PREFIX: &str = "CAIRN_DECLARED ";
+
+/// The environment variable that turns on [`DECLARED_PREFIX`] lines (any value).
+pub const DECLARATIONS_ENV: &str = "CAIRN_DECLARATIONS";
+
+/// The declarations a link has reported.
+type Reported = BTreeSet<(Declared, String)>;
+
 /// A process's session plus its identity on the wire. Cheap to clone.
 #[derive(Clone)]
 pub struct Link {
@@ -110,6 +159,8 @@ pub struct Link {
     incarnation: u64,
     seq: Arc<Mutex<BTreeMap<String, u64>>>,
     faults: Option<Arc<FaultLayer>>,
+    /// The keys already reported as published or queried, when declarations are reported.
+    reported: Option<Arc<Mutex<Reported>>>,
 }
 
 impl std::fmt::Debug for Link {
@@ -140,6 +191,24 @@ impl Link {
             incarnation,
             seq: Arc::default(),
             faults: None,
+            reported: std::env::var_os(DECLARATIONS_ENV).map(|_| Arc::default()),
+        }
+    }
+
+    /// Reports a declaration on stdout as a [`DECLARED_PREFIX`] line, once per key and kind, if
+    /// [`DECLARATIONS_ENV`] is set. Every declaration this type makes reports itself; call this
+    /// only for one made on [`Link::session`] directly.
+    pub fn report_declared(&self, what: Declared, key: &str) {
+        let Some(reported) = &self.reported else {
+            return;
+        };
+        let mut seen = reported.lock().unwrap_or_else(|p| p.into_inner());
+        if seen.insert((what, key.to_owned())) {
+            // Keys are validated ([a-z0-9_-] chunks, `*`, `/`): nothing to escape in JSON.
+            println!(
+                "{DECLARED_PREFIX}{{\"as\":\"{}\",\"key\":\"{key}\"}}",
+                what.as_str()
+            );
         }
     }
 
@@ -238,6 +307,7 @@ impl Link {
             .priority(zenoh_priority(qos.priority))
             .await
             .map_err(|e| LinkError::Zenoh(e.to_string()))?;
+        self.report_declared(Declared::Publisher, key);
         self.counters.incr(&format!("sent.{}", M::KIND.name()));
         self.counters
             .add(&format!("sent_bytes.{}", M::KIND.name()), n);
@@ -284,6 +354,7 @@ impl Link {
         M: WireMessage + Send + Sync + 'static,
         T: Send + 'static,
     {
+        self.report_declared(Declared::Subscriber, key_expr);
         let link = self.clone();
         let replay: Arc<Mutex<ReplayFilter>> = Arc::default();
         self.session
@@ -331,6 +402,7 @@ impl Link {
         &self,
         key: &str,
     ) -> Result<zenoh::liveliness::LivelinessToken, LinkError> {
+        self.report_declared(Declared::Token, key);
         self.session
             .liveliness()
             .declare_token(key)
@@ -346,6 +418,7 @@ impl Link {
         key_expr: &str,
         inbox: Inbox<Presence>,
     ) -> Result<(), LinkError> {
+        self.report_declared(Declared::LivelinessSubscriber, key_expr);
         let faults = self.faults.clone();
         self.session
             .liveliness()
@@ -362,6 +435,44 @@ impl Link {
                 }
             })
             .background()
+            .await
+            .map_err(|e| LinkError::Zenoh(e.to_string()))
+    }
+}
+
+impl Link {
+    /// Declares a queryable on `key`, calling `callback` with each query; it lives as long as
+    /// the session.
+    pub async fn declare_queryable(
+        &self,
+        key: &str,
+        callback: impl Fn(zenoh::query::Query) + Send + Sync + 'static,
+    ) -> Result<(), LinkError> {
+        self.report_declared(Declared::Queryable, key);
+        self.session
+            .declare_queryable(key)
+            .callback(callback)
+            .background()
+            .await
+            .map_err(|e| LinkError::Zenoh(e.to_string()))
+    }
+
+    /// Validates `request` and sends it as a query on `key`; every reply is kept (they all carry
+    /// the same key, so zenoh's default consolidation would keep one), until `timeout`.
+    pub async fn query<M: WireMessage>(
+        &self,
+        key: &str,
+        request: &M,
+        timeout: Duration,
+    ) -> Result<zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>, LinkError> {
+        let bytes = self.encode(key, request)?;
+        self.report_declared(Declared::Query, key);
+        self.session
+            .get(key)
+            .payload(bytes)
+            .encoding(M::KIND.content_type())
+            .consolidation(zenoh::query::ConsolidationMode::None)
+            .timeout(timeout)
             .await
             .map_err(|e| LinkError::Zenoh(e.to_string()))
     }

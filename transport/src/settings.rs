@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use serde::Deserialize;
 
 /// The role of a session in the zenoh topology.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// A full router: the coordinator embeds one so a small fleet needs nothing else.
@@ -33,7 +33,7 @@ impl Mode {
 }
 
 /// How a process joins zenoh. Deserialised from the `[zenoh]` table of each binary's config file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ZenohSettings {
     /// Session role.

@@ -46,6 +46,7 @@ pub fn xy(p: &Option<v1::Point2D>) -> [f64; 2] {
 }
 
 /// A bid on the wire. `epoch` is the epoch of the last assignment the robot accepted (0: none).
+/// Its `objective` fingerprint is left 0 (not stated) for the caller, who knows the objective.
 pub fn bid_to_wire(bid: &Bid, header: v1::Header, epoch: u64, map_stamp: f64) -> v1::BidReport {
     let (epoch, round) = if epoch == 0 || bid.seen_round == 0 {
         (0, 0)
@@ -54,6 +55,7 @@ pub fn bid_to_wire(bid: &Bid, header: v1::Header, epoch: u64, map_stamp: f64) ->
     };
     v1::BidReport {
         header: Some(header),
+        objective: 0,
         robot: bid.robot.0,
         epoch,
         round,

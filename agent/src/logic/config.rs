@@ -4,10 +4,11 @@
 //! sub-structs); [`AgentConfig::validate`] checks ranges and returns a typed error naming the key.
 //! Units are SI and given on every field.
 
+pub use cairn_core::fleet::Objective;
 use serde::Deserialize;
 
 /// How the agent picks its next target.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum DecisionMode {
     /// Bid every `bid_period` and go where the coordinator's assignment says. Without an
@@ -15,7 +16,8 @@ pub enum DecisionMode {
     /// (announcing intents) and returns to assignments when they arrive again.
     #[default]
     Coordinated,
-    /// Yamauchi's frontier exploration: the reachable frontier with the smallest path cost.
+    /// Frontier exploration (Yamauchi, *A frontier-based approach for autonomous exploration*, CIRA
+    /// 1997): the reachable frontier with the smallest path cost.
     Nearest,
     /// The target with the best `IG − α·cost`, with targets near peers' announced intents
     /// discounted (implicit coordination through intents).
@@ -23,7 +25,7 @@ pub enum DecisionMode {
 }
 
 /// Everything the agent's logic can be tuned with.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AgentConfig {
     /// How targets are chosen; can be changed at runtime with `Agent::set_mode`.
@@ -50,20 +52,13 @@ pub struct AgentConfig {
     pub coordinator_timeout: f64,
     /// Number of best targets a bid carries.
     pub bid_targets: usize,
-    /// Utility weight α: `U = IG − α·cost`, bits per metre.
-    pub alpha: f64,
-    /// What the most informative target of a planning cycle is worth, metres of path, when the
-    /// agent picks a target for itself in `Coordinated` mode while it waits for its next
-    /// assignment (its last one reached, explored or given up): `gain · IG / IG_max − cost`,
-    /// the coordinator's objective (its `gain_weight`), so that the pick is most often the
-    /// target the next round gives it. Default 16.0, the coordinator's default.
-    pub gain_weight: f64,
+    /// How information is weighed against travel (α, β), the range gains are computed over and
+    /// how long a reached target stays declined: shared with the coordinator, whose config
+    /// embeds the same [`Objective`]; every bid carries its fingerprint.
+    pub objective: Objective,
     /// Targets whose expected information gain is below this are treated as explored, bits.
-    /// Default 4 (about four unknown cells in view): with 2, robots drove across the maze for
-    /// three-cell crumbs (some inside walls, where grazing beams had cleared a cell). t99 with 4
-    /// robots, 2 → 4 bits: maze mean over 30 seeds hungarian 264 → 233 s, nearest 329 → 313 s;
-    /// house median of 10 nearest 102 → 80 s, hungarian 32 → 33 s; office median of 20
-    /// nearest 125 → 112 s, hungarian 38 → 37 s. 8 was no better in the maze.
+    /// Default 4 (about four unknown cells in view), chosen by measurement:
+    /// `docs/tuning.md#ig_floor--4-bits`.
     pub ig_floor: f64,
     /// Frontier clusters smaller than this are ignored, cells (capped at the cells across the
     /// robot's diameter, so a frontier in a door the robot fits through always counts).
@@ -84,7 +79,7 @@ pub struct AgentConfig {
 }
 
 /// The range sensor as the agent models it.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
     /// Probability that a cell at a beam's end is occupied (inverse sensor model), 0..1.
@@ -107,16 +102,11 @@ pub struct SensorConfig {
     pub ig_beams: u32,
     /// Field of view of the simulated beams, radians (2π for a full circle).
     pub ig_fov: f64,
-    /// Range of the simulated beams, metres; at most 10 000 cells.
-    pub ig_range: f64,
     /// A scan goes into the map only once the robot moved this far since the last scan that
     /// did, metres (or turned `insert_turn`, or `insert_interval` passed); every scan still
     /// feeds the safety envelope. For lasers much faster than the robot moves (gmapping and
-    /// slam_toolbox decimate the same way, by travel). Default 0: every scan goes in. With
-    /// 0.1 (at 10 Hz and 0.5 m/s about every other scan) a lockstep run of 8 robots on the
-    /// house took 19 % less CPU, but exploration got slower: t99 with 4 robots on the house,
-    /// paired over 30 seeds, hungarian 1.058 ± 0.020, burgard 1.026 ± 0.025, nearest
-    /// 1.149 ± 0.085.
+    /// slam_toolbox decimate the same way, by travel). Default 0: every scan goes in
+    /// (the trade of CPU against exploration speed: `docs/tuning.md#sensorinsert_travel--0`).
     pub insert_travel: f64,
     /// See `insert_travel`, radians. Default 0.1 (beams 10 m out move 1 m); only matters when
     /// `insert_travel` is above 0.
@@ -128,7 +118,7 @@ pub struct SensorConfig {
 }
 
 /// Path following (pure pursuit) and speed limits.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionConfig {
     /// Maximum forward speed, m/s.
@@ -151,19 +141,13 @@ pub struct MotionConfig {
     /// How long cells marked blocked by a stall stay blocked, and how long a target given up on
     /// (unreachable, or stalled on) stays declined, seconds.
     pub blocked_ttl: f64,
-    /// How long a target whose viewpoint was reached stays declined, seconds. Default 120.
-    /// Whatever the laser can see from there it saw on arrival, so a target that still looks
-    /// informative afterwards is unobservable (cells behind furniture or inside a wall that no
-    /// beam reaches); with a short timeout robots kept coming back to such targets next to
-    /// them instead of driving to the real frontiers further away.
-    pub visited_ttl: f64,
     /// An assigned viewpoint that is not reachable on the agent's own map is replaced by the
     /// cheapest reachable cell within this distance of it, metres.
     pub viewpoint_search_radius: f64,
 }
 
 /// Safety envelope against scan points, map obstacles and peers.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AvoidConfig {
     /// Horizon over which the commanded arc is checked, seconds.
@@ -202,8 +186,7 @@ impl Default for AgentConfig {
             bid_period: 2.0,
             coordinator_timeout: 6.0,
             bid_targets: 50,
-            alpha: 5.0,
-            gain_weight: 16.0,
+            objective: Objective::default(),
             ig_floor: 4.0,
             min_frontier_cells: 3,
             max_frontier_cells: 60,
@@ -227,7 +210,6 @@ impl Default for SensorConfig {
             heading_sigma: 0.01,
             ig_beams: 90,
             ig_fov: std::f64::consts::TAU,
-            ig_range: 6.0,
             insert_travel: 0.0,
             insert_turn: 0.1,
             insert_interval: 1.0,
@@ -247,7 +229,6 @@ impl Default for MotionConfig {
             stall_time: 6.0,
             stall_distance: 0.2,
             blocked_ttl: 10.0,
-            visited_ttl: 120.0,
             viewpoint_search_radius: 1.0,
         }
     }
@@ -305,6 +286,9 @@ pub enum ConfigError {
         /// Dotted key of the offending field.
         key: &'static str,
     },
+    /// The shared objective is invalid.
+    #[error(transparent)]
+    Objective(#[from] cairn_core::fleet::ObjectiveError),
     /// Two values that must be ordered are not.
     #[error("`{lower}` must be below `{upper}`")]
     Order {
@@ -376,9 +360,8 @@ impl AgentConfig {
         positive("bid_period", self.bid_period)?;
         positive("coordinator_timeout", self.coordinator_timeout)?;
         nonzero("bid_targets", self.bid_targets)?;
-        non_negative("alpha", self.alpha)?;
+        self.objective.validate()?;
         non_negative("ig_floor", self.ig_floor)?;
-        non_negative("gain_weight", self.gain_weight)?;
         nonzero("min_frontier_cells", self.min_frontier_cells)?;
         nonzero("max_frontier_cells", self.max_frontier_cells)?;
         if self.max_frontier_cells < self.min_frontier_cells {
@@ -410,10 +393,9 @@ impl AgentConfig {
             f64::from(MAX_IG_BEAMS),
         )?;
         within("sensor.ig_fov", s.ig_fov, 1e-6, std::f64::consts::TAU)?;
-        positive("sensor.ig_range", s.ig_range)?;
         within(
-            "sensor.ig_range",
-            s.ig_range,
+            "objective.gain_range",
+            self.objective.gain_range,
             0.0,
             MAX_IG_RANGE_CELLS * self.resolution,
         )?;
@@ -433,7 +415,6 @@ impl AgentConfig {
         positive("motion.stall_time", m.stall_time)?;
         non_negative("motion.stall_distance", m.stall_distance)?;
         non_negative("motion.blocked_ttl", m.blocked_ttl)?;
-        non_negative("motion.visited_ttl", m.visited_ttl)?;
         non_negative("motion.viewpoint_search_radius", m.viewpoint_search_radius)?;
 
         let a = &self.avoid;
@@ -493,11 +474,11 @@ mod tests {
         assert_eq!(c.validate(), Err(ConfigError::Zero { key: "bid_targets" }));
         // The simulated sensor's size is bounded: its beams are traced once into memory.
         let mut c = AgentConfig::default();
-        c.sensor.ig_range = 10_001.0 * c.resolution;
+        c.objective.gain_range = 10_001.0 * c.resolution;
         assert!(matches!(
             c.validate(),
             Err(ConfigError::OutOfRange {
-                key: "sensor.ig_range",
+                key: "objective.gain_range",
                 ..
             })
         ));
@@ -515,10 +496,10 @@ mod tests {
     #[test]
     fn toml_round_trip_and_unknown_keys_rejected() {
         let c: AgentConfig =
-            toml::from_str("mode = \"nearest\"\nalpha = 2.0\n[motion]\nmax_v = 0.3\n")
+            toml::from_str("mode = \"nearest\"\n[objective]\nalpha = 2.0\n[motion]\nmax_v = 0.3\n")
                 .expect("valid toml");
         assert_eq!(c.mode, DecisionMode::Nearest);
-        assert_eq!(c.alpha, 2.0);
+        assert_eq!(c.objective.alpha, 2.0);
         assert_eq!(c.motion.max_v, 0.3);
         assert_eq!(c.motion.max_w, MotionConfig::default().max_w);
         assert!(toml::from_str::<AgentConfig>("alpah = 2.0\n").is_err());

@@ -1,4 +1,5 @@
-//! Path following by pure pursuit (seed 003: differential drive moving on arcs).
+//! Path following by pure pursuit (Coulter, *Implementation of the Pure Pursuit
+//! Path Tracking Algorithm*, CMU-RI-TR-92-01, 1992: a differential drive moving on arcs).
 //!
 //! The follower holds a smoothed path in world metres and, each control tick, steers towards the
 //! point one lookahead distance further along the path than the robot's projection onto it. It
@@ -27,16 +28,7 @@ pub struct PathFollower {
     seg: usize,
 }
 
-/// Wraps an angle to `(-π, π]`.
-pub fn wrap_angle(a: f64) -> f64 {
-    let mut a = a % std::f64::consts::TAU;
-    if a > std::f64::consts::PI {
-        a -= std::f64::consts::TAU;
-    } else if a <= -std::f64::consts::PI {
-        a += std::f64::consts::TAU;
-    }
-    a
-}
+pub use cairn_core::geom::wrap_angle;
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
@@ -203,14 +195,14 @@ mod tests {
             if let Follow::Drive(c) = f.command(pose, &cfg) {
                 integrate(&mut pose, c, 0.1);
             }
-            let left = f.remaining_length(pose.xy());
+            let left = f.remaining_length(pose.position());
             assert!(left <= last + 0.05, "{left} after {last} at {pose:?}");
             last = left;
         }
         // 6 s at up to 0.5 m/s: still on the way up, farther from the end than at the start.
         assert!(pose.y > 1.5, "{pose:?}");
         assert!(last < 9.0 - 1.5, "{last}");
-        assert!(dist(pose.xy(), [1.0, 0.0]) > 1.0);
+        assert!(dist(pose.position(), [1.0, 0.0]) > 1.0);
         assert_eq!(PathFollower::new(vec![]).remaining_length([3.0, 4.0]), 0.0);
         assert_eq!(
             PathFollower::new(vec![[0.0, 0.0]]).remaining_length([3.0, 4.0]),
@@ -258,24 +250,6 @@ mod tests {
                 assert!(c.w.abs() > 0.0);
             }
             Follow::Reached => panic!("not reached yet"),
-        }
-    }
-
-    #[test]
-    fn wrap_angle_stays_in_range() {
-        for k in -20..20 {
-            let a = wrap_angle(k as f64 * 0.77);
-            assert!(a > -std::f64::consts::PI - 1e-12 && a <= std::f64::consts::PI + 1e-12);
-            assert!(
-                ((k as f64 * 0.77 - a) / std::f64::consts::TAU)
-                    .fract()
-                    .abs()
-                    < 1e-9
-                    || ((k as f64 * 0.77 - a) / std::f64::consts::TAU)
-                        .fract()
-                        .abs()
-                        > 1.0 - 1e-9
-            );
         }
     }
 }

@@ -28,64 +28,19 @@ pub mod pose;
 pub mod targets;
 
 mod agent;
+mod bid;
+mod decline;
+mod goal;
+mod motion;
+mod report;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
 mod testsim;
+mod watchdog;
+mod yield_rule;
 
 pub use agent::{ActiveMode, Agent, AgentError, Outputs, PeerDelta, Phase, Status};
 pub use config::{AgentConfig, AvoidConfig, ConfigError, DecisionMode, MotionConfig, SensorConfig};
 
-/// A planar pose: position in metres, heading (yaw, counter-clockwise from +x) in radians.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Pose2 {
-    /// x, metres.
-    pub x: f64,
-    /// y, metres.
-    pub y: f64,
-    /// Heading, radians.
-    pub yaw: f64,
-}
-
-impl Pose2 {
-    /// A pose from its parts.
-    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
-        Self { x, y, yaw }
-    }
-
-    /// The position.
-    pub fn xy(&self) -> [f64; 2] {
-        [self.x, self.y]
-    }
-
-    /// True when every component is finite.
-    pub fn is_finite(&self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
-    }
-}
-
-/// A differential-drive command: forward speed (m/s) and turn rate (rad/s, counter-clockwise).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct VelocityCommand {
-    /// Forward speed, m/s (negative backs up).
-    pub v: f64,
-    /// Turn rate, rad/s.
-    pub w: f64,
-}
-
-/// A planar laser scan in the robot frame (sensor at the robot centre).
-///
-/// Beam `i` points at `angle_min + i·angle_increment` radians. A non-finite range (NaN or
-/// infinity) is "no return": the beam clears up to the sensor model's max range and marks
-/// nothing occupied; a range at or beyond `range_max` is treated the same way.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LaserScan {
-    /// Angle of the first beam, radians.
-    pub angle_min: f64,
-    /// Angle between beams, radians.
-    pub angle_increment: f64,
-    /// Readings at or beyond this are "no return", metres.
-    pub range_max: f64,
-    /// Ranges, metres.
-    pub ranges: Vec<f32>,
-}
+pub use cairn_core::geom::{LaserScan, Pose2, VelocityCommand};

@@ -2,7 +2,8 @@
 //!
 //! A pose estimate `E` arrives at some time; the odometry pose at that moment is `O_E`. A later
 //! odometry reading `O` moved the robot by `O_E⁻¹ ⊕ O` in its odometry frame, so the current
-//! map-frame pose is `E ⊕ (O_E⁻¹ ⊕ O)` (seed 003: odometry is good over short distances, its
+//! map-frame pose is `E ⊕ (O_E⁻¹ ⊕ O)` (Siegwart, Nourbakhsh and Scaramuzza, *Introduction to Autonomous Mobile
+//! Robots*, 2nd ed., MIT Press 2011, §5.2.4: odometry is good over short distances, its
 //! error grows with travel, so each new estimate resets the chain). Without any estimate the
 //! odometry frame is taken as the map frame.
 

@@ -96,7 +96,7 @@ pub fn sensor_spec(cfg: &AgentConfig) -> SensorSpec {
     SensorSpec {
         beams: cfg.sensor.ig_beams,
         fov: cfg.sensor.ig_fov,
-        max_range: cfg.sensor.ig_range,
+        max_range: cfg.objective.gain_range,
         occupied_prob: 0.65,
         skip_shadowed: false,
     }
@@ -274,7 +274,7 @@ impl Planner {
         let (trav, field, peer_trav) = fields?;
         let generation = map.generation();
         // The beams end at `max_range`; a cell of slack for where they start and stop.
-        let reach = cfg.sensor.ig_range + 2.0 * g.resolution;
+        let reach = cfg.objective.gain_range + 2.0 * g.resolution;
         let logodds = map.gain()?;
         let fan = fan_for(&mut self.fan, cfg, logodds)?;
         // Viewpoints and path costs first; then the gains not reusable from the last cycle,
@@ -342,7 +342,7 @@ impl Planner {
                     size: t.size_cells,
                     ig,
                     cost,
-                    utility: ig::utility(ig, cost, cfg.alpha),
+                    utility: ig::utility(ig, cost, cfg.objective.alpha),
                 }
             })
             .collect();
@@ -483,7 +483,7 @@ pub fn choose_utility<'a>(
         } else {
             s.ig
         };
-        ig::utility(ig, s.cost, cfg.alpha)
+        ig::utility(ig, s.cost, cfg.objective.alpha)
     };
     best_by(usable, value)
 }
@@ -504,7 +504,7 @@ fn best_by<'a>(usable: &[&'a Scored], value: impl Fn(&Scored) -> f64) -> Option<
 pub fn choose_interim<'a>(usable: &[&'a Scored], cfg: &AgentConfig) -> Option<&'a Scored> {
     let max_ig = usable.iter().map(|s| s.ig).fold(0.0, f64::max);
     let scale = if max_ig > 0.0 {
-        cfg.gain_weight / max_ig
+        cfg.objective.gain_weight / max_ig
     } else {
         0.0
     };

@@ -18,7 +18,7 @@ fn test_config(mode: DecisionMode) -> AgentConfig {
         ..AgentConfig::default()
     };
     c.sensor.max_range = RANGE;
-    c.sensor.ig_range = RANGE;
+    c.objective.gain_range = RANGE;
     c.sensor.ig_beams = 60;
     c
 }
@@ -112,7 +112,7 @@ fn explore_alone(mode: DecisionMode) -> (f64, usize, u32) {
         }
     }
     (
-        coverage(&world, &agent, start.xy()),
+        coverage(&world, &agent, start.position()),
         ticks,
         world.collisions[0],
     )
@@ -340,7 +340,7 @@ fn two_agents_meeting_in_a_corridor_do_not_deadlock() {
         let mut cmds = Vec::new();
         for i in 0..2 {
             let other = 1 - i;
-            agents[i].on_peer_pose(now, RobotId(other as u32), world.poses[other].xy());
+            agents[i].on_peer_pose(now, RobotId(other as u32), world.poses[other].position());
             for d in inbox[i].drain(..) {
                 agents[i].on_peer_delta(&d);
             }

@@ -1,5 +1,6 @@
-//! Burgard et al. 2005, "Coordinated multi-robot exploration": greedy sequential assignment with
-//! utility discounting.
+//! Greedy sequential assignment with utility discounting: W. Burgard, M. Moors, C. Stachniss and
+//! F. Schneider, "Coordinated multi-robot exploration", IEEE Transactions on Robotics 21(3),
+//! 2005.
 //!
 //! Every target starts with utility = its information gain (bits). Repeatedly, among robots not
 //! yet assigned, the pair (robot i, target j) with the largest `U_j − α·cost_ij` is fixed; then

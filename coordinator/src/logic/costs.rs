@@ -64,30 +64,31 @@ pub fn build_table(
 /// [`UnreportedCost::ViaNearestOwn`] the nearest own report of each target is found with the
 /// k-d tree (`index`), exactly as the scan over every own report finds it (see the index's
 /// module docs): the table is bit-for-bit the one of the straightforward scan, which the
-/// proptests below keep as the reference. It was the round's hot spot (robots × targets × own
-/// reports distance evaluations, 25 M for 100 robots × 5000 targets).
+/// proptests below keep as the reference. The tree rather than the scan: see
+/// `docs/tuning.md#nearest-own-search`.
 pub fn build_table_indexed(
     bids: &[&Bid],
     targets: &[MergedTarget],
     index: &TargetIndex,
     unreported: UnreportedCost,
 ) -> RoundTable {
-    build_table_reusing(bids, targets, index, unreported, Vec::new())
+    build_table_reusing(bids, targets, index, unreported, Vec::new(), 1)
 }
 
 /// [`build_table_indexed`] into the storage of `path_cost` (e.g. the previous round's
 /// [`RoundTable::path_cost`]), so a round does not allocate and fault in a fresh 4 MB table.
 ///
-/// Tables of [`PARALLEL_CELLS`] cells or more are filled on several threads (whole rows each,
-/// so the result does not depend on the split): 100 robots × 5000 targets took 7 ms on one core.
+/// Tables of [`PARALLEL_CELLS`] cells or more are filled on up to `threads` threads (whole rows
+/// each, so the result does not depend on the split or the count).
 pub fn build_table_reusing(
     bids: &[&Bid],
     targets: &[MergedTarget],
     index: &TargetIndex,
     unreported: UnreportedCost,
     path_cost: Vec<f64>,
+    threads: usize,
 ) -> RoundTable {
-    let threads = table_threads(bids.len(), targets.len());
+    let threads = table_threads(bids.len(), targets.len(), threads);
     build_table_on(bids, targets, index, unreported, path_cost, threads)
 }
 
@@ -227,23 +228,20 @@ fn row_blocks<T>(v: &mut [T], width: usize, per: usize, count: usize) -> Vec<&mu
     }
 }
 
-/// Tables with at least this many cells are filled on several threads. Below it a thread
-/// costs more than it saves (a 10 × 250 table fills in about 0.1 ms).
+/// Tables with at least this many cells are filled on several threads; below it a thread
+/// costs more than it saves. Chosen by measurement, see `docs/tuning.md#table-threads`.
 pub const PARALLEL_CELLS: usize = 100_000;
 
 /// Most threads a table is filled on.
 const MAX_TABLE_THREADS: usize = 4;
 
-/// Threads for a `rows × cols` table: one below [`PARALLEL_CELLS`], else up to the machine's
-/// parallelism (at most [`MAX_TABLE_THREADS`], at most one per row).
-pub(super) fn table_threads(rows: usize, cols: usize) -> usize {
+/// Threads for a `rows × cols` table: one below [`PARALLEL_CELLS`], else up to `threads` (the
+/// caller's budget; at most [`MAX_TABLE_THREADS`], at most one per row).
+pub(super) fn table_threads(rows: usize, cols: usize, threads: usize) -> usize {
     if rows.saturating_mul(cols) < PARALLEL_CELLS {
         return 1;
     }
-    // Asked once: on Linux the answer reads cgroup files, not something to do every round.
-    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    cores.min(MAX_TABLE_THREADS).min(rows)
+    threads.clamp(1, MAX_TABLE_THREADS).min(rows.max(1))
 }
 
 /// A path cost as the table holds it: NaN is +∞ and a negative cost is 0 (nonsense from a

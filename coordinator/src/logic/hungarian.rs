@@ -1,4 +1,7 @@
-//! The exact strategy: the round's cost matrix, solved by `cairn_core::assign`.
+//! The exact strategy: the round's cost matrix, solved by `cairn_core::assign` (the linear
+//! assignment problem of H. W. Kuhn, "The Hungarian method for the assignment problem", Naval
+//! Research Logistics Quarterly 2, 1955, and J. Munkres, "Algorithms for the assignment and
+//! transportation problems", J. SIAM 5(1), 1957; solved here by shortest augmenting paths).
 
 use cairn_core::fleet::Bid;
 
@@ -67,12 +70,13 @@ impl Objective<'_> {
     }
 }
 
-/// Burgard's overlap discount, for the Hungarian round's second solve: robot `i`'s gain of
-/// target `t` is scaled by `min(1, d_k / r)` for every other robot `k` whose first-solve target
-/// lies within `r` of `t` (centroids), so the second solve weighs what is left for robot `i` once
-/// the others are where the first solve sends them, as Burgard's greedy does for the robots it
-/// has placed. A linear assignment cannot price that interaction; re-solving once against the
-/// first solve's placement is how the exact round gets it.
+/// Burgard's overlap discount (the linear overlap model of Burgard et al., IEEE Transactions on
+/// Robotics 2005; see [`super::burgard`]), for the Hungarian round's second solve: robot `i`'s
+/// gain of target `t` is scaled by `min(1, d_k / r)` for every other robot `k` whose
+/// first-solve target lies within `r` of `t` (centroids), so the second solve weighs what is
+/// left for robot `i` once the others are where the first solve sends them, as Burgard's greedy
+/// does for the robots it has placed. A linear assignment cannot price that interaction;
+/// re-solving once against the first solve's placement is how the exact round gets it.
 ///
 /// `d_k` is a lower bound on the path between the two targets: the larger of their straight
 /// distance and `|c_k(t) − c_k(j_k)|` when robot `k` reported both (its path costs; by the
@@ -320,11 +324,9 @@ impl Solver {
     /// few robots as possible share. A robot left without a slot (it reaches only full
     /// targets) shares the target it costs least.
     ///
-    /// Capacities on the groups, as when groups suffice, sent the spare robots to each group's
-    /// best member as well: two to four robots on one frontier in half the rounds of a maze,
-    /// with other frontiers each of them could reach left to nobody (the frontiers of
-    /// neighbouring corridors fall in one group, 3 m apart through a wall). `storage` is the
-    /// matrix's, handed back.
+    /// Not capacities on the groups, as when groups suffice: they send the spare robots to each
+    /// group's best member as well, leaving other frontiers they could reach to nobody (see
+    /// `docs/tuning.md#spare-robots`). `storage` is the matrix's, handed back.
     pub(super) fn assign_outnumbered(
         &mut self,
         table: &RoundTable,

@@ -142,7 +142,7 @@ impl OwnReports {
 /// [`nearest_scan`] for finite reports and a finite `q` (then no distance is NaN): the same
 /// first nearest report, by a vectorisable minimum of the squared distances in eight lanes and
 /// a second pass that recomputes them (the same arithmetic) up to the first one equal to it.
-/// About half the time of the scan's branchy loop.
+/// Faster than the scan's branchy loop: see `docs/tuning.md#nearest-own-search`.
 pub(crate) fn nearest_finite(own: &OwnReports, q: [f64; 2]) -> Option<usize> {
     const LANES: usize = 8;
     let lt_min = |a: f64, b: f64| if a < b { a } else { b };

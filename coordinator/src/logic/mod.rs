@@ -17,10 +17,12 @@
 //! 4. The strategy decides:
 //!    - [`Strategy::Hungarian`]: exact minimum-cost assignment (`cairn_core::assign`) of the matrix
 //!      `cost_ij = path_ij − β·IG_j / max_k IG_k` (metres; [`CostModel::NormalizedGain`], the
-//!      seed-000 utility with the gain normalised so it cannot swamp the path cost), or
+//!      utility of Burgard et al., *Coordinated multi-robot exploration*, IEEE T-RO 21(3), 2005,
+//!      with the gain normalised so it cannot swamp the path cost), or
 //!      `path_ij − IG_j / α` ([`CostModel::Utility`], raw bits per metre), or `path_ij − ε·IG_j`
 //!      ([`CostModel::PathCost`], IG only breaking near-ties). When robots outnumber targets, every target gets capacity
-//!      `⌈robots / targets⌉` (seed 000's target duplication, done with capacities instead of
+//!      `⌈robots / targets⌉` (the target duplication of Sturm's
+//!      *Visual Navigation for Flying Robots*, TU München lecture 2013, done with capacities instead of
 //!      copied columns).
 //!    - [`Strategy::Burgard`]: greedy sequential assignment with utility discounting ([`burgard`]),
 //!      on the same normalised gains (utility `β·IG_j/max IG − path_ij`, metres).
@@ -62,6 +64,7 @@
 //! every strategy go to the lower index. The same inputs at the same times give the same rounds.
 
 pub mod burgard;
+mod config;
 pub mod costs;
 pub mod index;
 mod prune;
@@ -72,8 +75,8 @@ mod hungarian;
 use std::collections::BTreeMap;
 
 use cairn_core::fleet::{Assignment, AssignmentEntry, Bid, RobotId};
-use serde::{Deserialize, Serialize};
 
+pub use config::{CoordinatorConfig, CostModel, Strategy};
 pub use costs::{
     RoundTable, UnreportedCost, build_table, build_table_indexed, build_table_reusing,
 };
@@ -81,80 +84,6 @@ pub use index::TargetIndex;
 pub use targets::{MergedTarget, exclusion_groups, merge_targets, nearest_targets_within};
 
 use targets::dist;
-
-/// How targets are assigned.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Strategy {
-    /// Exact minimum-cost assignment every round (explicit coordination).
-    Hungarian,
-    /// Greedy sequential assignment with utility discounting (Burgard et al. 2005).
-    Burgard,
-    /// Uncoordinated: each agent goes to its nearest frontier (Yamauchi); no coordinator rounds.
-    Nearest,
-    /// Uncoordinated: each agent maximises its own utility; no coordinator rounds.
-    Utility,
-}
-
-impl Strategy {
-    /// All strategies, in a fixed order.
-    pub const ALL: [Strategy; 4] = [
-        Strategy::Hungarian,
-        Strategy::Burgard,
-        Strategy::Nearest,
-        Strategy::Utility,
-    ];
-
-    /// Whether this strategy needs the coordinator.
-    pub fn is_coordinated(self) -> bool {
-        matches!(self, Strategy::Hungarian | Strategy::Burgard)
-    }
-
-    /// The lower-case name used on command lines and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Strategy::Hungarian => "hungarian",
-            Strategy::Burgard => "burgard",
-            Strategy::Nearest => "nearest",
-            Strategy::Utility => "utility",
-        }
-    }
-}
-
-impl std::str::FromStr for Strategy {
-    type Err = LogicError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Strategy::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| LogicError::UnknownStrategy(s.to_owned()))
-    }
-}
-
-impl std::fmt::Display for Strategy {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// What the Hungarian strategy minimises.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CostModel {
-    /// `path − β·IG/IG_max` metres, β = [`CoordinatorConfig::gain_weight`]: the seed-000
-    /// utility with the gain normalised by the round's largest gain, so the most informative
-    /// target is worth a detour of β metres and no more. Raw gains are counts of unknown cells
-    /// (thousands of bits at 5 cm cells, and they scale with 1/resolution²), so with `Utility`
-    /// the gain term swamps every path cost and the assignment chases the largest frontier
-    /// wherever it is, flipping whenever gains shift.
-    #[default]
-    NormalizedGain,
-    /// `path − IG/α` metres: minus the seed-000 utility, scaled to metres.
-    Utility,
-    /// `path − 1e-6·IG` metres: shortest total travel; IG only breaks near-ties.
-    PathCost,
-}
 
 /// Errors of the coordinator logic.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -176,160 +105,6 @@ pub enum LogicError {
     /// matchable so a caller can log it rather than crash).
     #[error("assignment solver failed: {0}")]
     Solver(String),
-}
-
-/// Coordinator settings. Units in each field's docs; defaults in [`Default`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CoordinatorConfig {
-    /// Assignment strategy.
-    pub strategy: Strategy,
-    /// What the Hungarian strategy minimises.
-    pub cost_model: CostModel,
-    /// Seconds between periodic rounds. Default 2.0.
-    pub round_period: f64,
-    /// Minimum seconds between two rounds, for event-triggered rounds. Default 0.3.
-    pub min_round_interval: f64,
-    /// Bids older than this many seconds are dropped. Default 5.0.
-    pub bid_staleness: f64,
-    /// Reports of different robots whose centroids are within this many metres are one target.
-    /// Default 1.0.
-    pub merge_radius: f64,
-    /// Information gain per metre of path, bits/m (the seed's α). Default 5.0, the agents'
-    /// `alpha`: the coordinator's costs and the agents' own utilities must weigh paths and
-    /// gains the same way.
-    pub alpha: f64,
-    /// Sensor range for Burgard's overlap discount, metres. Default 6.0, the agents'
-    /// `sensor.ig_range`.
-    pub sensor_range: f64,
-    /// A robot within this many metres of its assigned viewpoint has reached it. Default 0.5.
-    pub reach_radius: f64,
-    /// Cost bonus for keeping last round's target (a switching cost), metres. Default 3.0:
-    /// rounds come every couple of seconds while path costs and gains drift by about a metre
-    /// per round, so a smaller bonus lets near-ties flip robots back and forth between targets
-    /// that lie in opposite directions (the robot then explores nothing).
-    pub keep_bonus: f64,
-    /// Seconds a robot's path cost to its target may go without falling by half a metre before
-    /// it loses the keep bonus (so a better assignment can take it elsewhere). Default 10.0;
-    /// 0 = never. Traced in the maze: two robots face to face in a 1.2 m corridor, each
-    /// assigned a target behind the other, stood there for 200 s while the bonus kept the
-    /// assignment that had them pass through each other.
-    pub keep_patience: f64,
-    /// Seconds a target is withheld from every robot after one robot, within `visited_radius`
-    /// of its viewpoint, reports it as declined (it went there and learned nothing: the cells
-    /// it promises cannot be seen from there). Default 120, the agents' `motion.visited_ttl`;
-    /// 0 = never. Each agent declines such a target only for itself, so without this every
-    /// robot in turn was sent to see the same nothing (traced in the maze: all four robots for
-    /// 240 s, coverage stuck at 95 %).
-    pub withhold_ttl: f64,
-    /// How near its viewpoint a robot declining its target must be for the target to be
-    /// withheld, metres. Default 1.5: robots stop at the reachable cell nearest the viewpoint
-    /// within 1 m (`motion.viewpoint_search_radius`), give or take their goal tolerance.
-    pub visited_radius: f64,
-    /// β of [`CostModel::NormalizedGain`] (and of Burgard's utility): what the round's most
-    /// informative target is worth, metres of path. Default 16.0. With 6 m (one sensor range)
-    /// robots cleared every crumb of frontier beside them (a few bits, half a metre away)
-    /// before driving to the rooms nobody had seen (thousands of bits, 15 m away). Hungarian
-    /// t99 with 4 robots, β 6 → 16: house 86.5 → 35.9 s (median of 10 seeds), office 89.3 →
-    /// 59.8 s and maze 473 → 301 s (5 seeds before, 10 after); 12 and 24 were each worse on one
-    /// of the three maps.
-    pub gain_weight: f64,
-    /// Targets whose centroids are within this many metres of a more informative one form an
-    /// exclusion group, and the Hungarian strategy sends at most one robot to each group (when
-    /// robots outnumber groups the spare ones go to the groups' other targets, one each, and
-    /// share only when they outnumber those too); see [`exclusion_groups`]. 0 = every target
-    /// its own group. Default 3.0: without it three robots started for three pieces of one frontier
-    /// 0.4 m apart. Hungarian t99 with 4 robots, radius 0 → 3 m: office 59.8 → 52.0 s (median
-    /// of 10 → 20 seeds), house 35.9 → 32.9 s, maze 300.8 → 229.7 s (10 seeds); 1.5, 4, 5 and
-    /// 8 m were each worse on at least one map.
-    pub exclusion_radius: f64,
-    /// Radius of the Hungarian round's second solve, metres: after the exact assignment, each
-    /// robot's gains are discounted around the targets it gives the other robots (Burgard's
-    /// linear overlap model over this radius, on a lower bound of the path between targets)
-    /// and the matrix is solved again; see `hungarian::Discount`. 0 = one solve. Default 4.0:
-    /// against 6 m (the sensor range, the earlier default), t99 with 4 robots, paired per seed,
-    /// house 0.964 ± 0.015 (60 seeds), office 0.946 ± 0.026 (40), maze 1.024 ± 0.017 (60);
-    /// 3 and 5 m were no better than 6 on the house (30 seeds).
-    pub spread_radius: f64,
-    /// Cap on merged targets per round (largest gains kept). Default 256.
-    pub max_targets: usize,
-    /// Cost of targets a robot did not report.
-    pub unreported: UnreportedCost,
-}
-
-impl Default for CoordinatorConfig {
-    fn default() -> Self {
-        Self {
-            strategy: Strategy::Hungarian,
-            cost_model: CostModel::NormalizedGain,
-            round_period: 2.0,
-            min_round_interval: 0.3,
-            bid_staleness: 5.0,
-            merge_radius: 1.0,
-            alpha: 5.0,
-            sensor_range: 6.0,
-            reach_radius: 0.5,
-            keep_bonus: 3.0,
-            keep_patience: 10.0,
-            withhold_ttl: 120.0,
-            visited_radius: 1.5,
-            gain_weight: 16.0,
-            exclusion_radius: 3.0,
-            spread_radius: 4.0,
-            max_targets: 256,
-            unreported: UnreportedCost::ViaNearestOwn,
-        }
-    }
-}
-
-impl CoordinatorConfig {
-    /// Checks every value's range.
-    pub fn validate(&self) -> Result<(), LogicError> {
-        let positive = [
-            ("round_period", self.round_period),
-            ("bid_staleness", self.bid_staleness),
-            ("alpha", self.alpha),
-            ("sensor_range", self.sensor_range),
-        ];
-        for (field, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(LogicError::InvalidConfig {
-                    field,
-                    value,
-                    why: "must be finite and > 0",
-                });
-            }
-        }
-        let non_negative = [
-            ("min_round_interval", self.min_round_interval),
-            ("merge_radius", self.merge_radius),
-            ("reach_radius", self.reach_radius),
-            ("keep_bonus", self.keep_bonus),
-            ("keep_patience", self.keep_patience),
-            ("withhold_ttl", self.withhold_ttl),
-            ("visited_radius", self.visited_radius),
-            ("gain_weight", self.gain_weight),
-            ("exclusion_radius", self.exclusion_radius),
-            ("spread_radius", self.spread_radius),
-        ];
-        for (field, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(LogicError::InvalidConfig {
-                    field,
-                    value,
-                    why: "must be finite and >= 0",
-                });
-            }
-        }
-        if self.max_targets == 0 {
-            return Err(LogicError::InvalidConfig {
-                field: "max_targets",
-                value: 0.0,
-                why: "must be >= 1",
-            });
-        }
-        Ok(())
-    }
 }
 
 /// Why the next round comes early.
@@ -520,13 +295,13 @@ impl Coordinator {
             if cost.is_none()
                 && declined
                 && dist(bid.position, a.viewpoint) <= self.config.visited_radius
-                && self.config.withhold_ttl > 0.0
+                && self.config.objective.visited_ttl > 0.0
             {
                 // It went there and declines it: whatever the target promises cannot be seen
                 // from there (cells behind a gap the laser cannot resolve). Sending the next
                 // robot would only find the same.
                 // One mark per place (a robot repeating itself must not grow the list).
-                let until = now + self.config.withhold_ttl;
+                let until = now + self.config.objective.visited_ttl;
                 match self
                     .withheld
                     .iter_mut()
@@ -705,15 +480,16 @@ impl Coordinator {
         // The full table (and the k-d tree it needs) only where a strategy reads it.
         let table = |storage: Vec<f64>| {
             let index = TargetIndex::new(&targets);
-            build_table_reusing(bids, &targets, &index, cfg.unreported, storage)
+            build_table_reusing(bids, &targets, &index, cfg.unreported, storage, cfg.threads)
         };
         let choice = match cfg.strategy {
             Strategy::Hungarian => {
                 let ig_scale = match cfg.cost_model {
                     CostModel::NormalizedGain => {
-                        cfg.gain_weight / max_gain(targets.iter().map(|t| t.information_gain))
+                        cfg.objective.gain_weight
+                            / max_gain(targets.iter().map(|t| t.information_gain))
                     }
-                    CostModel::Utility => 1.0 / cfg.alpha,
+                    CostModel::Utility => 1.0 / cfg.objective.alpha,
                     CostModel::PathCost => 1e-6,
                 };
                 let (group, groups) = exclusion_groups(&targets, cfg.exclusion_radius);
@@ -805,17 +581,24 @@ impl Coordinator {
         };
         let mut storage = std::mem::take(&mut self.matrix_storage);
         loop {
-            let mut matrix =
-                match prune::pruned_costs(bids, targets, unreported, objective, storage, need) {
-                    Ok(m) => m,
-                    Err(matrix) => {
-                        need = n;
-                        let t = table(std::mem::take(&mut self.table_storage));
-                        let m = hungarian::GroupCosts::from_table(&t, objective, matrix);
-                        self.table_storage = t.path_cost;
-                        m
-                    }
-                };
+            let mut matrix = match prune::pruned_costs(
+                bids,
+                targets,
+                unreported,
+                objective,
+                storage,
+                need,
+                self.config.threads,
+            ) {
+                Ok(m) => m,
+                Err(matrix) => {
+                    need = n;
+                    let t = table(std::mem::take(&mut self.table_storage));
+                    let m = hungarian::GroupCosts::from_table(&t, objective, matrix);
+                    self.table_storage = t.path_cost;
+                    m
+                }
+            };
             let choice = match self.solver.assign(&mut matrix) {
                 Ok(c) => c,
                 Err(_) => {
@@ -847,12 +630,12 @@ impl Coordinator {
             .collect();
         // Utilities in metres, like the Hungarian costs: the best target is worth
         // `gain_weight` metres of path before discounting.
-        let scale = cfg.gain_weight / max_gain(table.gains.iter().copied());
+        let scale = cfg.objective.gain_weight / max_gain(table.gains.iter().copied());
         let mut scaled = table.clone();
         for g in &mut scaled.gains {
             *g *= scale;
         }
-        burgard::assign(&scaled, targets, 1.0, cfg.sensor_range, &bonus)
+        burgard::assign(&scaled, targets, 1.0, cfg.objective.gain_range, &bonus)
     }
 }
 

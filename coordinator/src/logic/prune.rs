@@ -27,9 +27,7 @@
 //! nearest own report by centroid, found by [`nearest_finite`] as [`nearest_scan`] and the k-d
 //! tree find it; the same arithmetic), and the matrix is written directly, without the robots ×
 //! targets table. What a row reads of each target is stored by grid slot, so its ring sweep
-//! reads memory in order. In the test's round of 60 robots × 2400 targets, 4 % of the matrix is
-//! filled without exclusion groups and 14 % of the smaller matrix of 3 m groups (a row needs as
-//! many groups as there are robots, and groups of about five targets reach further).
+//! reads memory in order. How much of the matrix gets filled: `docs/tuning.md#round-pruning`.
 //!
 //! Rows of fewer groups. The same rule with `need < n` keeps each row's `need` cheapest groups
 //! exactly and gives the row a bound `b_i`, the `need`-th cheapest when its rings stop: every
@@ -38,9 +36,8 @@
 //! solver's duals price everything left out (`u_i + max v ≤ b_i`; see
 //! [`super::hungarian::Solver::certifies`]); the round tries rows of 8 first and fills rows of
 //! `n` only when that fails. Robots spread over a site mostly want their own targets, so the
-//! short rows usually hold the optimum: in the test's round of 60 robots they do, with 1.7 %
-//! of the matrix filled instead of 3.9 % (a robot's own reports are always filled), and in the
-//! round benchmark's 100 × 5000 rounds no round needed rows of 100.
+//! short rows usually hold the optimum (a robot's own reports are always filled); rows of 8
+//! were chosen by measurement, see `docs/tuning.md#round-pruning`.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -71,6 +68,7 @@ pub(super) fn pruned_costs(
     objective: &Objective<'_>,
     matrix: GroupCosts,
     need: usize,
+    threads: usize,
 ) -> Result<GroupCosts, GroupCosts> {
     let m = targets.len();
     if unreported != UnreportedCost::ViaNearestOwn || !objective.fits(bids.len(), m) {
@@ -97,7 +95,7 @@ pub(super) fn pruned_costs(
     };
     let cols = objective.groups;
     let grouped = !objective.ungrouped();
-    let threads = table_threads(bids.len(), m);
+    let threads = table_threads(bids.len(), m, threads);
     // Entries start at +∞ (not needed); a row writes only what it fills. Bounds as bits, so
     // the threads can write their rows' through a shared slice.
     let bounds: Vec<AtomicU64> = bids.iter().map(|_| AtomicU64::new(0)).collect();
@@ -614,6 +612,7 @@ mod tests {
             &index,
             UnreportedCost::ViaNearestOwn,
             Vec::new(),
+            1,
         );
         let f = GroupCosts::from_table(&full, obj, GroupCosts::default());
         let p = pruned_costs(
@@ -623,6 +622,7 @@ mod tests {
             obj,
             GroupCosts::default(),
             need,
+            2,
         )
         .map_err(|_| TestCaseError::fail("pruning did not apply"))?;
         prop_assert_eq!((p.rows, p.cols), (f.rows, f.cols));

@@ -15,10 +15,9 @@
 //!
 //! A report with an infinite path cost is a refusal: the robot gave that target up (unreachable
 //! on its map, stalled on, visited for nothing, or found explored). It rules the target out for
-//! that robot, but it is no target by itself: a cluster of refusals only is dropped. (Kept, it
-//! was a target of no gain at an estimated cost for every other robot; traced in the maze, the
-//! round sent a robot to a peer's refusal, the robot found nothing there and refused it too,
-//! and the next round sent it to the next refusal, every 0.3 s for half a minute.)
+//! that robot, but it is no target by itself: a cluster of refusals only is dropped (kept, it
+//! would be a target of no gain at an estimated cost for every other robot; see
+//! `docs/tuning.md#refusals`).
 
 use cairn_core::fleet::{Bid, BidTarget, RobotId};
 
@@ -63,8 +62,8 @@ impl MergedTarget {
 }
 
 /// Euclidean distance between two points, metres. A plain square root, not `hypot`: inputs
-/// are validated coordinates (|x| <= 1e6), so nothing overflows, and libm's `hypot` was most of a
-/// 100-robot round's time.
+/// are validated coordinates (|x| <= 1e6), so nothing overflows; chosen by measurement, see
+/// `docs/tuning.md#distance-without-hypot`.
 pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
     (dx * dx + dy * dy).sqrt()
@@ -81,8 +80,8 @@ pub(crate) fn cell_index(x: f64, n: i64) -> i64 {
 /// become seeds, for "nearest seed within the radius" while seeds are still being added: cells
 /// of at least the radius (a hair more, so the 3 × 3 cells around a point hold every seed
 /// within the radius whatever the rounding), enlarged if that would make more than about twice
-/// as many cells as points; each cell keeps its seeds as a linked list. It replaced hash-map
-/// buckets (nine lookups a point), the larger part of a 5000-target round's merge.
+/// as many cells as points; each cell keeps its seeds as a linked list. Chosen over hash-map
+/// buckets by measurement, see `docs/tuning.md#seed-grid`.
 pub(crate) struct SeedGrid {
     lo: [f64; 2],
     cell: f64,

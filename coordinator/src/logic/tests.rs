@@ -67,7 +67,7 @@ fn hungarian_finds_the_optimum_greedy_misses() {
 
 #[test]
 fn seed_example_has_optimum_eight() {
-    // Seed 000's 4×4 example: robots a–d × targets W–Z, optimum 8 (b–W, c–X, d–Y, a–Z).
+    // The 4×4 example of Sturm's lecture (TU München 2013): robots a–d × targets W–Z, optimum 8 (b–W, c–X, d–Y, a–Z).
     let m = [
         [3.0, 2.0, 3.0, 2.0],
         [2.0, 5.0, 6.0, 3.0],
@@ -229,10 +229,8 @@ fn burgard_strategy_assigns_everyone() {
 
 #[test]
 fn config_is_validated_and_strategies_parse() {
-    let bad = CoordinatorConfig {
-        alpha: 0.0,
-        ..CoordinatorConfig::default()
-    };
+    let mut bad = CoordinatorConfig::default();
+    bad.objective.alpha = 0.0;
     assert!(matches!(
         Coordinator::new(1, bad),
         Err(LogicError::InvalidConfig { field: "alpha", .. })
@@ -525,7 +523,7 @@ fn a_target_a_robot_went_to_and_declined_is_withheld_from_every_robot() {
         }
     }
     // Long after, P is offered again (robot 1 still reports it).
-    let later = 1.0 + CoordinatorConfig::default().withhold_ttl + 1.0;
+    let later = 1.0 + CoordinatorConfig::default().objective.visited_ttl + 1.0;
     send(&mut c, later, [0.3, 0.2], true);
     let a = c.tick(later).unwrap();
     assert!(

@@ -4,8 +4,9 @@
 //! and the column arrays, so these few functions are where the time goes. On x86-64 with AVX2
 //! (checked at run time) they run as hand-written vector code (`avx2`): the compiler does not
 //! vectorise the portable bodies below (it keeps the argmin bookkeeping and the predecessor update
-//! as compare-and-branch scalar code), and the intrinsics made the square solves 2-3x faster. The
-//! portable bodies are the reference and the fallback; both give bit-identical results (tested).
+//! as compare-and-branch scalar code); chosen by measurement, see
+//! `docs/tuning.md#assign-kernels`. The portable bodies are the reference and the fallback; both
+//! give bit-identical results (tested).
 
 /// Defines `pub(crate) fn $name` that runs `avx512::$name` when the CPU has AVX-512F (for the
 /// kernels marked `avx512`), else `avx2::$name` when it has AVX2, else the portable `$body`. The

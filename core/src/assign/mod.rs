@@ -12,8 +12,13 @@
 //! - deterministic: the same matrix gives the same assignment (rows are inserted in index order,
 //!   ties go to the lowest column index reached first).
 //!
-//! Method: shortest augmenting paths (Dijkstra over columns on dense arrays, in the manner of
-//! Jonker–Volgenant and Crouse's rectangular variant), with the Jonker–Volgenant initialisation
+//! The problem is the linear assignment problem of the Hungarian method (H. W. Kuhn, Naval
+//! Research Logistics Quarterly, 1955; J. Munkres, J. SIAM, 1957). Method: shortest augmenting
+//! paths (Dijkstra over columns on dense arrays, in the manner of R. Jonker and A. Volgenant,
+//! "A shortest augmenting path algorithm for dense and sparse linear assignment problems",
+//! Computing 38, 1987, and D. F. Crouse's rectangular variant, "On implementing 2D rectangular
+//! assignment algorithms", IEEE Transactions on Aerospace and Electronic Systems 52(4), 2016),
+//! with the Jonker–Volgenant initialisation
 //! (column reduction, reduction transfer, augmenting row reduction on a budget) on square
 //! matrices. Every step is a contiguous sweep of one cost row against the column arrays, run as
 //! AVX-512 or AVX2 vector code where the CPU has it (bit-identical to the portable code). A search

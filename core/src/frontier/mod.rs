@@ -1,6 +1,7 @@
 //! Frontier detection on ternary snapshots, kept incrementally, and clustering into targets.
 //!
-//! A **frontier cell** is a known free cell with at least one *4-adjacent* unknown cell inside
+//! A **frontier cell** (B. Yamauchi, "A frontier-based approach for autonomous exploration",
+//! IEEE CIRA 1997) is a known free cell with at least one *4-adjacent* unknown cell inside
 //! the grid. 4-adjacency is used because it is what a robot's sensor must cross: a free cell
 //! that touches unknown space only at a corner has no unknown face to look through. Cells
 //! outside the grid do not count as unknown: the snapshot is assumed to cover everything that

@@ -9,7 +9,7 @@
 //! of them stopped the beam, which is the per-beam rule: so one pass over the nodes, skipping
 //! the subtree under a stopping cell, gives the gain beam by beam would.
 //!
-//! Scoring 80 viewpoints a planning cycle, the per-beam traversal was the agent's largest cost.
+//! Chosen over tracing each viewpoint's beams by measurement, see `docs/tuning.md#beam-fan`.
 
 use super::{IgError, IgScratch, SensorSpec, Tally};
 use crate::grid::Grid;

@@ -78,7 +78,8 @@ impl FixedThresholds {
     }
 }
 
-/// The entropy of a window of the map (seed 000: `H = −Σ p log₂ p + (1−p) log₂(1−p)`).
+/// The entropy of a window of the map, `H = −Σ p log₂ p + (1−p) log₂(1−p)` (map entropy as in
+/// J. Sturm, *Visual Navigation for Flying Robots*, TU München lecture notes, 2013).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EntropyReport {
     /// Total entropy, bits; every unknown cell counts `H(0.5)` = 1 bit.
@@ -455,9 +456,9 @@ impl OccupancyMap {
         Some(r)
     }
 
-    /// Entropy over `rect` (seed 000), unknown cells at 1 bit each. For the map as known so far
-    /// pass [`OccupancyMap::bounds`]; for an area to explore, pass that area. Summed in a fixed
-    /// order, so the same map gives the same bits.
+    /// Entropy over `rect` ([`EntropyReport`]), unknown cells at 1 bit each. For the map as known
+    /// so far pass [`OccupancyMap::bounds`]; for an area to explore, pass that area. Summed in a
+    /// fixed order, so the same map gives the same bits.
     pub fn entropy(&self, rect: CellRect) -> EntropyReport {
         let (min, max) = (i32::from(self.q.min), i32::from(self.q.max));
         let table: Vec<f64> = (min..=max)

@@ -3,10 +3,14 @@
 //! # Model
 //!
 //! Each cell holds the log-odds `l = ln(p / (1 - p))` of being occupied; `l = 0` (p = 0.5) is the
-//! prior and means *unknown*. A laser beam is a binary Bayes filter update (seeds 000 and 002):
+//! prior and means *unknown*. A laser beam is a binary Bayes filter update in log-odds form
+//! (H. Moravec and A. Elfes, "High resolution maps from wide angle sonar", ICRA 1985; S. Thrun,
+//! W. Burgard and D. Fox, *Probabilistic Robotics*, MIT Press, 2005, ch. 9):
 //! `l += l_free` for every cell the beam crosses before its end point, `l += l_occ` in the cell of
 //! the end point, nothing beyond it; every update is clamped to `[l_min, l_max]` so that a cell
-//! can change its mind (OctoMap's clamping). A reading at or beyond the range limit, or a dropout
+//! can change its mind (the clamping of A. Hornung, K. M. Wurm, M. Bennewitz, C. Stachniss and
+//! W. Burgard, "OctoMap: an efficient probabilistic 3D mapping framework based on octrees",
+//! Autonomous Robots 34(3), 2013). A reading at or beyond the range limit, or a dropout
 //! (NaN or +inf), clears the beam up to the limit and marks nothing occupied. See
 //! [`SensorModel`] for the defaults and [`OccupancyMap::insert_scan`] for the exact rules.
 //!
@@ -47,7 +51,8 @@
 //!
 //! Dense windows as log-odds (`Grid<f32>`, 0.0 = unknown), ternary cells (`Grid<Cell>`), ROS
 //! values (`Grid<i8>`, -1 unknown, 0..100) and PNG; a [`Mirror`] refreshes a dense copy inside a
-//! dirty rectangle; [`OccupancyMap::entropy`] sums cell entropies (seed 000).
+//! dirty rectangle; [`OccupancyMap::entropy`] sums cell entropies (map entropy as in J. Sturm,
+//! *Visual Navigation for Flying Robots*, TU München lecture notes, 2013).
 //!
 //! # Determinism
 //!

@@ -16,7 +16,9 @@ pub(crate) fn logit(p: f64) -> f64 {
     (p / (1.0 - p)).ln()
 }
 
-/// The inverse sensor model of a laser beam, in log-odds (nats).
+/// The inverse sensor model of a laser beam, in log-odds (nats). The clamps are OctoMap's
+/// (Hornung et al., "OctoMap: an efficient probabilistic 3D mapping framework based on
+/// octrees", Autonomous Robots 34(3), 2013).
 ///
 /// | field | default | unit | meaning |
 /// |---|---|---|---|
@@ -33,9 +35,9 @@ pub(crate) fn logit(p: f64) -> f64 {
 /// A beam that meets a surface at a shallow angle α runs close along it before it ends. With the
 /// scan pose's heading off by ε, the inserted beam is rotated by ε: its end is displaced by about
 /// `r·ε` sideways, and its last `r·ε / tan α` run *inside* the surface, clearing cells of the
-/// wall it hit. Summed over many scans this eats corridor walls from the side (a maze mapped
-/// with 0.01 rad of heading noise had walls 0.6 m thick with free pockets inside, which then
-/// looked like frontiers no robot could ever observe). With `angular_sigma` > 0 the free part of
+/// wall it hit. Summed over many scans this eats corridor walls from the side, leaving free
+/// pockets inside walls that look like frontiers no robot can observe (what that did to a maze:
+/// `docs/tuning.md#heading-sigma`). With `angular_sigma` > 0 the free part of
 /// each beam that hit something stops `2·σ·r / tan α` before its end (α from the neighbouring
 /// beams' end points), so a heading error within two sigma never clears the surface; the hit
 /// itself is still marked. Beams meeting a surface head-on lose nothing.

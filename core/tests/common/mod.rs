@@ -1,5 +1,6 @@
 //! A textbook reference solver for the tests: the O(n²m) Hungarian method with potentials
-//! (Kuhn–Munkres in the shortest-path form taught in competitive-programming references), written
+//! (H. W. Kuhn, Naval Research Logistics Quarterly, 1955; J. Munkres, J. SIAM, 1957; in the
+//! shortest-path form taught in competitive-programming references), written
 //! independently of the solver under test and kept deliberately plain. Finite costs only.
 
 /// Cost lookup in the orientation the method works in.

@@ -320,10 +320,12 @@ pub fn bid_report() -> impl Strategy<Value = BidReport> {
         stamp(),
         point(),
         targets,
+        any::<u64>(),
     )
         .prop_map(
-            |(h, robot, (epoch, round), map_stamp, position, targets)| BidReport {
+            |(h, robot, (epoch, round), map_stamp, position, targets, objective)| BidReport {
                 header: Some(h),
+                objective,
                 robot,
                 epoch,
                 round,

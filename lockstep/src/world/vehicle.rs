@@ -3,7 +3,7 @@
 use cairn_core::{Cell, Grid, GridGeometry};
 use serde::Deserialize;
 
-use super::pose::VelocityCommand;
+use cairn_core::geom::VelocityCommand;
 
 /// Shape and limits of every robot in the world (the fleet is homogeneous).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]

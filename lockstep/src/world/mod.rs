@@ -21,7 +21,6 @@ mod file;
 mod laser;
 mod observe;
 mod odometry;
-mod pose;
 mod start;
 mod vehicle;
 
@@ -33,11 +32,11 @@ use rayon::prelude::*;
 use serde::Deserialize;
 
 pub use bound::CoverageBound;
+pub use cairn_core::geom::{LaserScan, Pose2, VelocityCommand, wrap_angle};
 pub use file::WorldFile;
-pub use laser::{LaserConfig, LaserScan};
+pub use laser::LaserConfig;
 pub use observe::{Coverage, Observations};
 pub use odometry::{OdometryConfig, OdometryReading};
-pub use pose::{Pose2, VelocityCommand, wrap_angle};
 pub use start::StartConfig;
 pub use vehicle::VehicleConfig;
 
@@ -361,7 +360,7 @@ impl World {
         let nx: f64 = StandardNormal.sample(rng);
         let ny: f64 = StandardNormal.sample(rng);
         let nt: f64 = StandardNormal.sample(rng);
-        Ok(Pose2::new(
+        Ok(Pose2::wrapped(
             p.x + n.sigma_xy * nx,
             p.y + n.sigma_xy * ny,
             p.yaw + n.sigma_yaw * nt,

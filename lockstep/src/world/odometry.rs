@@ -1,10 +1,11 @@
-//! Wheel odometry with the seed-003 error model.
+//! Wheel odometry with the error model of Siegwart, Nourbakhsh and Scaramuzza,
+//! *Introduction to Autonomous Mobile Robots*, 2nd ed., MIT Press 2011, §5.2.4.
 //!
 //! Per step the true wheel travels `Δs_r = Δs + bΔθ/2`, `Δs_l = Δs − bΔθ/2` are measured with
 //! independent zero-mean Gaussian errors whose variances are proportional to the distance each
 //! wheel rolled: `Σ_Δ = diag(k_r·|Δs_r|, k_l·|Δs_l|)`. The measured travels are integrated into
 //! the odometry pose (`Δs = (Δs_r + Δs_l)/2`, `Δθ = (Δs_r − Δs_l)/b`, exact arc), and the pose
-//! covariance is propagated to first order with the seed's Jacobians:
+//! covariance is propagated to first order with the book's Jacobians:
 //! `Σ_p' = F_p Σ_p F_pᵀ + F_Δ Σ_Δ F_Δᵀ`.
 //!
 //! With `k_r = k_l = 0` the odometry pose equals the true pose.
@@ -13,7 +14,7 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Deserialize;
 
-use super::pose::Pose2;
+use cairn_core::geom::Pose2;
 
 /// Error constants of the odometry model.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -115,7 +116,7 @@ impl Odometer {
         let prev = self.reading.pose;
         let heading = prev.yaw + 0.5 * mdth;
         let (s, c) = heading.sin_cos();
-        // Jacobians of the seed-003 update p' = p + [Δs cos(θ+Δθ/2), Δs sin(θ+Δθ/2), Δθ].
+        // Jacobians of the update (Siegwart et al. §5.2.4) p' = p + [Δs cos(θ+Δθ/2), Δs sin(θ+Δθ/2), Δθ].
         let fp = [[1.0, 0.0, -mds * s], [0.0, 1.0, mds * c], [0.0, 0.0, 1.0]];
         let k = mds / (2.0 * wheel_base);
         let fd = [

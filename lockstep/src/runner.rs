@@ -1,18 +1,23 @@
-//! The lockstep runner: the real agent and coordinator cores on a virtual clock.
+//! The lockstep runner: the shipped agent and coordinator drivers on a virtual clock.
 //!
 //! One run = one [`Scenario`]. Time advances in fixed steps of [`Scenario::dt`] seconds; tick `k`
-//! is at `t = k·dt` (computed from `k`, never accumulated, so long runs do not drift). Every tick
-//! does, in this order:
+//! is at `t = k·dt` (computed from `k`, never accumulated, so long runs do not drift). The agents
+//! run inside [`Node`], the coordinator inside [`Driver`]: the same sans-IO drivers the live
+//! processes run, exchanging the same wire messages, here over the simulated [`Network`] instead
+//! of zenoh. So what a lockstep run measures under a fault plan (loss, partitions) includes the
+//! digest and pull repair of lost tiles, exactly as shipped. Every tick does, in this order:
 //!
 //! 1. **Network.** Messages due at `t` are delivered (the [`Network`] orders them
-//!    deterministically) and handed to their receivers: tile deltas, intents, peer positions and
-//!    assignments to agents; bids to the coordinator.
-//! 2. **Sensing** (every `1 / scan_rate` s). For each robot: a pose estimate (truth + noise)
-//!    and a laser scan from the [`World`], fed to the agent.
-//! 3. **Control** (every `1 / control_rate` s). Each agent ticks; its velocity
-//!    command is held until the next control tick; its deltas, intent and position go to every
-//!    other robot, its bid to the coordinator. Then the coordinator ticks (coordinated strategies
-//!    only) and its assignment goes to every robot.
+//!    deterministically) and handed to their receivers' drivers: tiles, intents, poses, digests
+//!    and assignments to agents, pull requests to the holder (who answers over the network),
+//!    bids to the coordinator.
+//! 2. **Sensing.** Each robot's drivers' messages of this step ([`SensorFeed`]: odometry every
+//!    step, localisation at 10 Hz, scans at `scan_rate`), exactly what the live world publishes.
+//! 3. **Control.** Each agent's driver ticks when a control period of its sensor clock has
+//!    passed; its velocity command is held for the command's timeout, as the live world holds
+//!    it; its tiles, intent, pose and digest go to every other robot, its bid to the
+//!    coordinator. Then the coordinator's driver ticks (coordinated strategies only) and its
+//!    assignment goes to every robot.
 //! 4. **Motion.** The world advances by `dt` with the held commands.
 //!
 //! Robots are handled side by side within a step, on [`Scenario::threads`] threads, with the
@@ -39,17 +44,21 @@
 use std::sync::Arc;
 
 use cairn_agent::logic as agent;
+use cairn_agent::node::{Input, Node, NodeConfig, Output};
+use cairn_coordinator::driver::Driver;
 use cairn_coordinator::logic::{Coordinator, CoordinatorConfig, LogicError, Strategy};
-use cairn_core::fleet::{Assignment, Bid, Intent, RobotId};
-use cairn_core::occupancy::TileDelta;
+use cairn_core::fleet::RobotId;
 use cairn_core::{Cell, Grid};
-use rand_chacha::ChaCha8Rng;
+use cairn_proto::v1::{self, SenderKind};
+use cairn_proto::{Validated, WireMessage};
+use cairn_transport::Counters;
 use rayon::prelude::*;
 
+use crate::drivers::{CommandHold, Readings, SensorFeed};
 use crate::net::{Endpoint, NetConfig, NetError, Network};
 use crate::report::{RunRecord, RunSummary};
 use crate::rng;
-use crate::world::{self, CoverageBound, World, WorldConfig, WorldError};
+use crate::world::{CoverageBound, World, WorldConfig, WorldError};
 
 /// Purpose tag of the network's seed (id 0); the live fault layer derives its seed the same way.
 pub use crate::rng::PURPOSE_NETWORK;
@@ -77,36 +86,41 @@ pub enum LockstepError {
     Aborted,
 }
 
-/// What travels over the simulated network. Large payloads are shared (`Arc`) so that sending
-/// one delta to N peers does not copy its cells N times.
+/// What travels over the simulated network: the wire messages the live processes exchange over
+/// zenoh, each validated once when sent (as the live publisher encodes it). Shared (`Arc`) so
+/// that one message to N peers is not copied N times.
 #[derive(Debug, Clone)]
 pub enum Message {
     /// A tile of a robot's own layer, robot → robots.
-    Delta(Arc<TileDelta>),
+    Tile(Arc<v1::TileDelta>),
     /// A robot's bid, robot → coordinator.
-    Bid(Arc<Bid>),
+    Bid(Arc<v1::BidReport>),
     /// A round's assignment, coordinator → robots.
-    Assignment(Arc<Assignment>),
+    Assignment(Arc<v1::Assignment>),
     /// A robot's self-chosen target, robot → robots.
-    Intent(Arc<Intent>),
-    /// A robot's position estimate (world metres), robot → robots, so peers can yield.
-    Position {
-        /// Who.
-        robot: RobotId,
-        /// Where, world metres.
-        position: [f64; 2],
-    },
+    Intent(Arc<v1::Intent>),
+    /// A robot's pose estimate, robot → robots, so peers can yield.
+    Pose(Arc<v1::PoseEstimate>),
+    /// What a robot holds, robot → robots (anti-entropy).
+    Digest(Arc<v1::MapDigest>),
+    /// A request for tiles, requester → holder (a zenoh query live).
+    Pull(Arc<v1::TileRequest>),
+    /// A tile answering a pull, holder → requester (a query reply live).
+    Reply(Arc<v1::TileDelta>),
 }
 
 impl Message {
-    /// Approximate encoded size, bytes (for bandwidth caps).
+    /// Encoded size, bytes (for bandwidth caps).
     pub fn size_bytes(&self) -> usize {
+        use prost::Message as _;
         match self {
-            Message::Delta(d) => 24 + 2 * d.cells.len(),
-            Message::Bid(b) => 40 + 64 * b.targets.len(),
-            Message::Assignment(a) => 24 + 44 * a.entries.len() + 4 * a.unassigned.len(),
-            Message::Intent(_) => 44,
-            Message::Position { .. } => 20,
+            Message::Tile(m) | Message::Reply(m) => m.encoded_len(),
+            Message::Bid(m) => m.encoded_len(),
+            Message::Assignment(m) => m.encoded_len(),
+            Message::Intent(m) => m.encoded_len(),
+            Message::Pose(m) => m.encoded_len(),
+            Message::Digest(m) => m.encoded_len(),
+            Message::Pull(m) => m.encoded_len(),
         }
     }
 }
@@ -129,8 +143,6 @@ pub struct Scenario {
     pub dt: f64,
     /// Laser scans per second per robot, Hz. Default 10.
     pub scan_rate: f64,
-    /// Agent control ticks per second, Hz. Default 10.
-    pub control_rate: f64,
     /// Interval of the recorded coverage curve, seconds. Default 1.0.
     pub sample_interval: f64,
     /// Coverage (fraction of reachable free cells) at which a run counts as explored.
@@ -143,6 +155,10 @@ pub struct Scenario {
     pub world: WorldConfig,
     /// Agent settings (its `mode` follows the strategy; `resolution` is the map's).
     pub agent: agent::AgentConfig,
+    /// The agents' drivers: control rate (ticks per second of the sensor clock), status,
+    /// command timeout and digest periods. Default [`NodeConfig::default`] (10 Hz control, a
+    /// digest every 2 s), as `cairn-agent` ships.
+    pub node: NodeConfig,
     /// Coordinator settings (its `strategy` is the scenario's).
     pub coordinator: CoordinatorConfig,
     /// Network settings. Default: lossless, no delay.
@@ -160,8 +176,7 @@ pub struct Scenario {
 /// agents weigh them (the same `alpha` and gain range).
 pub fn coordinator_for(agent: &agent::AgentConfig) -> CoordinatorConfig {
     CoordinatorConfig {
-        alpha: agent.alpha,
-        sensor_range: agent.sensor.ig_range,
+        objective: agent.objective,
         ..CoordinatorConfig::default()
     }
 }
@@ -185,12 +200,12 @@ impl Scenario {
             max_time: 900.0,
             dt: 0.05,
             scan_rate: 10.0,
-            control_rate: 10.0,
             sample_interval: 1.0,
             end_coverage: 0.999,
             idle_time: 5.0,
             world: WorldConfig::default(),
             agent,
+            node: NodeConfig::default(),
             coordinator,
             net: NetConfig::default(),
             epoch: 1,
@@ -240,34 +255,6 @@ pub struct RunOutput {
     pub reachable_cells: usize,
 }
 
-/// `f(i, &mut items[i])` for every item, side by side on the run's threads (which also run
-/// whatever the calls split off, such as an agent scoring its viewpoints); the results in item
-/// order. A panic in a call is passed on.
-fn each_mut<T: Send, R: Send>(items: &mut [T], f: impl Fn(usize, &mut T) -> R + Sync) -> Vec<R> {
-    items
-        .par_iter_mut()
-        .enumerate()
-        .map(|(i, x)| f(i, x))
-        .collect()
-}
-
-fn to_agent_pose(p: world::Pose2) -> agent::Pose2 {
-    agent::Pose2::new(p.x, p.y, p.yaw)
-}
-
-fn to_agent_scan(s: world::LaserScan) -> agent::LaserScan {
-    agent::LaserScan {
-        angle_min: s.angle_min,
-        angle_increment: s.angle_increment,
-        range_max: s.range_max,
-        ranges: s.ranges,
-    }
-}
-
-fn to_world_cmd(c: agent::VelocityCommand) -> world::VelocityCommand {
-    world::VelocityCommand::new(c.v, c.w)
-}
-
 fn mode_for(strategy: Strategy) -> agent::DecisionMode {
     match strategy {
         Strategy::Hungarian | Strategy::Burgard => agent::DecisionMode::Coordinated,
@@ -302,8 +289,8 @@ pub fn coverage_bound(sc: &Scenario) -> Result<CoverageBound, LockstepError> {
 pub struct Snapshot<'a> {
     /// Sim seconds.
     pub t: f64,
-    /// The agents, in robot order (their `status()` is the last tick's).
-    pub agents: &'a [agent::Agent],
+    /// The agents' drivers, in robot order (an agent's `status()` is its last tick's).
+    pub nodes: &'a [Node],
     /// The world (true poses, observations).
     pub world: &'a World,
     /// Fraction of the free cells reachable from the start observed so far.
@@ -328,6 +315,181 @@ pub fn run_observed(
             LockstepError::Scenario(format!("cannot start {} threads: {e}", sc.threads))
         })?;
     pool.install(|| run_on_pool(sc, observe))
+}
+
+/// The sender id of the lockstep run's coordinator.
+const COORDINATOR_ID: u32 = 0;
+
+/// `f(i, &mut items[i], inputs[i])` for every item, side by side on the run's threads; the
+/// results in item order.
+fn each_with<T: Send, I: Send, R: Send>(
+    items: &mut [T],
+    inputs: Vec<I>,
+    f: impl Fn(usize, &mut T, I) -> R + Sync,
+) -> Vec<R> {
+    items
+        .par_iter_mut()
+        .zip(inputs)
+        .enumerate()
+        .map(|(i, (x, input))| f(i, x, input))
+        .collect()
+}
+
+/// `msg` stamped by `kind` `id` at `t`, if it passes the contract's validation; what fails is
+/// counted in `counters` and not sent, as the live publisher refuses to encode it.
+fn seal<M: WireMessage>(
+    mut msg: M,
+    kind: SenderKind,
+    id: u32,
+    t: f64,
+    counters: &Counters,
+) -> Option<Arc<M>> {
+    msg.set_header(v1::Header::new(kind, id, 0, t));
+    match Validated::new(msg) {
+        Ok(m) => Some(Arc::new(m.into_inner())),
+        Err(e) => {
+            counters.incr(&format!(
+                "unsent.{}.{}",
+                M::KIND.name(),
+                e.reason().as_str()
+            ));
+            None
+        }
+    }
+}
+
+/// Where a message from a robot goes.
+#[derive(Debug, Clone, Copy)]
+enum To {
+    /// Every other robot.
+    Peers,
+    /// One robot.
+    Robot(u32),
+    /// The coordinator.
+    Coordinator,
+}
+
+/// One robot's messages of one step, with where each goes, in the order its driver made them.
+type Outbox = Vec<(To, Message)>;
+
+/// A robot's driver takes in what the network delivered; pull requests and their answers go
+/// out.
+fn take_in(node: &mut Node, msgs: Vec<Message>, t: f64, counters: &Counters) -> Outbox {
+    let me = node.id().0;
+    let mut out = Outbox::new();
+    for m in msgs {
+        let input = match m {
+            Message::Tile(x) | Message::Reply(x) => Input::Tile(Arc::unwrap_or_clone(x)),
+            Message::Assignment(x) => Input::Assignment(Arc::unwrap_or_clone(x)),
+            Message::Intent(x) => Input::Intent(Arc::unwrap_or_clone(x)),
+            Message::Pose(x) => Input::PeerPose(Arc::unwrap_or_clone(x)),
+            Message::Digest(x) => Input::Digest(Arc::unwrap_or_clone(x)),
+            Message::Pull(req) => {
+                for tile in node.answer(&req) {
+                    if let Some(tile) = seal(tile, SenderKind::Robot, me, t, counters) {
+                        out.push((To::Robot(req.requester), Message::Reply(tile)));
+                    }
+                }
+                continue;
+            }
+            Message::Bid(_) => continue,
+        };
+        if let Some(pull) = node.handle(input) {
+            out.extend(route(pull, me, t, counters));
+        }
+    }
+    out
+}
+
+/// Where one of a driver's outputs goes, sealed; `None` for what stays on the robot (its
+/// status) or fails validation. Velocity commands are handled by the caller.
+fn route(o: Output, me: u32, t: f64, counters: &Counters) -> Option<(To, Message)> {
+    let robot = SenderKind::Robot;
+    Some(match o {
+        Output::Tile(m) => (To::Peers, Message::Tile(seal(m, robot, me, t, counters)?)),
+        Output::Bid(m) => (
+            To::Coordinator,
+            Message::Bid(seal(m, robot, me, t, counters)?),
+        ),
+        Output::Intent(m) => (To::Peers, Message::Intent(seal(m, robot, me, t, counters)?)),
+        Output::Pose(m) => (To::Peers, Message::Pose(seal(m, robot, me, t, counters)?)),
+        Output::Digest(m) => (To::Peers, Message::Digest(seal(m, robot, me, t, counters)?)),
+        Output::Pull { holder, request } => (
+            To::Robot(holder),
+            Message::Pull(seal(request, robot, me, t, counters)?),
+        ),
+        Output::Status(_) | Output::Cmd(_) => return None,
+    })
+}
+
+/// A robot's driver takes in this step's sensor messages and ticks if a control period of its
+/// sensor clock has passed: its velocity command (if it ticked) and its messages.
+fn sense_and_tick(
+    node: &mut Node,
+    inputs: Vec<Input>,
+    counters: &Counters,
+) -> Option<(Option<v1::VelocityCommand>, Outbox)> {
+    for input in inputs {
+        node.handle(input);
+    }
+    let (t, outputs) = node.maybe_tick()?;
+    let me = node.id().0;
+    let mut cmd = None;
+    let mut out = Outbox::new();
+    for o in outputs {
+        match o {
+            Output::Cmd(c) => cmd = Some(c),
+            o => out.extend(route(o, me, t, counters)),
+        }
+    }
+    Some((cmd, out))
+}
+
+/// Sends one robot's outbox over the network, in order.
+fn post(
+    net: &mut Network<Message>,
+    t: f64,
+    from: usize,
+    robots: usize,
+    has_coordinator: bool,
+    outbox: Outbox,
+) -> Result<(), NetError> {
+    let me = Endpoint::Robot(from as u32);
+    for (to, msg) in outbox {
+        match to {
+            To::Peers => {
+                for j in (0..robots).filter(|&j| j != from) {
+                    net.send(t, me, Endpoint::Robot(j as u32), msg.clone())?;
+                }
+            }
+            To::Robot(j) => net.send(t, me, Endpoint::Robot(j), msg)?,
+            To::Coordinator if has_coordinator => net.send(t, me, Endpoint::Coordinator, msg)?,
+            To::Coordinator => {}
+        }
+    }
+    Ok(())
+}
+
+/// This step's sensor messages of robot `i`, stamped `t`, as its driver receives them.
+fn sensor_inputs(readings: &mut Readings, i: usize, t: f64) -> Vec<Input> {
+    let header = || Some(v1::Header::new(SenderKind::Simulator, 0, 0, t));
+    let mut inputs = Vec::with_capacity(3);
+    if let Some(o) = readings.odometry.get_mut(i) {
+        let mut o = std::mem::take(o);
+        o.header = header();
+        inputs.push(Input::Odometry(o));
+    }
+    if let Some(l) = readings.localization.get_mut(i) {
+        let mut l = std::mem::take(l);
+        l.header = header();
+        inputs.push(Input::Localization(l));
+    }
+    if let Some(s) = readings.scans.get_mut(i) {
+        let mut s = std::mem::take(s);
+        s.header = header();
+        inputs.push(Input::Scan(s));
+    }
+    inputs
 }
 
 fn run_on_pool(
@@ -356,18 +518,27 @@ fn run_on_pool(
         resolution: sc.map.resolution(),
         ..sc.agent.clone()
     };
-    let mut agents = (0..n)
-        .map(|i| agent::Agent::new(RobotId(i as u32), agent_cfg.clone()))
-        .collect::<Result<Vec<_>, _>>()?;
+    // One set of counters per robot, as each live agent process has its own.
+    let counters: Vec<Counters> = (0..n).map(|_| Counters::default()).collect();
+    let mut nodes = (0..n)
+        .map(|i| {
+            let a = agent::Agent::new(RobotId(i as u32), agent_cfg.clone())?;
+            Ok(Node::new(a, sc.node.clone(), counters[i].clone()))
+        })
+        .collect::<Result<Vec<_>, LockstepError>>()?;
     let mut coordinator = if sc.strategy.is_coordinated() {
         let cfg = CoordinatorConfig {
             strategy: sc.strategy,
             ..sc.coordinator.clone()
         };
-        Some(Coordinator::new(sc.epoch, cfg)?)
+        Some(Driver::new(
+            Coordinator::new(sc.epoch, cfg)?,
+            COORDINATOR_ID,
+        ))
     } else {
         None
     };
+    let coordinator_counters = Counters::default();
     let mut net: Network<Message> = Network::new(
         n as u32,
         sc.net.clone(),
@@ -375,34 +546,33 @@ fn run_on_pool(
         Message::size_bytes,
     )?;
     if sc.net.radio.is_some_and(|r| r.walls) {
-        net.set_line_of_sight(cairn_transport::faults::line_of_sight(sc.map.clone()));
+        let map = sc.map.clone();
+        net.set_line_of_sight(Box::new(move |a, b| {
+            cairn_core::raycast::clear_line(&map, a, b)
+        }));
     }
-    let mut laser_rng: Vec<ChaCha8Rng> = (0..n)
-        .map(|i| rng::stream(sc.seed, rng::PURPOSE_LASER, i as u64))
-        .collect();
-    let mut pose_rng: Vec<ChaCha8Rng> = (0..n)
-        .map(|i| rng::stream(sc.seed, rng::PURPOSE_POSE, i as u64))
-        .collect();
+    sc.ticks_per(sc.scan_rate, "scan_rate")?;
+    let control_every = sc.ticks_per(sc.node.control_rate, "control_rate")?;
+    let mut feed = SensorFeed::new(sc.seed, n, sc.scan_rate, sc.dt);
+    let mut hold = CommandHold::new(n);
 
-    let scan_every = sc.ticks_per(sc.scan_rate, "scan_rate")?;
-    let control_every = sc.ticks_per(sc.control_rate, "control_rate")?;
     let check_every = ((1.0 / sc.dt).round() as u64).max(1);
     let last_tick = (sc.max_time / sc.dt).ceil() as u64;
-    let mut cmds = vec![world::VelocityCommand::new(0.0, 0.0); n];
     let mut idle_since: Option<f64> = None;
     let mut ended = "max_time";
     let mut end_time = sc.max_time;
 
     if let Some(c) = coordinator.as_mut() {
         for i in 0..n {
-            c.on_robot_up(0.0, RobotId(i as u32));
+            c.robot_up(0.0, RobotId(i as u32));
         }
     }
 
     for k in 0..=last_tick {
         let t = k as f64 * sc.dt;
-        // 1. Network: each robot's messages in delivery order, taken in by the agents side by
-        // side; bids to the coordinator in order.
+        // 1. Network: each robot's messages in delivery order, taken in by the drivers side by
+        // side; bids to the coordinator in order; what the drivers answer goes out in robot
+        // order.
         let mut inbox: Vec<Vec<Message>> = (0..n).map(|_| Vec::new()).collect();
         for d in net.deliver(t)? {
             match (d.to, d.msg) {
@@ -412,99 +582,61 @@ fn run_on_pool(
                     }
                 }
                 (Endpoint::Coordinator, Message::Bid(bid)) => {
-                    if let Some(c) = coordinator.as_mut() {
-                        c.on_bid(t, (*bid).clone());
+                    if let Some(c) = coordinator.as_mut()
+                        && c.bid(t, &bid).is_err()
+                    {
+                        coordinator_counters.incr("rejected.bid.objective");
                     }
                 }
                 (Endpoint::Coordinator, _) => {}
             }
         }
         if inbox.iter().any(|q| !q.is_empty()) {
-            each_mut(&mut agents, |i, a| {
-                for msg in &inbox[i] {
-                    match msg {
-                        Message::Delta(delta) => {
-                            a.on_peer_delta(delta);
-                        }
-                        Message::Assignment(asg) => a.on_assignment(asg),
-                        Message::Intent(intent) => a.on_intent(intent),
-                        Message::Position { robot, position } => {
-                            a.on_peer_pose(t, *robot, *position);
-                        }
-                        Message::Bid(_) => {}
-                    }
-                }
+            let outs = each_with(&mut nodes, inbox, |i, node, msgs| {
+                take_in(node, msgs, t, &counters[i])
             });
-        }
-        // 2. Sensing: the world's scans one robot after the other (each from its own streams),
-        // the agents' mapping side by side.
-        if k % scan_every == 0 {
-            let mut sensed = Vec::with_capacity(n);
-            let scans = world.scan_all(&mut laser_rng)?;
-            for (i, scan) in scans.into_iter().enumerate() {
-                let pose = world.pose_estimate(i, &mut pose_rng[i])?;
-                sensed.push((to_agent_pose(pose), to_agent_scan(scan)));
-            }
-            each_mut(&mut agents, |i, a| {
-                let (pose, scan) = &sensed[i];
-                a.on_pose(t, *pose);
-                a.on_scan(t, scan);
-            });
-        }
-        // 3. Control.
-        if k % control_every == 0 {
-            let mut all_idle = true;
-            let outs = each_mut(&mut agents, |_, a| a.tick(t));
             for (i, out) in outs.into_iter().enumerate() {
-                let me = Endpoint::Robot(i as u32);
-                cmds[i] = to_world_cmd(out.cmd);
-                all_idle &= out.status.targets == 0;
-                for delta in out.deltas {
-                    let delta = Arc::new(delta);
-                    for j in (0..n).filter(|&j| j != i) {
-                        net.send(
-                            t,
-                            me,
-                            Endpoint::Robot(j as u32),
-                            Message::Delta(delta.clone()),
-                        )?;
-                    }
-                }
-                if let Some(intent) = out.intent {
-                    let intent = Arc::new(intent);
-                    for j in (0..n).filter(|&j| j != i) {
-                        net.send(
-                            t,
-                            me,
-                            Endpoint::Robot(j as u32),
-                            Message::Intent(intent.clone()),
-                        )?;
-                    }
-                }
-                if let Some(p) = agents[i].pose() {
-                    for j in (0..n).filter(|&j| j != i) {
-                        let msg = Message::Position {
-                            robot: RobotId(i as u32),
-                            position: p.xy(),
-                        };
-                        net.send(t, me, Endpoint::Robot(j as u32), msg)?;
-                    }
-                }
-                if let Some(bid) = out.bid
-                    && coordinator.is_some()
-                {
-                    net.send(t, me, Endpoint::Coordinator, Message::Bid(Arc::new(bid)))?;
+                post(&mut net, t, i, n, coordinator.is_some(), out)?;
+            }
+        }
+        // 2. Sensing, and 3. control: the drivers' messages of this step, then each agent's
+        // tick if its control period has passed.
+        let mut readings = feed.read(&mut world, k, true)?;
+        let inputs: Vec<Vec<Input>> = (0..n).map(|i| sensor_inputs(&mut readings, i, t)).collect();
+        let ticks = each_with(&mut nodes, inputs, |i, node, inputs| {
+            sense_and_tick(node, inputs, &counters[i])
+        });
+        let mut ticked = false;
+        let mut all_idle = true;
+        for (i, tick) in ticks.into_iter().enumerate() {
+            let Some((cmd, out)) = tick else { continue };
+            ticked = true;
+            all_idle &= nodes[i].agent().status().targets == 0;
+            if let Some(cmd) = cmd {
+                // The driver obeys only its own robot's commands.
+                if hold.command(t, &cmd).is_err() {
+                    counters[i].incr("rejected.cmd_vel.unknown_robot");
                 }
             }
-            if let Some(c) = coordinator.as_mut()
-                && let Some(a) = c.tick(t)
-            {
-                let a = Arc::new(a);
-                for j in 0..n {
-                    let msg = Message::Assignment(a.clone());
-                    net.send(t, Endpoint::Coordinator, Endpoint::Robot(j as u32), msg)?;
-                }
+            post(&mut net, t, i, n, coordinator.is_some(), out)?;
+        }
+        if k % control_every == 0
+            && let Some(c) = coordinator.as_mut()
+            && let Some(a) = c.tick(t)
+            && let Some(a) = seal(
+                a,
+                SenderKind::Coordinator,
+                COORDINATOR_ID,
+                t,
+                &coordinator_counters,
+            )
+        {
+            for j in 0..n {
+                let msg = Message::Assignment(a.clone());
+                net.send(t, Endpoint::Coordinator, Endpoint::Robot(j as u32), msg)?;
             }
+        }
+        if ticked {
             if all_idle && t > 0.0 {
                 let since = *idle_since.get_or_insert(t);
                 if t - since >= sc.idle_time {
@@ -524,7 +656,7 @@ fn run_on_pool(
                 .count();
             observe(&Snapshot {
                 t,
-                agents: &agents,
+                nodes: &nodes,
                 world: &world,
                 coverage: observed as f64 / reachable_idx.len().max(1) as f64,
             });
@@ -541,7 +673,7 @@ fn run_on_pool(
             break;
         }
         // 4. Motion.
-        world.step(sc.dt, &cmds)?;
+        world.step(sc.dt, &hold.current(t))?;
         if sc.net.radio.is_some() {
             let positions: Vec<Option<[f64; 2]>> = (0..n)
                 .map(|i| world.true_pose(i).ok().map(|p| [p.x, p.y]))
@@ -550,7 +682,9 @@ fn run_on_pool(
         }
     }
 
-    let rounds = coordinator.as_ref().map_or(0, |c| c.stats().rounds);
+    let rounds = coordinator
+        .as_ref()
+        .map_or(0, |c| c.coordinator().stats().rounds);
     record(
         &world,
         &sc.map,

@@ -81,11 +81,9 @@ impl WorldFile {
     }
 
     /// Reads and validates the file a `--world-config` flag names, if it names one; the error
-    /// names the flag, the file and the key.
-    pub fn from_flag(path: Option<&Path>) -> anyhow::Result<Option<Self>> {
-        use anyhow::Context as _;
-        path.map(|p| Self::load(p).with_context(|| format!("--world-config {}", p.display())))
-            .transpose()
+    /// names the file and the key.
+    pub fn from_flag(path: Option<&Path>) -> Result<Option<Self>, ConfigError> {
+        path.map(Self::load).transpose()
     }
 
     /// Tells agents configured as `agent` what these robots are: their footprint radius and
@@ -95,7 +93,7 @@ impl WorldFile {
     pub fn inform(&self, agent: &mut cairn_agent::logic::AgentConfig) {
         agent.robot_radius = self.vehicle.radius;
         agent.sensor.max_range = self.laser.range_max;
-        agent.sensor.ig_range = agent.sensor.ig_range.min(self.laser.range_max);
+        agent.objective.gain_range = agent.objective.gain_range.min(self.laser.range_max);
     }
 
     /// The world configuration for `robots` robots from root seed `seed`.

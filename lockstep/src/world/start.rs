@@ -7,8 +7,8 @@ use rand::Rng;
 use serde::Deserialize;
 
 use super::WorldError;
-use super::pose::Pose2;
 use super::vehicle::Blocked;
+use cairn_core::geom::Pose2;
 
 /// How robots are placed at the start.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -183,7 +183,7 @@ fn lattice(
             let (gx, gy) = g.world_to_cell(x, y);
             let in_region = g.index(gx, gy).is_some_and(|k| inside[k]);
             if in_region && !blocked.disc_hits(x, y, body) {
-                placed.push(Pose2::new(x, y, 0.0));
+                placed.push(Pose2::wrapped(x, y, 0.0));
                 if placed.len() == robots {
                     return Some(placed);
                 }
@@ -209,7 +209,10 @@ pub(crate) fn place<R: Rng + ?Sized>(
                     reason: format!("{} fixed poses given", poses.len()),
                 });
             }
-            let poses: Vec<Pose2> = poses.iter().map(|p| Pose2::new(p[0], p[1], p[2])).collect();
+            let poses: Vec<Pose2> = poses
+                .iter()
+                .map(|p| Pose2::wrapped(p[0], p[1], p[2]))
+                .collect();
             for (i, p) in poses.iter().enumerate() {
                 let overlaps_earlier = poses[..i].iter().any(|q| q.distance(p) < 2.0 * r);
                 if !p.is_finite() || blocked.disc_hits(p.x, p.y, r) || overlaps_earlier {

@@ -11,13 +11,13 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use cairn_coordinator::logic::Strategy;
+use cairn_coordinator::logic::{CoordinatorConfig, Strategy};
 use cairn_core::{Cell, Grid};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::lockstep::{self, LockstepError, RunOutput, Scenario};
 use crate::plot;
 use crate::report::{self, ReportContext, ReportError, RunSummary};
+use crate::runner::{self, LockstepError, RunOutput, Scenario};
 use crate::world::{CoverageBound, WorldFile};
 
 /// Errors of the bench command.
@@ -51,6 +51,18 @@ pub enum BenchError {
         path: PathBuf,
         /// Why.
         source: std::io::Error,
+    },
+    /// The agent and coordinator files give different objectives: the coordinator would refuse
+    /// every bid.
+    #[error(
+        "the agent config's [agent.objective] ({agent:?}) differs from the coordinator config's \
+         [logic.objective] ({coordinator:?}): they must be the same"
+    )]
+    Objectives {
+        /// The agents'.
+        agent: cairn_core::fleet::Objective,
+        /// The coordinator's.
+        coordinator: cairn_core::fleet::Objective,
     },
     /// Nothing to run.
     #[error("nothing to run: give at least one strategy and one seed")]
@@ -89,11 +101,14 @@ pub struct BenchConfig {
     /// Coordinator logic settings for every run instead of the lockstep defaults (the
     /// strategy is still each run's); from a coordinator config file's `[logic]`.
     pub coordinator: Option<cairn_coordinator::logic::CoordinatorConfig>,
-    /// The agents' settings for every run instead of the lockstep defaults, from an agent
-    /// config file: its `[agent]` logic (the mode is still each run's strategy, the resolution
-    /// the map's) and its `control_rate`. Without `coordinator`, the coordinator's `alpha` and
-    /// `sensor_range` follow the agents' `alpha` and `sensor.ig_range`, as in the defaults.
-    pub agent: Option<cairn_agent::config::AgentFile>,
+    /// The agents' logic for every run instead of the lockstep defaults, from an agent config
+    /// file's `[agent]` (the mode is still each run's strategy, the resolution the map's).
+    /// Without `coordinator`, the coordinator's `alpha` and `sensor_range` follow the agents'
+    /// `alpha` and `sensor.ig_range`, as in the defaults.
+    pub agent: Option<cairn_agent::logic::AgentConfig>,
+    /// The agents' drivers for every run instead of the defaults, from the same file
+    /// (`control_rate`, `status_period`, `cmd_timeout`, `digest_period`).
+    pub node: Option<cairn_agent::node::NodeConfig>,
     /// The simulated robots' hardware for every run instead of the defaults (vehicles, laser and
     /// scan rate, odometry and localisation noise, start placement), from a world config file.
     /// The agents are told its footprint radius and laser range (`robot_radius`,
@@ -126,6 +141,7 @@ impl BenchConfig {
             trace: false,
             coordinator: None,
             agent: None,
+            node: None,
             world: None,
         }
     }
@@ -172,8 +188,15 @@ pub fn scenario_of(
         ..scenario(map, cfg.robots, strategy, seed, cfg.max_time)
     };
     if let Some(a) = &cfg.agent {
-        sc.agent = a.agent.clone();
-        sc.control_rate = a.control_rate;
+        sc.agent = a.clone();
+    }
+    if let Some(n) = &cfg.node {
+        sc.node = n.clone();
+    }
+    // One objective for both sides: the agent file's, else the coordinator file's (`run`
+    // refuses two files that disagree), with the gain range capped by the world's laser below.
+    if let (None, Some(c)) = (&cfg.agent, &cfg.coordinator) {
+        sc.agent.objective = c.objective;
     }
     if let Some(w) = &cfg.world {
         sc.world = w.world(sc.robots, seed);
@@ -181,8 +204,11 @@ pub fn scenario_of(
         w.inform(&mut sc.agent);
     }
     sc.coordinator = match &cfg.coordinator {
-        Some(c) => c.clone(),
-        None => lockstep::coordinator_for(&sc.agent),
+        Some(c) => CoordinatorConfig {
+            objective: sc.agent.objective,
+            ..c.clone()
+        },
+        None => runner::coordinator_for(&sc.agent),
     };
     sc
 }
@@ -191,6 +217,14 @@ pub fn scenario_of(
 pub fn run(cfg: &BenchConfig) -> Result<BenchOutcome, BenchError> {
     if cfg.strategies.is_empty() || cfg.seeds.is_empty() {
         return Err(BenchError::Empty);
+    }
+    if let (Some(a), Some(c)) = (&cfg.agent, &cfg.coordinator)
+        && a.objective != c.objective
+    {
+        return Err(BenchError::Objectives {
+            agent: a.objective,
+            coordinator: c.objective,
+        });
     }
     let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution).map_err(|source| {
         BenchError::Map {
@@ -294,7 +328,7 @@ fn bound_of(
     if let Some(b) = cache.lock().ok().and_then(|c| c.get(&sc.seed).copied()) {
         return Ok(b);
     }
-    let b = lockstep::coverage_bound(sc)?;
+    let b = runner::coverage_bound(sc)?;
     if let Ok(mut c) = cache.lock() {
         c.insert(sc.seed, b);
     }
@@ -314,10 +348,10 @@ fn run_one(
         source,
     };
     if !cfg.trace {
-        return lockstep::run(sc).map_err(failed);
+        return runner::run(sc).map_err(failed);
     }
     let mut lines = String::new();
-    let out = lockstep::run_observed(sc, |snap| {
+    let out = runner::run_observed(sc, |snap| {
         lines.push_str(&trace_line(snap));
         lines.push('\n');
     })
@@ -327,15 +361,15 @@ fn run_one(
     Ok(out)
 }
 
-fn trace_line(snap: &lockstep::Snapshot<'_>) -> String {
+fn trace_line(snap: &runner::Snapshot<'_>) -> String {
     // Centimetres are plenty for reading a trace and keep the lines short.
     let cm = |v: f64| (v * 100.0).round() / 100.0;
     let robots: Vec<serde_json::Value> = snap
-        .agents
+        .nodes
         .iter()
         .enumerate()
-        .map(|(i, a)| {
-            let s = a.status();
+        .map(|(i, n)| {
+            let s = n.agent().status();
             let truth = snap.world.true_pose(i).ok();
             serde_json::json!({
                 "id": i,
@@ -520,15 +554,13 @@ mod tests {
             )
             .unwrap(),
         );
-        cfg.agent = Some(
-            cairn_agent::config::AgentFile::parse(
-                "control_rate = 5.0\n[agent]\nalpha = 2.0\nrobot_radius = 0.1\n",
-                "a",
-            )
-            .unwrap(),
-        );
+        cfg.agent = Some(toml::from_str("robot_radius = 0.1\n[objective]\nalpha = 2.0\n").unwrap());
+        cfg.node = Some(cairn_agent::node::NodeConfig {
+            control_rate: 5.0,
+            ..Default::default()
+        });
         let sc = scenario_of(&cfg, map.clone(), Strategy::Nearest, 4, 1);
-        assert_eq!((sc.scan_rate, sc.control_rate), (5.0, 5.0));
+        assert_eq!((sc.scan_rate, sc.node.control_rate), (5.0, 5.0));
         assert_eq!(
             (sc.world.vehicle.radius, sc.world.laser.range_max),
             (0.3, 3.5)
@@ -536,19 +568,32 @@ mod tests {
         // The world's footprint and range win over the agent file's; the gain range is capped.
         assert_eq!(sc.agent.robot_radius, 0.3);
         assert_eq!(sc.agent.sensor.max_range, 3.5);
-        assert_eq!(sc.agent.sensor.ig_range, 3.5);
-        assert_eq!(sc.agent.alpha, 2.0);
+        assert_eq!(sc.agent.objective.gain_range, 3.5);
+        assert_eq!(sc.agent.objective.alpha, 2.0);
         assert_eq!(
-            (sc.coordinator.alpha, sc.coordinator.sensor_range),
+            (
+                sc.coordinator.objective.alpha,
+                sc.coordinator.objective.gain_range
+            ),
             (2.0, 3.5)
         );
 
+        // A coordinator file's settings win, but for the objective, which is the agents'.
         let own = cairn_coordinator::logic::CoordinatorConfig {
-            alpha: 9.0,
+            keep_bonus: 9.0,
             ..Default::default()
         };
         cfg.coordinator = Some(own.clone());
+        let sc = scenario_of(&cfg, map.clone(), Strategy::Hungarian, 4, 1);
+        assert_eq!(sc.coordinator.keep_bonus, 9.0);
+        assert_eq!(sc.coordinator.objective, sc.agent.objective);
+        // Without an agent file, the agents take the coordinator file's objective.
+        cfg.agent = None;
+        let mut own = own;
+        own.objective.alpha = 7.0;
+        cfg.coordinator = Some(own);
         let sc = scenario_of(&cfg, map, Strategy::Hungarian, 4, 1);
-        assert_eq!(sc.coordinator, own);
+        assert_eq!(sc.agent.objective.alpha, 7.0);
+        assert_eq!(sc.coordinator.objective, sc.agent.objective);
     }
 }

@@ -11,8 +11,8 @@
 #![allow(clippy::unwrap_used)]
 
 use cairn_core::{Cell, Grid, GridGeometry};
-use cairn_sim::rng;
-use cairn_sim::world::{StartConfig, VelocityCommand, World, WorldConfig};
+use cairn_lockstep::rng;
+use cairn_lockstep::world::{StartConfig, VelocityCommand, World, WorldConfig};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand_chacha::ChaCha8Rng;
 

@@ -107,26 +107,6 @@ impl LaserConfig {
     }
 }
 
-/// One scan, in the ROS `sensor_msgs/LaserScan` layout (sensor frame).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LaserScan {
-    /// Angle of the first beam relative to the sensor's x axis, radians.
-    pub angle_min: f64,
-    /// Angle between beams, radians (counter-clockwise).
-    pub angle_increment: f64,
-    /// Longest measurable range, metres.
-    pub range_max: f64,
-    /// One range per beam, metres; `f32::INFINITY` means no return (see the module docs).
-    pub ranges: Vec<f32>,
-}
-
-impl LaserScan {
-    /// Angle of beam `i` in the sensor frame, radians.
-    pub fn angle(&self, i: usize) -> f64 {
-        self.angle_min + i as f64 * self.angle_increment
-    }
-}
-
 /// What stopped a beam.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Hit {

@@ -615,7 +615,7 @@ fn automatic_start_places_a_compact_team_without_overlap() {
         ..WorldConfig::default()
     };
     let w = ok(World::new(map.clone(), near));
-    assert!(ok(w.true_pose(0)).distance(&Pose2::new(0.0, 0.0, 0.0)) < 0.6);
+    assert!(ok(w.true_pose(0)).distance(&Pose2::wrapped(0.0, 0.0, 0.0)) < 0.6);
     let tiny = WorldConfig {
         robots: 4,
         ..WorldConfig::default()

@@ -1,0 +1,210 @@
+//! The plan's hostile publishers: garbage, oversized, replayed, mutated and spoofed messages on
+//! the fleet's keys, and who should count them as rejected.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::{Arc, Mutex};
+
+use anyhow::bail;
+use cairn_faults::{Attack, FaultPlan};
+use cairn_proto::keys::{self, Access, Fleet, Key, Party};
+use cairn_proto::v1;
+use cairn_proto::{AnyMessage, HasHeader, MessageKind};
+use rand::{Rng, SeedableRng};
+
+use super::verdict::HostileReport;
+
+/// The processes that should count hostile input on `key` as rejected: the key table's
+/// subscribers that validate what they read and keep metrics
+/// ([`Party::counts_rejections`]): the agent of robot `k` for its own sensor keys, every agent
+/// for the fleet's shared keys, the coordinator for bids.
+pub(super) fn subscribers(key: &Key, robots: u32) -> Result<Vec<String>, String> {
+    let spec = key.spec();
+    if spec.access != Access::Topic {
+        return Err(format!(
+            "{} is not put to subscribers ({}); choose a key the agents or the coordinator \
+             subscribe to",
+            spec.pattern,
+            spec.access.describe()
+        ));
+    }
+    let mut names = BTreeSet::new();
+    for party in spec.subscribers.iter().filter(|p| p.counts_rejections()) {
+        match party {
+            Party::OwnAgent => {
+                names.extend(key.robot().map(|r| format!("agent-{r}")));
+            }
+            Party::PeerAgents | Party::EveryAgent => {
+                names.extend((0..robots).map(|i| format!("agent-{i}")));
+            }
+            Party::Coordinator => {
+                names.insert("coordinator".to_owned());
+            }
+            _ => {}
+        }
+    }
+    if names.is_empty() {
+        return Err(format!(
+            "no process that keeps metrics subscribes to {} (choose a key the agents or the \
+             coordinator read)",
+            spec.pattern
+        ));
+    }
+    Ok(names.into_iter().collect())
+}
+
+/// A real message of `kind` from `bytes`, its header changed by `f`, encoded again without
+/// validation.
+pub(super) fn mutate(
+    kind: MessageKind,
+    bytes: &[u8],
+    f: &dyn Fn(&mut v1::Header),
+) -> Option<Vec<u8>> {
+    let mut m = AnyMessage::decode_unvalidated(kind, bytes).ok()?;
+    let mut header = m.header().cloned().unwrap_or_default();
+    f(&mut header);
+    m.set_header(header);
+    Some(m.encode())
+}
+
+/// The hostile publishers of a plan.
+pub(super) struct Hostiles {
+    entries: Vec<HostileEntry>,
+    /// Raw bytes last seen per key (for replays and mutations), filled by the observer.
+    pub(super) seen: Arc<Mutex<BTreeMap<String, Vec<u8>>>>,
+    rng: rand_chacha::ChaCha8Rng,
+    pub(super) report: HostileReport,
+    /// Hostile messages per (process, kind) it should reject.
+    pub(super) expected: BTreeMap<(String, MessageKind), u64>,
+}
+
+struct HostileEntry {
+    spec: cairn_faults::Hostile,
+    key: String,
+    parsed: Key,
+    kind: MessageKind,
+    subscribers: Vec<String>,
+    sent: u64,
+}
+
+impl Hostiles {
+    pub(super) fn new(plan: &FaultPlan, fleet: &Fleet) -> anyhow::Result<Self> {
+        let mut entries = Vec::new();
+        for (i, h) in plan.hostile.iter().enumerate() {
+            let key = format!("{}/{fleet}/{}", keys::ROOT, h.key);
+            let parsed = keys::parse(&key)
+                .map_err(|e| anyhow::anyhow!("hostile[{i}].key {:?}: {e}", h.key))?;
+            if parsed.robot().is_some_and(|r| r >= plan.run.robots) {
+                bail!("hostile[{i}].key names a robot outside the fleet");
+            }
+            let kind = parsed.payloads()[0];
+            let subscribers = subscribers(&parsed, plan.run.robots)
+                .map_err(|e| anyhow::anyhow!("hostile[{i}].key {:?}: {e}", h.key))?;
+            entries.push(HostileEntry {
+                spec: h.clone(),
+                key,
+                parsed,
+                kind,
+                subscribers,
+                sent: 0,
+            });
+        }
+        Ok(Self {
+            entries,
+            seen: Arc::default(),
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(plan.run.seed ^ 0x4057_11e5),
+            report: HostileReport::default(),
+            expected: BTreeMap::new(),
+        })
+    }
+
+    /// Publishes what is due at sim time `t`.
+    pub(super) async fn play(&mut self, session: &zenoh::Session, t: f64, robots: u32) {
+        for ei in 0..self.entries.len() {
+            loop {
+                let e = &self.entries[ei];
+                let due = e.spec.start + e.sent as f64 / e.spec.rate;
+                if t < due || due >= e.spec.end {
+                    break;
+                }
+                let attack = e.spec.attacks[(e.sent as usize) % e.spec.attacks.len()];
+                self.entries[ei].sent += 1;
+                let (key, bytes) = match self.build(ei, attack, robots) {
+                    Some(kb) => kb,
+                    None => {
+                        *self.report.skipped.entry(attack.to_string()).or_insert(0) += 1;
+                        continue;
+                    }
+                };
+                // Blocking congestion control: a hostile message the router dropped under load
+                // (the oversized ones are megabytes) would not be an attack that was made.
+                let put = session
+                    .put(&key, bytes)
+                    .congestion_control(zenoh::qos::CongestionControl::Block);
+                if let Err(e) = put.await {
+                    tracing::warn!("hostile publish on {key} failed: {e}");
+                    continue;
+                }
+                *self.report.sent.entry(attack.to_string()).or_insert(0) += 1;
+                let e = &self.entries[ei];
+                // A replay of robot k's own message on its own key reaches agent k too; it
+                // refuses it as a message claiming to come from itself, so it counts there as well.
+                for s in &e.subscribers {
+                    *self.expected.entry((s.clone(), e.kind)).or_insert(0) += 1;
+                }
+            }
+        }
+    }
+
+    /// The (key, payload) of one hostile message, or `None` if nothing suitable exists yet.
+    fn build(&mut self, ei: usize, attack: Attack, robots: u32) -> Option<(String, Vec<u8>)> {
+        let e = &self.entries[ei];
+        let key = e.key.clone();
+        let seen = self.seen.lock().unwrap_or_else(|p| p.into_inner());
+        let captured = seen.get(&key).cloned();
+        let bytes = match attack {
+            Attack::Garbage => {
+                let n = self.rng.random_range(1..512);
+                // A leading 0xff byte is never a valid protobuf tag, so this cannot parse.
+                let mut b: Vec<u8> = (0..n).map(|_| self.rng.random()).collect();
+                b[0] = 0xff;
+                b
+            }
+            Attack::Oversized => vec![0u8; e.kind.max_payload() + 1],
+            Attack::Replay => captured?,
+            Attack::NonFinite => mutate(e.kind, &captured?, &|h| h.stamp = f64::NAN)?,
+            Attack::BadVersion => mutate(e.kind, &captured?, &|h| h.protocol_version = 9999)?,
+            Attack::OutOfRange => mutate(e.kind, &captured?, &|h| h.stamp = -1.0)?,
+            Attack::Spoofed => {
+                // Another robot's real message on this robot's key.
+                let Key::Robot {
+                    robot,
+                    topic,
+                    fleet,
+                } = &e.parsed
+                else {
+                    return None;
+                };
+                (0..robots)
+                    .filter(|r| r != robot)
+                    .find_map(|r| seen.get(&keys::robot(fleet, r, *topic)).cloned())?
+            }
+        };
+        Some((key, bytes))
+    }
+
+    /// The keys the observer must watch so replays and mutations have material.
+    pub(super) fn observed_keys(&self, fleet: &Fleet) -> BTreeSet<String> {
+        let mut ks = BTreeSet::new();
+        for e in &self.entries {
+            match &e.parsed {
+                Key::Robot { topic, .. } => {
+                    ks.insert(keys::all_robots(fleet, *topic));
+                }
+                _ => {
+                    ks.insert(e.key.clone());
+                }
+            }
+        }
+        ks
+    }
+}
