@@ -3,8 +3,11 @@
 //! Inputs: [`Coordinator::on_bid`], [`Coordinator::on_robot_up`], [`Coordinator::on_robot_down`]
 //! (presence; the daemon feeds zenoh liveliness here, the simulator its own bookkeeping).
 //! Output: [`Coordinator::tick`] returns an [`Assignment`] when a round is due. Time is the
-//! caller's (`now`, seconds); nothing here reads a clock, spawns, or touches the network, so the
-//! same code runs in the daemon and in the lockstep simulator (STYLE.md, raft-rs).
+//! caller's (`now`, seconds); nothing here reads a clock or touches the network, so the same
+//! code runs in the daemon and in the lockstep simulator (STYLE.md, raft-rs). The one
+//! concurrency is a large round's cost table, filled on scoped threads that end before `tick`
+//! returns, as many as the caller allows ([`CoordinatorConfig::threads`]); the result is the same
+//! for any count, and nothing here asks the machine how many cores it has.
 //!
 //! # A round
 //! 1. Bids older than [`CoordinatorConfig::bid_staleness`] are dropped; robots reported down are
