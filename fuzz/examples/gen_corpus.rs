@@ -171,6 +171,7 @@ fn messages() -> Vec<AnyMessage> {
             coordinator: 1,
             epoch: 2,
             round: 14,
+            targets: 2,
             entries: vec![
                 AssignmentEntry {
                     robot: 0,
