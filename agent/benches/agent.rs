@@ -25,12 +25,7 @@ const N: u32 = 500;
 
 /// Rooms of 100 × 100 cells with 1-cell walls and 20-cell doors in the middle of every wall.
 fn office() -> Grid<Cell> {
-    let g = GridGeometry {
-        width: N,
-        height: N,
-        resolution: RES,
-        origin: [0.0, 0.0],
-    };
+    let g = GridGeometry::new(N, N, RES, [0.0, 0.0]);
     let mut grid = Grid::filled(g, Cell::Free);
     for y in 0..N as i64 {
         for x in 0..N as i64 {

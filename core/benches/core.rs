@@ -252,12 +252,7 @@ mod exploration {
     }
 
     pub fn geometry() -> GridGeometry {
-        GridGeometry {
-            width: SIDE,
-            height: SIDE,
-            resolution: RES,
-            origin: [-50.0, -50.0],
-        }
+        GridGeometry::new(SIDE, SIDE, RES, [-50.0, -50.0])
     }
 
     /// The rooms map with the known region pushed right by `shift` cells inside `reveal`.

@@ -20,6 +20,17 @@ pub struct GridGeometry {
 }
 
 impl GridGeometry {
+    /// `width × height` cells of `resolution` metres, cell `(0, 0)`'s lower-left corner at
+    /// `origin` (world metres).
+    pub const fn new(width: u32, height: u32, resolution: f64, origin: [f64; 2]) -> Self {
+        Self {
+            width,
+            height,
+            resolution,
+            origin,
+        }
+    }
+
     /// Number of cells.
     pub fn len(&self) -> usize {
         self.width as usize * self.height as usize
@@ -305,12 +316,7 @@ mod tests {
     use super::*;
 
     fn geom() -> GridGeometry {
-        GridGeometry {
-            width: 4,
-            height: 3,
-            resolution: 0.5,
-            origin: [-1.0, 2.0],
-        }
+        GridGeometry::new(4, 3, 0.5, [-1.0, 2.0])
     }
 
     #[test]

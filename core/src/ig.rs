@@ -199,14 +199,13 @@ impl Tally {
     }
 }
 
-/// Expected information gain, bits, of a sensor at `pose = [x, y, yaw]` (world metres and
-/// radians) on a log-odds map.
-pub fn information_gain(
+/// Checks the sensor and the viewpoint (finite, on the map) and readies `scratch` for one view.
+fn begin_view(
     logodds: &Grid<f32>,
     pose: [f64; 3],
     sensor: &SensorSpec,
     scratch: &mut IgScratch,
-) -> Result<f64, IgError> {
+) -> Result<(), IgError> {
     sensor.validate()?;
     let g = logodds.geometry();
     let (cx, cy) = g.world_to_cell(pose[0], pose[1]);
@@ -215,6 +214,19 @@ pub fn information_gain(
         return Err(IgError::ViewpointOutside(pose[0], pose[1]));
     }
     scratch.begin(g.len(), sensor.beams as usize);
+    Ok(())
+}
+
+/// Expected information gain, bits, of a sensor at `pose = [x, y, yaw]` (world metres and
+/// radians) on a log-odds map.
+pub fn information_gain(
+    logodds: &Grid<f32>,
+    pose: [f64; 3],
+    sensor: &SensorSpec,
+    scratch: &mut IgScratch,
+) -> Result<f64, IgError> {
+    begin_view(logodds, pose, sensor, scratch)?;
+    let g = logodds.geometry();
     let mut tally = Tally::new(scratch.epoch, sensor.occupied_prob);
     let origin = g.world_to_grid(pose[0], pose[1]);
     let reach = sensor.max_range / g.resolution;
@@ -356,14 +368,8 @@ pub fn view_classes(
     sensor: &SensorSpec,
     scratch: &mut IgScratch,
 ) -> Result<ViewClasses, IgError> {
-    sensor.validate()?;
+    begin_view(logodds, pose, sensor, scratch)?;
     let g = logodds.geometry();
-    let (cx, cy) = g.world_to_cell(pose[0], pose[1]);
-    let finite = pose[0].is_finite() && pose[1].is_finite() && pose[2].is_finite();
-    if !(finite && g.contains(cx, cy)) {
-        return Err(IgError::ViewpointOutside(pose[0], pose[1]));
-    }
-    scratch.begin(g.len(), sensor.beams as usize);
     let epoch = scratch.epoch;
     let p = sensor.occupied_prob;
     let stop_above = (p / (1.0 - p)).ln() as f32;
@@ -440,12 +446,7 @@ mod tests {
     const RES: f64 = 0.1;
 
     fn geom(w: u32, h: u32) -> GridGeometry {
-        GridGeometry {
-            width: w,
-            height: h,
-            resolution: RES,
-            origin: [0.0, 0.0],
-        }
+        GridGeometry::new(w, h, RES, [0.0, 0.0])
     }
 
     fn beam(range_cells: f64) -> SensorSpec {

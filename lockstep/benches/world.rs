@@ -19,12 +19,7 @@ use rand_chacha::ChaCha8Rng;
 const SIZE: i64 = 500;
 
 fn hall(rooms: bool) -> Grid<Cell> {
-    let g = GridGeometry {
-        width: SIZE as u32,
-        height: SIZE as u32,
-        resolution: 0.05,
-        origin: [0.0, 0.0],
-    };
+    let g = GridGeometry::new(SIZE as u32, SIZE as u32, 0.05, [0.0, 0.0]);
     let mut grid = Grid::filled(g, Cell::Free);
     for y in 0..SIZE {
         for x in 0..SIZE {

@@ -530,12 +530,7 @@ mod tests {
     #[test]
     fn config_files_shape_each_runs_scenario() {
         let map = Grid::filled(
-            cairn_core::GridGeometry {
-                width: 20,
-                height: 20,
-                resolution: 0.1,
-                origin: [0.0, 0.0],
-            },
+            cairn_core::GridGeometry::new(20, 20, 0.1, [0.0, 0.0]),
             Cell::Free,
         );
         let mut cfg = BenchConfig {

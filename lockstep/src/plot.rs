@@ -254,12 +254,7 @@ mod tests {
         let p = dir.join("c.png");
         coverage_plot(&p, &curves, 20.0).unwrap();
         assert!(std::fs::metadata(&p).unwrap().len() > 0);
-        let geo = GridGeometry {
-            width: 8,
-            height: 6,
-            resolution: 0.5,
-            origin: [0.0, 0.0],
-        };
+        let geo = GridGeometry::new(8, 6, 0.5, [0.0, 0.0]);
         let mut map = Grid::filled(geo, Cell::Free);
         *map.get_mut(0, 0).unwrap() = Cell::Occupied;
         let m = dir.join("m.png");

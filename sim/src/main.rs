@@ -71,14 +71,21 @@ struct FaultsArgs {
     quiet: bool,
 }
 
+/// The map flags of `world` and `bench`.
 #[derive(Debug, clap::Args)]
-struct WorldArgs {
+struct MapArgs {
     /// The world: a ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
     #[arg(long)]
     map: PathBuf,
     /// Cell size in metres, for files that carry none (bare images, `.map`).
     #[arg(long)]
     resolution: Option<f64>,
+}
+
+#[derive(Debug, clap::Args)]
+struct WorldArgs {
+    #[command(flatten)]
+    world_map: MapArgs,
     /// Robots (ids 0..N).
     #[arg(long, default_value_t = 4)]
     robots: usize,
@@ -173,12 +180,8 @@ struct DemoArgs {
 
 #[derive(Debug, clap::Args)]
 struct BenchArgs {
-    /// The world: a ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
-    #[arg(long)]
-    map: PathBuf,
-    /// Cell size in metres, for files that carry none (bare images, `.map`).
-    #[arg(long)]
-    resolution: Option<f64>,
+    #[command(flatten)]
+    world_map: MapArgs,
     /// Robots per run.
     #[arg(long, default_value_t = 4)]
     robots: usize,
@@ -289,8 +292,8 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
         cairn_sim::world::WorldFile::from_flag(args.world_config.as_deref())?.unwrap_or_default();
     let (world, scan_rate) = (file.world(args.robots, args.seed), file.scan_rate);
     let cfg = cairn_sim::live::LiveConfig {
-        map: args.map,
-        resolution: args.resolution,
+        map: args.world_map.map,
+        resolution: args.world_map.resolution,
         robots: args.robots,
         seed: args.seed,
         fleet: args.fleet,
@@ -440,8 +443,8 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         None => None,
     };
     let cfg = cairn_sim::bench::BenchConfig {
-        map: args.map,
-        resolution: args.resolution,
+        map: args.world_map.map,
+        resolution: args.world_map.resolution,
         robots: args.robots,
         strategies,
         seeds,

@@ -507,12 +507,7 @@ mod tests {
     #[test]
     fn walls_block_the_line_of_sight() {
         use cairn_core::grid::GridGeometry;
-        let geometry = GridGeometry {
-            width: 10,
-            height: 10,
-            resolution: 1.0,
-            origin: [0.0, 0.0],
-        };
+        let geometry = GridGeometry::new(10, 10, 1.0, [0.0, 0.0]);
         let mut cells = vec![Cell::Free; 100];
         for y in 0..10 {
             cells[y * 10 + 5] = Cell::Occupied;

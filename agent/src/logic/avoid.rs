@@ -222,12 +222,7 @@ mod tests {
 
     #[test]
     fn occupied_cells_block_like_points() {
-        let g = GridGeometry {
-            width: 20,
-            height: 20,
-            resolution: 0.1,
-            origin: [-1.0, -1.0],
-        };
+        let g = GridGeometry::new(20, 20, 0.1, [-1.0, -1.0]);
         let mut map = Grid::filled(g, Cell::Free);
         for y in 0..20 {
             *map.get_mut(14, y).expect("inside") = Cell::Occupied; // wall at x in [0.4, 0.5)

@@ -567,12 +567,7 @@ mod tests {
 
     #[test]
     fn stamping_marks_discs() {
-        let g = GridGeometry {
-            width: 10,
-            height: 10,
-            resolution: 0.1,
-            origin: [0.0, 0.0],
-        };
+        let g = GridGeometry::new(10, 10, 0.1, [0.0, 0.0]);
         let set = |points: &[[f64; 2]], radius: f64| {
             let mut cells = stamped_cells(&g, points, radius);
             cells.sort_unstable();

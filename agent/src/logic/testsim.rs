@@ -49,12 +49,12 @@ pub fn grid_from_rows(rows: &[&str], resolution: f64) -> Grid<Cell> {
 /// Upsamples a coarse text map so that each character becomes `k × k` cells.
 pub fn upsample(coarse: &Grid<Cell>, k: u32) -> Grid<Cell> {
     let g0 = coarse.geometry();
-    let g = GridGeometry {
-        width: g0.width * k,
-        height: g0.height * k,
-        resolution: g0.resolution / k as f64,
-        origin: g0.origin,
-    };
+    let g = GridGeometry::new(
+        g0.width * k,
+        g0.height * k,
+        g0.resolution / k as f64,
+        g0.origin,
+    );
     let mut grid = Grid::filled(g, Cell::Unknown);
     for y in 0..g.height as i64 {
         for x in 0..g.width as i64 {

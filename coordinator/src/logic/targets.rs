@@ -347,7 +347,7 @@ pub fn exclusion_groups(targets: &[MergedTarget], radius: f64) -> (Vec<u32>, usi
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use proptest::prelude::*;
 

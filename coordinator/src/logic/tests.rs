@@ -1,17 +1,7 @@
 use super::*;
 use cairn_core::fleet::BidTarget;
 
-fn target(local_id: u32, c: [f64; 2], ig: f64, cost: f64) -> BidTarget {
-    BidTarget {
-        local_id,
-        centroid: c,
-        viewpoint: c,
-        size: 10,
-        information_gain: ig,
-        path_cost: cost,
-        utility: ig - cost,
-    }
-}
+use super::targets::tests::target;
 
 fn bid(robot: u32, stamp: f64, position: [f64; 2], targets: Vec<BidTarget>) -> Bid {
     Bid {

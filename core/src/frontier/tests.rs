@@ -8,12 +8,7 @@ use crate::planning::{UnknownPolicy, disc_offsets, inflate};
 const RES: f64 = 0.05;
 
 fn geom(w: u32, h: u32) -> GridGeometry {
-    GridGeometry {
-        width: w,
-        height: h,
-        resolution: RES,
-        origin: [-1.0, 0.5],
-    }
+    GridGeometry::new(w, h, RES, [-1.0, 0.5])
 }
 
 fn cell(v: u8) -> Cell {
@@ -213,12 +208,7 @@ fn long_frontier_is_split_and_viewpoint_falls_back_to_clear_cell() {
             *grid.get_mut(x, y).unwrap() = Cell::Free;
         }
     }
-    let cfg = FrontierConfig {
-        min_cluster_cells: 3,
-        max_target_cells: 30,
-        robot_radius_m: 0.1,
-        viewpoint_search_m: 0.5,
-    };
+    let cfg = small_robot();
     let targets = FrontierMap::new(&grid)
         .unwrap()
         .targets(&grid, &cfg)
@@ -260,12 +250,7 @@ fn viewpoint_falls_back_to_clear_cell_with_line_of_sight() {
             *grid.get_mut(x, 20).unwrap() = Cell::Occupied;
         }
     }
-    let cfg = FrontierConfig {
-        min_cluster_cells: 3,
-        max_target_cells: 30,
-        robot_radius_m: 0.1,
-        viewpoint_search_m: 0.5,
-    };
+    let cfg = small_robot();
     let targets = FrontierMap::new(&grid)
         .unwrap()
         .targets(&grid, &cfg)
@@ -308,4 +293,14 @@ fn tiny_components_are_ignored() {
         cluster(&grid, &[0], &cfg).unwrap_err(),
         FrontierError::NotAFrontierCell(0)
     );
+}
+
+/// Frontier settings for a 0.1 m robot, clusters of 3 to 30 cells.
+fn small_robot() -> FrontierConfig {
+    FrontierConfig {
+        min_cluster_cells: 3,
+        max_target_cells: 30,
+        robot_radius_m: 0.1,
+        viewpoint_search_m: 0.5,
+    }
 }

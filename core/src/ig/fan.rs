@@ -229,12 +229,7 @@ mod tests {
     }
 
     fn geom(w: u32, h: u32) -> GridGeometry {
-        GridGeometry {
-            width: w,
-            height: h,
-            resolution: 0.05,
-            origin: [-1.0, 2.0],
-        }
+        GridGeometry::new(w, h, 0.05, [-1.0, 2.0])
     }
 
     #[test]

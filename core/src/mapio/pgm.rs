@@ -326,12 +326,7 @@ mod tests {
 
     #[test]
     fn encode_decodes_back() {
-        let geometry = crate::GridGeometry {
-            width: 2,
-            height: 1,
-            resolution: 0.05,
-            origin: [0.0, 0.0],
-        };
+        let geometry = crate::GridGeometry::new(2, 1, 0.05, [0.0, 0.0]);
         let grid = Grid::from_vec(geometry, vec![Cell::Free, Cell::Occupied]).unwrap();
         let r = decode(&encode(&grid), path()).unwrap();
         assert_eq!(u16s(&r), vec![254, 0]);

@@ -180,12 +180,7 @@ mod tests {
             stride: 2,
             samples: Samples::U8(vec![0, 255, 255, 0, 255, 255, 205, 255]),
         };
-        let geometry = GridGeometry {
-            width: 2,
-            height: 2,
-            resolution: 1.0,
-            origin: [0.0, 0.0],
-        };
+        let geometry = GridGeometry::new(2, 2, 1.0, [0.0, 0.0]);
         let grid = raster.classify(&Thresholds::default(), geometry);
         assert_eq!(
             grid.data(),

@@ -252,12 +252,7 @@ fn truncated_png_is_an_error() {
 
 #[test]
 fn counts_tally_each_kind() {
-    let geometry = GridGeometry {
-        width: 3,
-        height: 2,
-        resolution: 1.0,
-        origin: [0.0, 0.0],
-    };
+    let geometry = GridGeometry::new(3, 2, 1.0, [0.0, 0.0]);
     let grid = Grid::from_vec(geometry, vec![F, F, O, U, U, U]).unwrap();
     let c = counts(&grid);
     assert_eq!(
@@ -273,12 +268,7 @@ fn counts_tally_each_kind() {
 
 #[test]
 fn save_errors_name_the_file() {
-    let geometry = GridGeometry {
-        width: 1,
-        height: 1,
-        resolution: 1.0,
-        origin: [f64::NAN, 0.0],
-    };
+    let geometry = GridGeometry::new(1, 1, 1.0, [f64::NAN, 0.0]);
     let grid = Grid::filled(geometry, F);
     let e = save_ros(&grid, Path::new("x.yaml")).unwrap_err();
     assert!(e.to_string().starts_with("x.yaml: cannot save"), "{e}");
@@ -307,12 +297,7 @@ fn arb_grid() -> impl Strategy<Value = (Grid<Cell>, f64)> {
         .prop_flat_map(|(w, h, res, ox, oy, yaw)| {
             proptest::collection::vec(prop_oneof![Just(F), Just(O), Just(U)], (w * h) as usize)
                 .prop_map(move |cells| {
-                    let geometry = GridGeometry {
-                        width: w,
-                        height: h,
-                        resolution: res,
-                        origin: [ox, oy],
-                    };
+                    let geometry = GridGeometry::new(w, h, res, [ox, oy]);
                     (Grid::from_vec(geometry, cells).unwrap(), yaw)
                 })
         })

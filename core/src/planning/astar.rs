@@ -71,21 +71,8 @@ impl AStar {
         start: (i64, i64),
         goal: (i64, i64),
     ) -> Result<Self, PlanningError> {
+        trav.check_start(start)?;
         let g = trav.geometry();
-        if !g.contains(start.0, start.1) {
-            return Err(PlanningError::OutsideGrid {
-                x: start.0,
-                y: start.1,
-                width: g.width,
-                height: g.height,
-            });
-        }
-        if !trav.is_traversable(start.0, start.1) {
-            return Err(PlanningError::StartBlocked {
-                x: start.0,
-                y: start.1,
-            });
-        }
         let n = trav.raw().len();
         let s = trav.padded(start.0, start.1);
         let mut costs = vec![f64::INFINITY; n];

@@ -105,21 +105,8 @@ pub struct FieldSearch {
 impl FieldSearch {
     /// Starts a search from `start`, which must be a traversable cell of `trav`.
     pub fn new(trav: &Traversability, start: (i64, i64)) -> Result<Self, PlanningError> {
+        trav.check_start(start)?;
         let g = *trav.geometry();
-        if !g.contains(start.0, start.1) {
-            return Err(PlanningError::OutsideGrid {
-                x: start.0,
-                y: start.1,
-                width: g.width,
-                height: g.height,
-            });
-        }
-        if !trav.is_traversable(start.0, start.1) {
-            return Err(PlanningError::StartBlocked {
-                x: start.0,
-                y: start.1,
-            });
-        }
         let n = trav.raw().len();
         let mut costs = vec![f64::INFINITY; n];
         let s = trav.padded(start.0, start.1);

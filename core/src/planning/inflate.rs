@@ -117,6 +117,26 @@ impl Traversability {
         }
     }
 
+    /// `Ok` if a search may start at `start`: a cell of the grid the robot can stand on.
+    pub fn check_start(&self, start: (i64, i64)) -> Result<(), PlanningError> {
+        let g = &self.geometry;
+        if !g.contains(start.0, start.1) {
+            return Err(PlanningError::OutsideGrid {
+                x: start.0,
+                y: start.1,
+                width: g.width,
+                height: g.height,
+            });
+        }
+        if !self.is_traversable(start.0, start.1) {
+            return Err(PlanningError::StartBlocked {
+                x: start.0,
+                y: start.1,
+            });
+        }
+        Ok(())
+    }
+
     /// Whether a robot may stand on `(x, y)`.
     #[inline]
     pub fn is_traversable(&self, x: i64, y: i64) -> bool {
@@ -352,12 +372,7 @@ mod tests {
     use super::*;
 
     fn geom(w: u32, h: u32) -> GridGeometry {
-        GridGeometry {
-            width: w,
-            height: h,
-            resolution: 0.1,
-            origin: [0.0, 0.0],
-        }
+        GridGeometry::new(w, h, 0.1, [0.0, 0.0])
     }
 
     /// Obviously-correct inflation: every obstacle stamps its full disc.

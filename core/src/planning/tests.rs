@@ -9,12 +9,7 @@ const RES: f64 = 0.1;
 const PENALTY: f64 = 3.0;
 
 fn geom(w: u32, h: u32) -> GridGeometry {
-    GridGeometry {
-        width: w,
-        height: h,
-        resolution: RES,
-        origin: [1.0, -2.0],
-    }
+    GridGeometry::new(w, h, RES, [1.0, -2.0])
 }
 
 /// Random passages: mostly free, some blocked, some penalised.

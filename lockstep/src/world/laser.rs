@@ -180,20 +180,8 @@ pub(crate) fn cast(
         if stops {
             // Slab entry: the later of the parameters at which the beam enters the cell's x and
             // y bands (grid units, scaled to metres by the resolution).
-            let tx = if dx > 0.0 {
-                (x as f64 - start[0]) / dx
-            } else if dx < 0.0 {
-                ((x + 1) as f64 - start[0]) / dx
-            } else {
-                f64::NEG_INFINITY
-            };
-            let ty = if dy > 0.0 {
-                (y as f64 - start[1]) / dy
-            } else if dy < 0.0 {
-                ((y + 1) as f64 - start[1]) / dy
-            } else {
-                f64::NEG_INFINITY
-            };
+            let tx = slab_entry(x, start[0], dx);
+            let ty = slab_entry(y, start[1], dy);
             wall = Some((tx.max(ty).max(0.0) * res).min(limit));
             return false;
         }
@@ -233,6 +221,19 @@ pub(crate) fn measure<R: Rng + ?Sized>(
                 r as f32
             }
         }
+    }
+}
+
+/// The beam parameter at which a beam from `start` going `d` per unit (one axis, grid units)
+/// enters the band of cell `cell` on that axis; −∞ for a beam parallel to the band.
+#[inline]
+fn slab_entry(cell: i64, start: f64, d: f64) -> f64 {
+    if d > 0.0 {
+        (cell as f64 - start) / d
+    } else if d < 0.0 {
+        ((cell + 1) as f64 - start) / d
+    } else {
+        f64::NEG_INFINITY
     }
 }
 

@@ -157,12 +157,7 @@ mod tests {
 
     #[test]
     fn marks_count_each_robot_once_and_times_follow() {
-        let g = GridGeometry {
-            width: 10,
-            height: 1,
-            resolution: 1.0,
-            origin: [0.0, 0.0],
-        };
+        let g = GridGeometry::new(10, 1, 1.0, [0.0, 0.0]);
         let mut o = Observations::new(2, 10);
         for i in 0..10 {
             o.mark(0, i, i as f64);

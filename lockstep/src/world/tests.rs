@@ -6,12 +6,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 /// A `w × h`-cell room of `res`-metre cells with a one-cell wall ring, origin at (0, 0).
 fn room(w: u32, h: u32, res: f64) -> Grid<Cell> {
-    let g = GridGeometry {
-        width: w,
-        height: h,
-        resolution: res,
-        origin: [0.0, 0.0],
-    };
+    let g = GridGeometry::new(w, h, res, [0.0, 0.0]);
     let mut grid = Grid::filled(g, Cell::Free);
     for x in 0..i64::from(w) {
         for y in 0..i64::from(h) {

@@ -162,12 +162,7 @@ mod tests {
 
     fn room() -> Grid<Cell> {
         // 10×10 cells of 0.1 m, a ring of walls around free space.
-        let g = GridGeometry {
-            width: 10,
-            height: 10,
-            resolution: 0.1,
-            origin: [0.0, 0.0],
-        };
+        let g = GridGeometry::new(10, 10, 0.1, [0.0, 0.0]);
         let mut grid = Grid::filled(g, Cell::Free);
         for i in 0..10 {
             for (x, y) in [(i, 0), (i, 9), (0, i), (9, i)] {
@@ -187,12 +182,7 @@ mod tests {
         assert!(!b.disc_hits(0.301, 0.5, 0.2));
         assert!(b.disc_hits(0.29, 0.5, 0.2));
         // Corner of a lone obstacle cell spanning [0.5, 0.6]²: the nearest point is (0.6, 0.6).
-        let g = GridGeometry {
-            width: 10,
-            height: 10,
-            resolution: 0.1,
-            origin: [0.0, 0.0],
-        };
+        let g = GridGeometry::new(10, 10, 0.1, [0.0, 0.0]);
         let mut grid = Grid::filled(g, Cell::Free);
         if let Some(c) = grid.get_mut(5, 5) {
             *c = Cell::Occupied;
