@@ -24,3 +24,5 @@ pub fn bin(name: &str) -> PathBuf {
 pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
+
+pub mod declarations;

@@ -12,7 +12,10 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+use cairn_proto::keys::Party;
+use cairn_tests::declarations::check_declarations;
 use cairn_tests::{bin, workspace};
+use cairn_transport::DECLARATIONS_ENV;
 
 const PLANS: [&str; 6] = [
     "lossless",
@@ -31,6 +34,7 @@ fn run_plan(name: &str) -> Result<serde_json::Value, String> {
     let started = Instant::now();
     let mut child = Command::new(&sim)
         .current_dir(workspace())
+        .env(DECLARATIONS_ENV, "1")
         .args(["faults", "--quiet", "--wall-limit", "400", "--plan"])
         .arg(format!("deploy/faults/{name}.toml"))
         .arg("--out")
@@ -75,8 +79,30 @@ fn run_plan(name: &str) -> Result<serde_json::Value, String> {
         v["hostile"]["per_process"],
         v["crashes"]
     );
+    if name == "loss30" {
+        check_fault_layers(&out.join("logs"));
+    }
     let _ = std::fs::remove_dir_all(&out);
     Ok(v)
+}
+
+/// Under a fault plan every daemon also runs a fault layer: its declarations (it follows the
+/// simulator's truth) must be the key table's too. The plan's four agents and the coordinator,
+/// none restarted.
+fn check_fault_layers(logs: &std::path::Path) {
+    let log = |name: &str| std::fs::read_to_string(logs.join(format!("{name}.log"))).unwrap();
+    let coordinator = [Party::Coordinator, Party::FaultLayers];
+    check_declarations("coordinator", &log("coordinator"), &coordinator, None);
+    let agents = [
+        Party::OwnAgent,
+        Party::PeerAgents,
+        Party::EveryAgent,
+        Party::FaultLayers,
+    ];
+    for robot in 0..4 {
+        let name = format!("agent-{robot}");
+        check_declarations(&name, &log(&name), &agents, Some(robot));
+    }
 }
 
 #[test]
