@@ -9,11 +9,12 @@
 //! lockstep runner stamps them with the step's time.
 
 use cairn_proto::v1;
+pub use cairn_transport::wire::pose_to_wire;
 use rand_chacha::ChaCha8Rng;
 
 use crate::rng;
 use crate::runner::steps_per;
-use crate::world::{Pose2, VelocityCommand, World, WorldError};
+use crate::world::{VelocityCommand, World, WorldError};
 
 /// Localisation fixes per second, Hz: what a localisation system (AMCL, a SLAM front end)
 /// typically publishes.
@@ -104,15 +105,6 @@ impl SensorFeed {
             }
         }
         Ok(out)
-    }
-}
-
-/// A world pose on the wire (yaw in `[-π, π]` as the contract wants).
-pub fn pose_to_wire(p: Pose2) -> v1::Pose2D {
-    v1::Pose2D {
-        x: p.x,
-        y: p.y,
-        yaw: crate::world::wrap_angle(p.yaw),
     }
 }
 

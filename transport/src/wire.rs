@@ -6,6 +6,7 @@
 //! clamping range) is checked here and reported as a [`WireError`].
 
 use cairn_core::fleet::{Assignment, AssignmentEntry, Bid, BidTarget, Intent, RobotId};
+use cairn_core::geom::{Pose2, wrap_angle};
 use cairn_core::occupancy::{LOGODDS_SCALE, TILE_CELLS, TILE_SIZE, TileDelta, TileKey};
 use cairn_proto::v1;
 use cairn_proto::{ProtoError, RejectReason};
@@ -38,6 +39,20 @@ impl WireError {
 
 fn point(p: [f64; 2]) -> Option<v1::Point2D> {
     Some(v1::Point2D { x: p[0], y: p[1] })
+}
+
+/// A pose on the wire, its yaw wrapped into `[-π, π]` as the contract wants.
+pub fn pose_to_wire(p: Pose2) -> v1::Pose2D {
+    v1::Pose2D {
+        x: p.x,
+        y: p.y,
+        yaw: wrap_angle(p.yaw),
+    }
+}
+
+/// The pose of a validated (hence present) wire pose; the origin if absent.
+pub fn pose_from_wire(p: Option<&v1::Pose2D>) -> Pose2 {
+    p.map_or(Pose2::new(0.0, 0.0, 0.0), |p| Pose2::new(p.x, p.y, p.yaw))
 }
 
 /// The coordinates of a validated (hence present) point; `[0, 0]` if absent.

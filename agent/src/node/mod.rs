@@ -12,7 +12,6 @@ use cairn_proto::v1;
 use cairn_proto::{MessageKind, RejectReason};
 use cairn_transport::{Counters, wire};
 
-use crate::logic::follow::wrap_angle;
 use crate::logic::{ActiveMode, Agent, LaserScan, Outputs, PeerDelta, Phase, Pose2};
 
 /// A validated message for the agent.
@@ -189,15 +188,13 @@ impl Node {
             Input::Odometry(o) => {
                 let t = Self::stamp(&o.header);
                 self.sensor_time(t);
-                let p = o.pose.unwrap_or_default();
-                self.agent
-                    .on_odometry(t, Pose2::new(p.x, p.y, p.yaw), o.v, o.w);
+                let pose = wire::pose_from_wire(o.pose.as_ref());
+                self.agent.on_odometry(t, pose, o.v, o.w);
             }
             Input::Localization(p) => {
                 let t = Self::stamp(&p.header);
                 self.sensor_time(t);
-                let q = p.pose.unwrap_or_default();
-                self.agent.on_pose(t, Pose2::new(q.x, q.y, q.yaw));
+                self.agent.on_pose(t, wire::pose_from_wire(p.pose.as_ref()));
             }
             Input::Scan(s) => {
                 let t = Self::stamp(&s.header);
@@ -391,7 +388,7 @@ impl Node {
             msgs.push(Output::Pose(v1::PoseEstimate {
                 header: None,
                 robot: id,
-                pose: Some(wire_pose(p)),
+                pose: Some(wire::pose_to_wire(p)),
                 // The agent's estimate is the localisation's, dead-reckoned between fixes; its
                 // covariance is not tracked, so a conservative diagonal is announced.
                 covariance: Some(v1::Covariance3 {
@@ -481,7 +478,7 @@ impl Node {
             robot: self.agent.id().0,
             state: state as i32,
             mode: mode as i32,
-            pose: pose.map(wire_pose),
+            pose: pose.map(wire::pose_to_wire),
             target,
             scans_inserted: self.stats.scans,
             tiles_sent: self.stats.tiles_sent,
@@ -489,15 +486,6 @@ impl Node {
             distance: self.distance,
             rejected: rejected.to_wire(),
         }
-    }
-}
-
-fn wire_pose(p: Pose2) -> v1::Pose2D {
-    // The contract wants yaw in [-pi, pi].
-    v1::Pose2D {
-        x: p.x,
-        y: p.y,
-        yaw: wrap_angle(p.yaw),
     }
 }
 

@@ -122,30 +122,22 @@ pub(super) fn evaluate(plan: &FaultPlan, v: &Verdict) -> Vec<Expectation> {
             v.map_agreement.is_some_and(|a| a >= m),
         );
     }
-    if let Some(m) = e.max_reassign_latency {
-        let worst = v
-            .reassign_latency_s
-            .values()
-            .try_fold(0.0_f64, |w, l| l.map(|l| w.max(l)));
-        push(
-            "max_reassign_latency",
-            m.into(),
-            worst.into(),
-            !v.reassign_latency_s.is_empty() && worst.is_some_and(|w| w <= m),
-        );
-    }
-    if let Some(m) = e.max_heal_sync {
-        let worst = v
-            .heal_sync_s
-            .iter()
-            .try_fold(0.0_f64, |w, l| l.map(|l| w.max(l)));
-        push(
-            "max_heal_sync",
-            m.into(),
-            worst.into(),
-            !v.heal_sync_s.is_empty() && worst.is_some_and(|w| w <= m),
-        );
-    }
+    // A latency bound holds when there were latencies and each one happened within it.
+    let mut latency_bound = |name: &str, bound: Option<f64>, latencies: Vec<Option<f64>>| {
+        if let Some(m) = bound {
+            let worst = latencies
+                .iter()
+                .try_fold(0.0_f64, |w, l| l.map(|l| w.max(l)));
+            let held = !latencies.is_empty() && worst.is_some_and(|w| w <= m);
+            push(name, m.into(), worst.into(), held);
+        }
+    };
+    latency_bound(
+        "max_reassign_latency",
+        e.max_reassign_latency,
+        v.reassign_latency_s.values().copied().collect(),
+    );
+    latency_bound("max_heal_sync", e.max_heal_sync, v.heal_sync_s.clone());
     if let Some(m) = e.max_crashes {
         let n = v.crashes.len() as u64;
         push("max_crashes", m.into(), n.into(), n <= m);
