@@ -81,8 +81,8 @@ fn manifest() -> BTreeMap<PathBuf, Row> {
     }
     assert_eq!(
         rows.len(),
-        21,
-        "the manifest lists 21 maps (A1..A20 as shipped, D1 derived)"
+        22,
+        "the manifest lists 22 maps (A1..A20 as shipped, D1 derived, D2 drawn)"
     );
     rows
 }
@@ -172,7 +172,7 @@ fn every_map_matches_the_manifest() {
         "manifest rows with no map file under maps/: {:?}",
         rows.values().map(|r| &r.id).collect::<Vec<_>>()
     );
-    assert_eq!(checked.len(), 21);
+    assert_eq!(checked.len(), 22);
 }
 
 #[test]

@@ -102,7 +102,8 @@ pub struct BenchConfig {
     /// strategy is still each run's); from a coordinator config file's `[logic]`.
     pub coordinator: Option<cairn_coordinator::logic::CoordinatorConfig>,
     /// The agents' logic for every run instead of the lockstep defaults, from an agent config
-    /// file's `[agent]` (the mode is still each run's strategy, the resolution the map's).
+    /// file's `[agent]` (the mode is still each run's strategy; `resolution` is the agents' own map
+    /// cell size, independent of the world map's).
     /// Without `coordinator`, the coordinator's `alpha` and `sensor_range` follow the agents'
     /// `alpha` and `sensor.ig_range`, as in the defaults.
     pub agent: Option<cairn_agent::logic::AgentConfig>,
@@ -114,6 +115,9 @@ pub struct BenchConfig {
     /// The agents are told its footprint radius and laser range (`robot_radius`,
     /// `sensor.max_range`, and `sensor.ig_range` capped at it), over what `agent` says.
     pub world: Option<WorldFile>,
+    /// The agents' map cell size, metres, over what `agent` says (`None`: the agent config's,
+    /// 0.05 m by default). Independent of the world map's resolution.
+    pub agent_resolution: Option<f64>,
 }
 
 impl BenchConfig {
@@ -124,6 +128,7 @@ impl BenchConfig {
         Self {
             map,
             resolution: None,
+            agent_resolution: None,
             robots: 4,
             strategies: vec![
                 Strategy::Hungarian,
@@ -192,6 +197,9 @@ pub fn scenario_of(
     }
     if let Some(n) = &cfg.node {
         sc.node = n.clone();
+    }
+    if let Some(r) = cfg.agent_resolution {
+        sc.agent.resolution = r;
     }
     // One objective for both sides: the agent file's, else the coordinator file's (`run`
     // refuses two files that disagree), with the gain range capped by the world's laser below.

@@ -6,7 +6,8 @@
 //!   network of [`net`].
 //! - [`drivers`]: the simulated robots' drivers: the sensor messages they publish, the
 //!   velocity commands they obey.
-//! - [`bench`]: strategies × seeds, in parallel, with a report.
+//! - [`bench`]: strategies × seeds, in parallel, with a report; [`judge`]: how long robots
+//!   stalled and the coverage curve stayed flat.
 //! - [`report`] and [`plot`]: `report.json`, `report.md` and the PNGs.
 //!
 //! No async runtime, no network, no wall clock in any result: the compiler keeps it so (this
@@ -15,6 +16,7 @@
 
 pub mod bench;
 pub mod drivers;
+pub mod judge;
 pub mod plot;
 pub mod report;
 pub mod runner;

@@ -73,6 +73,15 @@ pub struct RunSummary {
     pub rounds: u64,
     /// Sim seconds the run lasted.
     pub sim_seconds: f64,
+    /// The longest time any robot tried to reach a goal without getting closer to it or seeing
+    /// anything new while reachable unseen cells remained, seconds (`crate::judge::StallMeter`);
+    /// `null` where it was not measured (the live world).
+    #[serde(default)]
+    pub max_stall_s: Option<f64>,
+    /// The longest stretch of the coverage curve, before it reached 99 % or the run ended, over
+    /// which coverage rose by less than 0.1 % of the reachable cells, seconds.
+    #[serde(default)]
+    pub max_flat_s: f64,
     /// Why the run ended: `"explored"` or `"max_time"`.
     pub ended: String,
     /// Wall-clock seconds the run took (the only non-deterministic field).
@@ -237,13 +246,16 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
         md,
         "\nEach cell: median (min–max) over seeds. tXX = sim seconds until XX % of the reachable \
          free cells were observed (\"never\" when the run ended first; a median is \"never\" when \
-         half the runs or more did not get there). speed = sim seconds per wall second.\n"
+         half the runs or more did not get there). max stall = the longest a robot tried to reach \
+         its goal without getting 1 m closer or seeing anything new while unseen reachable cells \
+         remained; max flat = the longest stretch before 99 % over which coverage rose by less \
+         than 0.1 %. speed = sim seconds per wall second.\n"
     );
     let _ = writeln!(
         md,
-        "| strategy | runs | t50 s | t90 s | t99 s | coverage % | distance m | overlap % | collisions | rounds | speed × |"
+        "| strategy | runs | t50 s | t90 s | t99 s | coverage % | max stall s | max flat s | distance m | overlap % | collisions | rounds | speed × |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for ((_, name), rs) in &by {
         let f = |g: &dyn Fn(&RunSummary) -> f64| {
             Spread::of(&rs.iter().map(|r| g(r)).collect::<Vec<_>>())
@@ -253,13 +265,18 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             name,
             rs.len(),
             t(&|r| r.t50),
             t(&|r| r.t90),
             t(&|r| r.t99),
             cell(f(&|r| 100.0 * r.coverage), 2),
+            cell(
+                Spread::of(&rs.iter().filter_map(|r| r.max_stall_s).collect::<Vec<_>>()),
+                0
+            ),
+            cell(f(&|r| r.max_flat_s), 0),
             cell(f(&|r| r.distance), 0),
             cell(f(&|r| 100.0 * r.overlap), 1),
             cell(f(&|r| r.collisions as f64), 0),
@@ -349,6 +366,19 @@ fn bound_section(md: &mut String, by: &BTreeMap<(usize, String), Vec<&RunSummary
             .collect();
         let _ = writeln!(md, "| {name} | {} |", cell(Spread::of(&ratios), 2));
     }
+    let trivial: Vec<String> = seeds
+        .iter()
+        .filter(|(_, b)| b.is_some_and(|b| b <= 0.0))
+        .map(|(s, _)| s.to_string())
+        .collect();
+    if !trivial.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n**Runs that measure nothing:** with seed(s) {} the fleet had 99 % of its reachable \
+             cells in sight at the start (t99 bound 0 s); read their times as no evidence.",
+            trivial.join(", ")
+        );
+    }
 }
 
 #[cfg(test)]
@@ -372,6 +402,8 @@ mod tests {
             collisions: 0,
             rounds: 3,
             sim_seconds: 100.0,
+            max_stall_s: Some(4.0),
+            max_flat_s: 12.0,
             ended: "explored".to_owned(),
             wall_seconds: 0.5,
         }
@@ -429,5 +461,17 @@ mod tests {
         assert!(hung < near, "canonical strategy order");
         assert!(md.contains("| hungarian | 1.00 | 0.55 |"), "{md}");
         assert!(md.contains("![Coverage](coverage.png)"));
+        assert!(
+            md.contains("| 4 (4–4) | 12 (12–12) |"),
+            "stall and flat columns: {md}"
+        );
+        assert!(!md.contains("measure nothing"));
+        let mut pocket = run("hungarian", 3, Some(0.0));
+        pocket.t99_bound = Some(0.0);
+        let md = to_markdown(&[runs[0].clone(), pocket], &ctx);
+        assert!(
+            md.contains("**Runs that measure nothing:** with seed(s) 3 "),
+            "{md}"
+        );
     }
 }

@@ -57,6 +57,7 @@ pub use mail::Message;
 use mail::{post, seal, sense_and_tick, take_in};
 
 use crate::drivers::{CommandHold, Readings, SensorFeed};
+use crate::judge::{self, StallMeter};
 use crate::net::{Endpoint, NetConfig, NetError, Network};
 use crate::report::{RunRecord, RunSummary};
 use crate::rng;
@@ -116,7 +117,8 @@ pub struct Scenario {
     pub idle_time: f64,
     /// World settings (its `robots` and `seed` are set from the scenario).
     pub world: WorldConfig,
-    /// Agent settings (its `mode` follows the strategy; `resolution` is the map's).
+    /// Agent settings (its `mode` follows the strategy; its `resolution` is the agents' own map
+    /// cell size, independent of the world map's).
     pub agent: agent::AgentConfig,
     /// The agents' drivers: control rate (ticks per second of the sensor clock), status,
     /// command timeout and digest periods. Default [`NodeConfig::default`] (10 Hz control, a
@@ -344,10 +346,12 @@ fn run_on_pool(
     let start = world.true_pose(0)?.position();
     let reachable = world.reachable_free_cells(start)?;
     let reachable_idx = set_indices(&reachable);
+    let mut stalls = StallMeter::new(world.drivable_centres(start)?, n);
 
+    // The agents map at their own resolution, whatever the world file's: a world drawn at
+    // 0.8 m per cell is still mapped at the agent's cell size (0.05 m by default).
     let agent_cfg = agent::AgentConfig {
         mode: mode_for(sc.strategy),
-        resolution: sc.map.resolution(),
         ..sc.agent.clone()
     };
     // One set of counters per robot, as each live agent process has its own.
@@ -486,11 +490,30 @@ fn run_on_pool(
                 .iter()
                 .filter(|&&i| seen[i].is_finite())
                 .count();
+            let coverage = observed as f64 / reachable_idx.len().max(1) as f64;
+            let unseen_left = observed < reachable_idx.len();
+            for (i, node) in nodes.iter().enumerate() {
+                let status = node.agent().status();
+                stalls.sample(
+                    t,
+                    i,
+                    judge::Sample {
+                        position: world.true_pose(i)?.position(),
+                        goal: status.goal,
+                        trying: unseen_left
+                            && matches!(
+                                status.phase,
+                                agent::Phase::Driving | agent::Phase::Yielding
+                            ),
+                        discovered: world.observations().discovered(i),
+                    },
+                );
+            }
             observe(&Snapshot {
                 t,
                 nodes: &nodes,
                 world: &world,
-                coverage: observed as f64 / reachable_idx.len().max(1) as f64,
+                coverage,
             });
             if !reachable_idx.is_empty()
                 && observed as f64 >= sc.end_coverage * reachable_idx.len() as f64
@@ -531,6 +554,7 @@ fn run_on_pool(
             // Left to the caller: it depends on the start only, and costs up to a second on a
             // large map, which would count in the run's wall time ([`coverage_bound`]).
             max_speed: None,
+            max_stall: Some(stalls.max_stall()),
         },
     )
 }
@@ -553,6 +577,9 @@ pub struct RunMeta {
     /// The fastest a robot drives, m/s: the speed of the coverage bound
     /// ([`World::coverage_bound`]); `None` leaves the bound out.
     pub max_speed: Option<f64>,
+    /// The longest any robot tried without progress ([`StallMeter`]), seconds; `None` where
+    /// the agents' goals are not known (the live world).
+    pub max_stall: Option<f64>,
 }
 
 /// A finished run's figures from the world's ground truth: coverage and t50/t90/t99 over the
@@ -636,6 +663,8 @@ pub fn record(
         collisions,
         rounds: meta.rounds,
         sim_seconds: end_time,
+        max_stall_s: meta.max_stall,
+        max_flat_s: judge::max_flat(&curve, 0.99),
         ended: meta.ended.clone(),
         wall_seconds: 0.0,
     };

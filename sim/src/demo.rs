@@ -88,14 +88,13 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         "--robots must be in 1..=64"
     );
     // Load the map once here, so a broken file fails before anything starts.
-    let loaded = cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
+    cairn_core::mapio::load_map(&cfg.map, cfg.resolution)
         .with_context(|| format!("loading {}", cfg.map.display()))?;
     // The same for the world file; the agents get its footprint and laser range.
     let mut agent = cairn_agent::logic::AgentConfig::default();
     crate::world::WorldFile::from_flag(cfg.world_config.as_deref())?
         .unwrap_or_default()
         .inform(&mut agent);
-    agent.resolution = loaded.grid.resolution();
     agent.mode = match cfg.strategy {
         Strategy::Hungarian | Strategy::Burgard => DecisionMode::Coordinated,
         Strategy::Nearest => DecisionMode::Nearest,

@@ -302,6 +302,8 @@ pub async fn run(
                 end_time: sim_seconds,
                 sample_interval: 1.0,
                 max_speed: Some(cfg.bound_speed.min(cfg.world.vehicle.max_v)),
+                // The live world does not see the agents' goals.
+                max_stall: None,
             },
         )?;
         rec.record.summary.wall_seconds = wall;

@@ -197,6 +197,10 @@ struct BenchArgs {
     /// Time limit per run, sim seconds.
     #[arg(long, default_value_t = 900.0)]
     max_time: f64,
+    /// The agents' map cell size, metres (default: the agent config's, 0.05). Independent of
+    /// the world map's cell size: a world drawn at 0.8 m per cell is mapped at this one.
+    #[arg(long, value_name = "M")]
+    agent_resolution: Option<f64>,
     /// Threads: runs in parallel, and the spare ones step a run's agents side by side when there
     /// are fewer runs than threads (each run is deterministic; the output does not depend on it).
     #[arg(long, default_value_t = 2)]
@@ -220,8 +224,9 @@ struct BenchArgs {
     coordinator_config: Option<PathBuf>,
     /// The agents' logic for every run from this agent config file's `[agent]` section, and its
     /// driver settings (`control_rate`, `digest_period`, ...; format: deploy/agent.toml; keys it
-    /// leaves out keep their defaults); the mode is still each run's strategy and the resolution
-    /// the map's. Agents and coordinator share one objective (`[agent.objective]`, or the
+    /// leaves out keep their defaults); the mode is still each run's strategy. Its `resolution`
+    /// is the agents' own map cell size (default 0.05 m), whatever the world map's.
+    /// Agents and coordinator share one objective (`[agent.objective]`, or the
     /// coordinator file's `[logic.objective]` without this flag); two files that disagree are
     /// refused.
     #[arg(long, value_name = "FILE")]
@@ -243,6 +248,12 @@ enum MapCommand {
         /// sets its own (a different value here is an error).
         #[arg(long)]
         resolution: Option<f64>,
+        /// Also report, under "robot", what a disc robot of this radius (metres) can reach:
+        /// the fraction of the free space its body covers from the largest region it can drive
+        /// in, the narrowest passage on the way, and the widest passage into the free space it
+        /// cannot reach (the simulator's footprint model).
+        #[arg(long, value_name = "M")]
+        robot_radius: Option<f64>,
     },
     /// Convert a map: OUT ending in .yaml writes ROS map_server YAML + PGM, .png an 8-bit PNG.
     Convert {
@@ -261,8 +272,12 @@ fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Map { command } => match command {
-            MapCommand::Info { path, resolution } => {
-                let json = cairn_sim::mapcmd::info(&path, resolution)?;
+            MapCommand::Info {
+                path,
+                resolution,
+                robot_radius,
+            } => {
+                let json = cairn_sim::mapcmd::info(&path, resolution, robot_radius)?;
                 println!("{json}");
                 Ok(())
             }
@@ -466,6 +481,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         agent: agent_file.as_ref().map(|f| f.agent.clone()),
         node: agent_file.as_ref().map(|f| f.node_config()),
         world: cairn_sim::world::WorldFile::from_flag(args.world_config.as_deref())?,
+        agent_resolution: args.agent_resolution,
     };
     let outcome = cairn_sim::bench::run(&cfg)?;
     for f in &outcome.files {

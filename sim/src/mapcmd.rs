@@ -18,6 +18,9 @@ struct Info {
     free: usize,
     occupied: usize,
     unknown: usize,
+    /// With `--robot-radius`: what a robot of that radius can reach.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    robot: Option<cairn_lockstep::world::Passability>,
 }
 
 /// `cairn-sim map info PATH [--resolution M]`: the map's size, cell size (metres) and cell
@@ -26,8 +29,21 @@ struct Info {
 ///
 /// The resolution is the YAML's; for a Moving AI map the given one or
 /// [`mapio::MOVINGAI_DEFAULT_RESOLUTION`]; a bare image needs one given (an error otherwise).
-pub fn info(path: &Path, resolution: Option<f64>) -> anyhow::Result<String> {
+///
+/// With `robot_radius`, a `"robot"` object too: how much of the free space a disc of that
+/// radius can cover from the largest region it can drive in, the narrowest passage on the way
+/// and the widest passage into the space it cannot reach (the simulated world's footprint
+/// model: [`cairn_lockstep::world::passability`]).
+pub fn info(
+    path: &Path,
+    resolution: Option<f64>,
+    robot_radius: Option<f64>,
+) -> anyhow::Result<String> {
     let map = load_map(path, resolution)?;
+    let robot = robot_radius
+        .map(|r| cairn_lockstep::world::passability(&map.grid, r))
+        .transpose()
+        .context("--robot-radius")?;
     let counts = mapio::counts(&map.grid);
     let info = Info {
         width: map.grid.width(),
@@ -36,6 +52,7 @@ pub fn info(path: &Path, resolution: Option<f64>) -> anyhow::Result<String> {
         free: counts.free,
         occupied: counts.occupied,
         unknown: counts.unknown,
+        robot,
     };
     serde_json::to_string(&info).context("encoding map info as JSON")
 }
@@ -79,13 +96,19 @@ mod tests {
         let json = info(
             &maps().join("navigation_tutorials/roomba_stage/maps/lse_arena.yaml"),
             None,
+            None,
         )
         .unwrap();
         assert_eq!(
             json,
             r#"{"width":80,"height":60,"resolution":0.05,"free":4455,"occupied":345,"unknown":0}"#
         );
-        let json = info(&maps().join("pibt2_movingai/map/room-64-64-8.map"), None).unwrap();
+        let json = info(
+            &maps().join("pibt2_movingai/map/room-64-64-8.map"),
+            None,
+            None,
+        )
+        .unwrap();
         assert_eq!(
             json,
             r#"{"width":64,"height":64,"resolution":0.2,"free":3232,"occupied":864,"unknown":0}"#
@@ -93,14 +116,38 @@ mod tests {
         let json = info(
             &maps().join("pibt2_movingai/map/room-64-64-8.map"),
             Some(0.5),
+            None,
         )
         .unwrap();
         assert!(json.contains(r#""resolution":0.5,"#), "{json}");
     }
 
     #[test]
+    fn info_with_a_robot_radius_shows_what_it_can_reach() {
+        // Moving AI room map at its default 0.2 m per cell: one-cell doors (0.2 m) are closed
+        // to a 0.2 m-radius robot, which reaches only its own room.
+        let room = maps().join("pibt2_movingai/map/room-64-64-8.map");
+        let v: serde_json::Value =
+            serde_json::from_str(&info(&room, None, Some(0.2)).unwrap()).unwrap();
+        let r = &v["robot"];
+        assert!(r["reachable_fraction"].as_f64().unwrap() < 0.1, "{v}");
+        let closed = r["widest_closed_passage_m"].as_f64().unwrap();
+        assert!(closed < 0.4, "{v}");
+        // At 0.8 m per cell the same doors are 0.8 m wide: open.
+        let v: serde_json::Value =
+            serde_json::from_str(&info(&room, Some(0.8), Some(0.2)).unwrap()).unwrap();
+        assert!(
+            v["robot"]["reachable_fraction"].as_f64().unwrap() > 0.9,
+            "{v}"
+        );
+        assert!(info(&room, None, Some(-1.0)).is_err());
+        // Without the flag the line stays the manifest's.
+        assert!(!info(&room, None, None).unwrap().contains("robot"));
+    }
+
+    #[test]
     fn info_errors_name_the_file() {
-        let e = info(Path::new("/nonexistent/cairn/none.yaml"), None).unwrap_err();
+        let e = info(Path::new("/nonexistent/cairn/none.yaml"), None, None).unwrap_err();
         assert!(
             format!("{e:#}").contains("/nonexistent/cairn/none.yaml"),
             "{e:#}"
@@ -112,14 +159,14 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("cairn-mapcmd-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let source = maps().join("navigation_tutorials/roomba_stage/maps/lse_arena.yaml");
-        let before = info(&source, None).unwrap();
+        let before = info(&source, None, None).unwrap();
         let yaml = dir.join("arena.yaml");
         convert(&source, &yaml, None).unwrap();
         assert!(dir.join("arena.pgm").is_file());
-        assert_eq!(info(&yaml, None).unwrap(), before);
+        assert_eq!(info(&yaml, None, None).unwrap(), before);
         let png = dir.join("arena.png");
         convert(&yaml, &png, None).unwrap();
-        assert_eq!(info(&png, Some(0.05)).unwrap(), before);
+        assert_eq!(info(&png, Some(0.05), None).unwrap(), before);
         let e = convert(&source, &dir.join("arena.bmp"), None).unwrap_err();
         assert!(e.to_string().contains("arena.bmp"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);

@@ -133,14 +133,16 @@ fn a_coordinator_config_reaches_every_run() {
 #[test]
 fn no_run_beats_the_coverage_bound() {
     // The bound is what any fleet could do at best (`World::coverage_bound`); real runs, which
-    // turn, avoid each other and must find the maze's dead ends, take longer. Seeds 7 and 3
-    // start in two of the maze's regions (about 1 400 and 5 700 reachable cells).
+    // turn, avoid each other and must find the maze's dead ends, take longer. Both seeds start
+    // in the maze's largest region (15 602 reachable cells); the agents map at the maze's own
+    // 0.15 m, which keeps the runs short (all four reach 99 % in 220-400 s).
     let base = std::env::temp_dir().join(format!("cairn-bound-{}", std::process::id()));
     let cfg = BenchConfig {
         robots: 4,
         strategies: vec![Strategy::Hungarian, Strategy::Nearest],
         seeds: vec![7, 3],
-        max_time: 200.0,
+        max_time: 600.0,
+        agent_resolution: Some(0.15),
         threads: 2,
         command: "bound test".to_owned(),
         ..BenchConfig::new(repo_map("maps/derived/maze-49-x4.yaml"), base.clone())
@@ -214,5 +216,35 @@ fn config_files_reach_every_run() {
         weak_laser["coverage"].as_f64().unwrap(),
     );
     assert!(c_weak < c_plain, "{c_weak} {c_plain}");
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn a_coarse_world_is_mapped_at_the_agents_resolution() {
+    // Moving AI rooms of 7 × 7 cells with one-cell doors, drawn at 0.8 m per cell: 0.8 m doors,
+    // twice a robot's diameter. Mapped at the world's cell size any inflation closed them and
+    // the robots ended "explored" in their first room at 4 % coverage; at the agents' own 0.05 m
+    // a door is 16 cells and the fleet moves on from room to room.
+    let base = std::env::temp_dir().join(format!("cairn-coarse-{}", std::process::id()));
+    let cfg = BenchConfig {
+        robots: 4,
+        strategies: vec![Strategy::Hungarian],
+        seeds: vec![1],
+        max_time: 60.0,
+        threads: 2,
+        command: "coarse world test".to_owned(),
+        resolution: Some(0.8),
+        ..BenchConfig::new(
+            repo_map("maps/pibt2_movingai/map/room-64-64-8.map"),
+            base.clone(),
+        )
+    };
+    run(&cfg).unwrap();
+    let report = std::fs::read_to_string(base.join("report.json")).unwrap();
+    let runs: Vec<serde_json::Value> = serde_json::from_str(&report).unwrap();
+    let r = &runs[0];
+    assert_eq!(r["ended"], "max_time", "{r}");
+    // One room of the 64 is under 2 % of the map; the fleet saw a third of it in 60 s.
+    assert!(r["coverage"].as_f64().unwrap() > 0.2, "{r}");
     std::fs::remove_dir_all(&base).unwrap();
 }

@@ -21,6 +21,7 @@ mod file;
 mod laser;
 mod observe;
 mod odometry;
+mod passage;
 mod start;
 mod vehicle;
 
@@ -37,6 +38,7 @@ pub use file::WorldFile;
 pub use laser::LaserConfig;
 pub use observe::{Coverage, Observations};
 pub use odometry::{OdometryConfig, OdometryReading};
+pub use passage::{Passability, passability};
 pub use start::StartConfig;
 pub use vehicle::VehicleConfig;
 
@@ -630,6 +632,13 @@ impl World {
     /// denominator of coverage. Errors if `start` is not a free footprint position.
     pub fn reachable_free_cells(&self, start: [f64; 2]) -> Result<Grid<bool>, WorldError> {
         start::reachable(&self.blocked, self.config.vehicle.radius, start)
+    }
+
+    /// The cells whose centre a robot starting at world `start` can drive its centre to: the
+    /// positions [`World::reachable_free_cells`] grows the robot's body from. Errors if `start`
+    /// is not a free footprint position.
+    pub fn drivable_centres(&self, start: [f64; 2]) -> Result<Grid<bool>, WorldError> {
+        start::centres(&self.blocked, self.config.vehicle.radius, start)
     }
 
     /// Lower bounds on t50/t90/t99 over the cells set in `reachable` for robots leaving from

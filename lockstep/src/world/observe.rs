@@ -20,6 +20,8 @@ pub struct Observations {
     bits: Vec<u64>,
     observers: Vec<u16>,
     first_seen: Vec<f64>,
+    /// Per robot, the cells it was the first robot to see.
+    discovered: Vec<u64>,
 }
 
 impl Observations {
@@ -31,6 +33,7 @@ impl Observations {
             bits: vec![0; words * robots],
             observers: vec![0; cells],
             first_seen: vec![f64::INFINITY; cells],
+            discovered: vec![0; robots],
         }
     }
 
@@ -44,6 +47,7 @@ impl Observations {
             let n = &mut self.observers[index];
             if *n == 0 {
                 self.first_seen[index] = time;
+                self.discovered[robot] += 1;
             }
             *n = n.saturating_add(1);
         }
@@ -59,6 +63,11 @@ impl Observations {
     /// Whether `robot` has seen cell `index` (row-major). False for indices out of range.
     pub fn seen_by(&self, robot: usize, index: usize) -> bool {
         index < self.cells && is_set(self.seen_bits(robot), index)
+    }
+
+    /// How many cells `robot` was the first robot to see (0 for an unknown robot).
+    pub fn discovered(&self, robot: usize) -> u64 {
+        self.discovered.get(robot).copied().unwrap_or(0)
     }
 
     /// Per cell (row-major), how many robots have seen it.

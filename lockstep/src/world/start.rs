@@ -84,6 +84,24 @@ fn component(blocked: &Blocked, r: f64, seed: (i64, i64)) -> (Vec<bool>, Vec<usi
     (inside, order)
 }
 
+/// The cells whose centre is a legal position for a disc of radius `r`, 4-connected to the
+/// cell of world `start`: where a robot starting there can put its centre.
+pub(crate) fn centres(
+    blocked: &Blocked,
+    r: f64,
+    start: [f64; 2],
+) -> Result<Grid<bool>, WorldError> {
+    let g = *blocked.geometry();
+    let (inside, order) = component(blocked, r, g.world_to_cell(start[0], start[1]));
+    if order.is_empty() {
+        return Err(WorldError::PointBlocked {
+            x: start[0],
+            y: start[1],
+        });
+    }
+    Grid::from_vec(g, inside).ok_or(WorldError::GeometryMismatch)
+}
+
 /// The free cells a robot of radius `r` starting at world `start` can cover with its body:
 /// cells whose centre lies within `r` of a reachable centre position, where centre positions are
 /// cell centres whose disc is legal, 4-connected to the start cell.
@@ -97,13 +115,21 @@ pub(crate) fn reachable(
 ) -> Result<Grid<bool>, WorldError> {
     let g = *blocked.geometry();
     let cell = g.world_to_cell(start[0], start[1]);
-    let (_, order) = component(blocked, r, cell);
+    let (inside, order) = component(blocked, r, cell);
     if order.is_empty() {
         return Err(WorldError::PointBlocked {
             x: start[0],
             y: start[1],
         });
     }
+    let out = reachable_from_region(blocked, r, &inside);
+    Grid::from_vec(g, out).ok_or(WorldError::GeometryMismatch)
+}
+
+/// The free cells a disc of radius `r` covers with its centre anywhere in `region` (a mask of
+/// centre cells): cells within `r` of a region cell's centre.
+pub(crate) fn reachable_from_region(blocked: &Blocked, r: f64, region: &[bool]) -> Vec<bool> {
+    let g = *blocked.geometry();
     let rc = r / g.resolution;
     let reach = rc.floor() as i64;
     let offsets: Vec<(i64, i64)> = (-reach..=reach)
@@ -111,7 +137,7 @@ pub(crate) fn reachable(
         .filter(|(dx, dy)| ((dx * dx + dy * dy) as f64) <= rc * rc)
         .collect();
     let mut out = vec![false; g.len()];
-    for i in order {
+    for i in (0..g.len()).filter(|&i| region.get(i).copied().unwrap_or(false)) {
         let (x, y) = g.coords(i);
         for (dx, dy) in &offsets {
             let (nx, ny) = (i64::from(x) + dx, i64::from(y) + dy);
@@ -122,7 +148,44 @@ pub(crate) fn reachable(
             }
         }
     }
-    Grid::from_vec(g, out).ok_or(WorldError::GeometryMismatch)
+    out
+}
+
+/// The largest set of cells whose centres are legal for a disc of radius `r` and 4-connected
+/// (the first found of equal ones, in row-major order), as a mask.
+pub(crate) fn largest_region(blocked: &Blocked, r: f64) -> Vec<bool> {
+    let g = *blocked.geometry();
+    let mut label = vec![0u32; g.len()];
+    let (mut best, mut best_size, mut next) = (0u32, 0usize, 0u32);
+    let mut queue = VecDeque::new();
+    for s in 0..g.len() {
+        let (sx, sy) = g.coords(s);
+        if label[s] != 0 || !legal_centre(blocked, r, i64::from(sx), i64::from(sy)) {
+            continue;
+        }
+        next += 1;
+        label[s] = next;
+        queue.push_back(s);
+        let mut size = 0;
+        while let Some(i) = queue.pop_front() {
+            size += 1;
+            let (x, y) = g.coords(i);
+            let (x, y) = (i64::from(x), i64::from(y));
+            for (nx, ny) in [(x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)] {
+                if let Some(ni) = g.index(nx, ny)
+                    && label[ni] == 0
+                    && legal_centre(blocked, r, nx, ny)
+                {
+                    label[ni] = next;
+                    queue.push_back(ni);
+                }
+            }
+        }
+        if size > best_size {
+            (best, best_size) = (next, size);
+        }
+    }
+    label.iter().map(|&l| l != 0 && l == best).collect()
 }
 
 /// The in-grid cell nearest to `cell` (breadth-first over the grid) whose centre is a legal
@@ -277,10 +340,14 @@ fn place_auto<R: Rng + ?Sized>(
             reason: "the region around the entry point is too small".into(),
         });
     }
+    // A deployment enters where the robots can drive the most: anchors are drawn from the
+    // largest region a robot can drive in, never from a pocket (on a cave map one random start
+    // in five fell in a pocket whose reachable space was all in sight at t = 0).
+    let region = largest_region(blocked, r);
     let legal: Vec<usize> = (0..g.len())
         .filter(|&i| {
             let (x, y) = g.coords(i);
-            legal_centre(blocked, body, i64::from(x), i64::from(y))
+            region[i] && legal_centre(blocked, body, i64::from(x), i64::from(y))
         })
         .collect();
     if legal.is_empty() {

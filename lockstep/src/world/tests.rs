@@ -622,6 +622,29 @@ fn automatic_start_places_a_compact_team_without_overlap() {
 }
 
 #[test]
+fn automatic_start_is_in_the_largest_drivable_region() {
+    // A 10 m room (x < 10) and, behind a closed wall, a 4 m pocket that fits the team too.
+    let mut map = room(300, 200, 0.05);
+    for y in 0..200 {
+        set(&mut map, 200, y, Cell::Occupied);
+    }
+    for seed in 0..12 {
+        let config = WorldConfig {
+            robots: 4,
+            seed,
+            ..WorldConfig::default()
+        };
+        let w = ok(World::new(map.clone(), config));
+        for i in 0..4 {
+            assert!(
+                ok(w.true_pose(i)).x < 10.0,
+                "seed {seed}: robot {i} in the pocket"
+            );
+        }
+    }
+}
+
+#[test]
 fn bad_input_is_an_error_not_a_panic() {
     let mut w = world(
         room(40, 40, 0.05),

@@ -115,9 +115,9 @@ fn prepare(cfg: &FaultsConfig) -> anyhow::Result<Prepared> {
     let map = plan.run.map.clone().ok_or_else(|| {
         anyhow::anyhow!("{}: the plan needs run.map (the world)", cfg.plan.display())
     })?;
-    let loaded = cairn_core::mapio::load_map(&map, plan.run.resolution)
+    // Loaded here only so a broken map file fails before anything starts.
+    cairn_core::mapio::load_map(&map, plan.run.resolution)
         .with_context(|| format!("loading {}", map.display()))?;
-    let resolution = loaded.grid.resolution();
     // What the coordinator's `--strategy` accepts.
     let strategy = plan
         .run
@@ -168,7 +168,8 @@ fn prepare(cfg: &FaultsConfig) -> anyhow::Result<Prepared> {
     );
     launch.router = Router::External;
     launch.written_by = "cairn-sim faults".into();
-    launch.agent.resolution = resolution;
+    // The referee pulls the agents' maps at the agents' own cell size, not the world's.
+    let resolution = launch.agent.resolution;
     launch.logic.strategy = strategy;
     launch.fault_plan = Some(cfg.plan.clone());
     launch.metrics_dir = Some(metrics);
