@@ -57,11 +57,15 @@ pub struct AgentConfig {
     /// embeds the same [`Objective`]; every bid carries its fingerprint.
     pub objective: Objective,
     /// Targets whose expected information gain is below this are treated as explored, bits.
-    /// Default 4 (about four unknown cells in view), chosen by measurement:
-    /// `docs/tuning.md#ig_floor--4-bits`.
+    /// Default 36 (about 0.09 m² of unknown space in view at 0.05 m cells: crumbs a laser
+    /// leaves along thick walls and in corners are not worth a trip), chosen by measurement:
+    /// `docs/tuning.md#ig-floor`. Bits count cells, so at another `resolution` the same area
+    /// is `36 · (0.05 / resolution)²` bits.
     pub ig_floor: f64,
     /// Frontier clusters smaller than this are ignored, cells (capped at the cells across the
     /// robot's diameter, so a frontier in a door the robot fits through always counts).
+    /// Default 9 (0.45 m of frontier at 0.05 m cells, so 8 by the cap for a 0.2 m robot):
+    /// `docs/tuning.md#ig-floor`.
     pub min_frontier_cells: usize,
     /// Frontier clusters are split into pieces of at most this many cells.
     pub max_frontier_cells: usize,
@@ -187,8 +191,8 @@ impl Default for AgentConfig {
             coordinator_timeout: 6.0,
             bid_targets: 50,
             objective: Objective::default(),
-            ig_floor: 4.0,
-            min_frontier_cells: 3,
+            ig_floor: 36.0,
+            min_frontier_cells: 9,
             max_frontier_cells: 60,
             intent_timeout: 20.0,
             intent_radius: 2.0,
