@@ -15,6 +15,31 @@ fn repo_map(rel: &str) -> PathBuf {
         .join(rel)
 }
 
+/// A bench on the repository map `map` on two threads into `out`, as the tests below share it.
+fn bench_on(
+    map: &str,
+    out: PathBuf,
+    (robots, strategies, seeds): (usize, Vec<Strategy>, Vec<u64>),
+    max_time: f64,
+    command: &str,
+) -> BenchConfig {
+    BenchConfig {
+        robots,
+        strategies,
+        seeds,
+        max_time,
+        threads: 2,
+        command: command.to_owned(),
+        ..BenchConfig::new(repo_map(map), out)
+    }
+}
+
+/// The runs of the bench written into `dir`, as JSON.
+fn runs_in(dir: &std::path::Path) -> Vec<serde_json::Value> {
+    let report = std::fs::read_to_string(dir.join("report.json")).unwrap();
+    serde_json::from_str(&report).unwrap()
+}
+
 fn bench_into(dir: &std::path::Path, threads: usize) -> String {
     bench_of(
         dir,
@@ -138,18 +163,17 @@ fn no_run_beats_the_coverage_bound() {
     // 0.15 m, which keeps the runs short (all four reach 99 % in 220-400 s).
     let base = std::env::temp_dir().join(format!("cairn-bound-{}", std::process::id()));
     let cfg = BenchConfig {
-        robots: 4,
-        strategies: vec![Strategy::Hungarian, Strategy::Nearest],
-        seeds: vec![7, 3],
-        max_time: 600.0,
         agent_resolution: Some(0.15),
-        threads: 2,
-        command: "bound test".to_owned(),
-        ..BenchConfig::new(repo_map("maps/derived/maze-49-x4.yaml"), base.clone())
+        ..bench_on(
+            "maps/derived/maze-49-x4.yaml",
+            base.clone(),
+            (4, vec![Strategy::Hungarian, Strategy::Nearest], vec![7, 3]),
+            600.0,
+            "bound test",
+        )
     };
     run(&cfg).unwrap();
-    let report = std::fs::read_to_string(base.join("report.json")).unwrap();
-    let runs: Vec<serde_json::Value> = serde_json::from_str(&report).unwrap();
+    let runs = runs_in(&base);
     assert_eq!(runs.len(), 4);
     for r in &runs {
         for level in ["t50", "t90", "t99"] {
@@ -171,20 +195,19 @@ fn config_files_reach_every_run() {
     let bench = |dir: &str, agent: Option<&str>, world: Option<&str>| -> Vec<serde_json::Value> {
         let agent = agent.map(|t| cairn_agent::config::AgentFile::parse(t, dir).unwrap());
         let cfg = BenchConfig {
-            robots: 2,
-            strategies: vec![Strategy::Hungarian],
-            seeds: vec![3],
-            max_time: 30.0,
-            threads: 2,
-            command: "config files test".to_owned(),
             node: agent.as_ref().map(|f| f.node_config()),
             agent: agent.map(|f| f.agent),
             world: world.map(|t| cairn_lockstep::world::WorldFile::parse(t, dir).unwrap()),
-            ..BenchConfig::new(repo_map("maps/derived/maze-49-x4.yaml"), base.join(dir))
+            ..bench_on(
+                "maps/derived/maze-49-x4.yaml",
+                base.join(dir),
+                (2, vec![Strategy::Hungarian], vec![3]),
+                30.0,
+                "config files test",
+            )
         };
         run(&cfg).unwrap();
-        let report = std::fs::read_to_string(base.join(dir).join("report.json")).unwrap();
-        serde_json::from_str(&report).unwrap()
+        runs_in(&base.join(dir))
     };
     let plain = &bench("plain", None, None)[0];
     // The agents' default speed limit is 0.5 m/s, the vehicles' 1.0: the bound uses 0.5.
@@ -227,21 +250,17 @@ fn a_coarse_world_is_mapped_at_the_agents_resolution() {
     // a door is 16 cells and the fleet moves on from room to room.
     let base = std::env::temp_dir().join(format!("cairn-coarse-{}", std::process::id()));
     let cfg = BenchConfig {
-        robots: 4,
-        strategies: vec![Strategy::Hungarian],
-        seeds: vec![1],
-        max_time: 60.0,
-        threads: 2,
-        command: "coarse world test".to_owned(),
         resolution: Some(0.8),
-        ..BenchConfig::new(
-            repo_map("maps/pibt2_movingai/map/room-64-64-8.map"),
+        ..bench_on(
+            "maps/pibt2_movingai/map/room-64-64-8.map",
             base.clone(),
+            (4, vec![Strategy::Hungarian], vec![1]),
+            60.0,
+            "coarse world test",
         )
     };
     run(&cfg).unwrap();
-    let report = std::fs::read_to_string(base.join("report.json")).unwrap();
-    let runs: Vec<serde_json::Value> = serde_json::from_str(&report).unwrap();
+    let runs = runs_in(&base);
     let r = &runs[0];
     assert_eq!(r["ended"], "max_time", "{r}");
     // One room of the 64 is under 2 % of the map; the fleet saw a third of it in 60 s.

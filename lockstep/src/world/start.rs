@@ -113,17 +113,9 @@ pub(crate) fn reachable(
     r: f64,
     start: [f64; 2],
 ) -> Result<Grid<bool>, WorldError> {
-    let g = *blocked.geometry();
-    let cell = g.world_to_cell(start[0], start[1]);
-    let (inside, order) = component(blocked, r, cell);
-    if order.is_empty() {
-        return Err(WorldError::PointBlocked {
-            x: start[0],
-            y: start[1],
-        });
-    }
-    let out = reachable_from_region(blocked, r, &inside);
-    Grid::from_vec(g, out).ok_or(WorldError::GeometryMismatch)
+    let region = centres(blocked, r, start)?;
+    let out = reachable_from_region(blocked, r, region.data());
+    Grid::from_vec(*blocked.geometry(), out).ok_or(WorldError::GeometryMismatch)
 }
 
 /// The free cells a disc of radius `r` covers with its centre anywhere in `region` (a mask of
