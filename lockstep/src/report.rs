@@ -208,6 +208,8 @@ pub struct ReportContext {
     pub resolution: f64,
     /// Free cells reachable from the start.
     pub reachable_cells: usize,
+    /// What the robots' footprint can reach of the map (`None`: not computed).
+    pub passability: Option<crate::world::Passability>,
     /// Robots per run.
     pub robots: usize,
     /// Time limit, sim seconds.
@@ -236,6 +238,19 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
         "- map: `{}` ({}×{} cells at {} m; {} free cells reachable from the start)",
         ctx.map, ctx.size.0, ctx.size.1, ctx.resolution, ctx.reachable_cells
     );
+    if let Some(p) = &ctx.passability {
+        let m = |v: Option<f64>| v.map_or("none".to_owned(), |v| format!("{v:.2} m"));
+        let _ = writeln!(
+            md,
+            "- a robot of radius {} m covers {:.1} % of the map's free cells from the largest \
+             region it can drive in; narrowest passage on the way: {}; widest passage into \
+             free space it cannot reach: {}",
+            p.robot_radius,
+            100.0 * p.reachable_fraction,
+            m(p.narrowest_passage_m),
+            m(p.widest_closed_passage_m)
+        );
+    }
     let _ = writeln!(
         md,
         "- robots: {}; time limit: {} s (sim)",
@@ -450,6 +465,14 @@ mod tests {
             size: (10, 10),
             resolution: 0.05,
             reachable_cells: 50,
+            passability: Some(crate::world::Passability {
+                robot_radius: 0.2,
+                free_cells: 80,
+                reachable_cells: 60,
+                reachable_fraction: 0.75,
+                narrowest_passage_m: Some(0.8),
+                widest_closed_passage_m: None,
+            }),
             robots: 2,
             max_time: 100.0,
             command: "cairn-sim bench".into(),
@@ -461,6 +484,13 @@ mod tests {
         assert!(hung < near, "canonical strategy order");
         assert!(md.contains("| hungarian | 1.00 | 0.55 |"), "{md}");
         assert!(md.contains("![Coverage](coverage.png)"));
+        assert!(
+            md.contains("covers 75.0 % of the map's free cells")
+                && md.contains(
+                    "on the way: 0.80 m; widest passage into free space it cannot reach: none"
+                ),
+            "{md}"
+        );
         assert!(
             md.contains("| 4 (4–4) | 12 (12–12) |"),
             "stall and flat columns: {md}"
