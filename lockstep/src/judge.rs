@@ -31,6 +31,9 @@ const SAME_GOAL_M: f64 = 0.5;
 /// Coverage gain below which a stretch of the curve is flat: 0.1 % of the reachable cells.
 pub const FLAT_GAIN: f64 = 0.001;
 
+/// The coverage up to which flat stretches count (`max_flat_s`): the t99 level.
+pub const FLAT_UNTIL: f64 = 0.99;
+
 /// What the meter needs of one robot at one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {

@@ -344,9 +344,10 @@ fn run_on_pool(
     };
     let mut world = World::new(sc.map.clone(), world_cfg)?;
     let start = world.true_pose(0)?.position();
-    let reachable = world.reachable_free_cells(start)?;
+    let centres = world.drivable_centres(start)?;
+    let reachable = world.covered_from(&centres)?;
     let reachable_idx = set_indices(&reachable);
-    let mut stalls = StallMeter::new(world.drivable_centres(start)?, n);
+    let mut stalls = StallMeter::new(centres, n);
 
     // The agents map at their own resolution, whatever the world file's: a world drawn at
     // 0.8 m per cell is still mapped at the agent's cell size (0.05 m by default).
@@ -664,7 +665,7 @@ pub fn record(
         rounds: meta.rounds,
         sim_seconds: end_time,
         max_stall_s: meta.max_stall,
-        max_flat_s: judge::max_flat(&curve, 0.99),
+        max_flat_s: judge::max_flat(&curve, judge::FLAT_UNTIL),
         ended: meta.ended.clone(),
         wall_seconds: 0.0,
     };

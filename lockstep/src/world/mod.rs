@@ -629,9 +629,25 @@ impl World {
     }
 
     /// The free cells a robot's body can cover when starting at world `start` (metres); the
-    /// denominator of coverage. Errors if `start` is not a free footprint position.
+    /// denominator of coverage: cells within the footprint radius of a drivable centre
+    /// ([`World::drivable_centres`]). Errors if `start` is not a free footprint position.
+    ///
+    /// The connection test checks the disc at cell centres only, so a gap a hair narrower than
+    /// the footprint may count as passable; this is a metric denominator, not a motion planner.
     pub fn reachable_free_cells(&self, start: [f64; 2]) -> Result<Grid<bool>, WorldError> {
-        start::reachable(&self.blocked, self.config.vehicle.radius, start)
+        self.covered_from(&self.drivable_centres(start)?)
+    }
+
+    /// The free cells a robot's body covers with its centre anywhere in `centres` (from
+    /// [`World::drivable_centres`]): [`World::reachable_free_cells`] for a caller that needs
+    /// the centres too.
+    pub fn covered_from(&self, centres: &Grid<bool>) -> Result<Grid<bool>, WorldError> {
+        if centres.geometry() != self.blocked.geometry() {
+            return Err(WorldError::GeometryMismatch);
+        }
+        let r = self.config.vehicle.radius;
+        let out = start::reachable_from_region(&self.blocked, r, centres.data());
+        Grid::from_vec(*centres.geometry(), out).ok_or(WorldError::GeometryMismatch)
     }
 
     /// The cells whose centre a robot starting at world `start` can drive its centre to: the

@@ -114,8 +114,7 @@ fn clearance(blocked: &Blocked) -> Vec<f64> {
         for (y, v) in f.iter_mut().enumerate() {
             *v = if inside(x, y) { f64::INFINITY } else { 0.0 };
         }
-        let idx: Vec<usize> = (0..h).collect();
-        edt_1d(&f, &idx, &mut out[..h]);
+        edt_1d(&f, &mut out[..h]);
         for y in 0..h {
             // The nearest blocking cell of this column is in row `out[y].1`.
             col[y * w + x] = (out[y].0, out[y].1 * w + x);
@@ -128,8 +127,7 @@ fn clearance(blocked: &Blocked) -> Vec<f64> {
         for (x, v) in fr.iter_mut().enumerate() {
             *v = row[x].0;
         }
-        let idx: Vec<usize> = (0..w).collect();
-        edt_1d(&fr, &idx, &mut out[..w]);
+        edt_1d(&fr, &mut out[..w]);
         for x in 0..w {
             near[y * w + x] = row[out[x].1].1;
         }
@@ -152,60 +150,44 @@ fn clearance(blocked: &Blocked) -> Vec<f64> {
     c
 }
 
-/// The 1-D squared distance transform of `f` (0 at sites, +∞ elsewhere, or any sampled
-/// function) with the argmin: `out[q] = (min_p (q − p)² + f[p], idx[p*])`.
-fn edt_1d(f: &[f64], idx: &[usize], out: &mut [(f64, usize)]) {
-    let n = f.len();
-    let mut v = vec![0usize; n];
-    let mut z = vec![0.0f64; n + 1];
-    let mut k = 0usize;
-    let mut first = None;
-    for q in 0..n {
-        if f[q].is_infinite() {
-            continue;
-        }
-        let Some(_) = first else {
-            first = Some(q);
-            v[0] = q;
-            z[0] = f64::NEG_INFINITY;
-            z[1] = f64::INFINITY;
-            continue;
-        };
-        loop {
-            let p = v[k];
-            let s = ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
-            if s <= z[k] && k > 0 {
-                k -= 1;
-                continue;
-            }
-            if s <= z[k] {
-                // k == 0 and the new parabola wins everywhere.
-                v[0] = q;
-                z[0] = f64::NEG_INFINITY;
-                z[1] = f64::INFINITY;
+/// The 1-D squared distance transform of the sampled function `f` (0 at sites and +∞ elsewhere
+/// for the first pass, the first pass's squared distances for the second) with its argmin:
+/// `out[q] = (min_p (q − p)² + f[p], p)`, or `(∞, 0)` everywhere when `f` has no finite value.
+fn edt_1d(f: &[f64], out: &mut [(f64, usize)]) {
+    // The lower envelope of the parabolas rooted at the finite samples: apexes `v`, and where
+    // each starts to be lowest, `z`.
+    let mut v: Vec<usize> = Vec::new();
+    let mut z: Vec<f64> = Vec::new();
+    let meet = |p: usize, q: usize| {
+        ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64)
+    };
+    for q in (0..f.len()).filter(|&q| f[q].is_finite()) {
+        let mut s = f64::NEG_INFINITY;
+        // The first parabola starts at −∞, so it is never dropped.
+        while let (Some(&p), Some(&start)) = (v.last(), z.last()) {
+            s = meet(p, q);
+            if s > start {
                 break;
             }
-            k += 1;
-            v[k] = q;
-            z[k] = s;
-            z[k + 1] = f64::INFINITY;
-            break;
+            v.pop();
+            z.pop();
+            s = f64::NEG_INFINITY;
         }
+        v.push(q);
+        z.push(s);
     }
-    if first.is_none() {
-        for o in out.iter_mut().take(n) {
-            *o = (f64::INFINITY, 0);
-        }
+    if v.is_empty() {
+        out.fill((f64::INFINITY, 0));
         return;
     }
     let mut k = 0;
-    for (q, o) in out.iter_mut().enumerate().take(n) {
-        while z[k + 1] < q as f64 {
+    for (q, o) in out.iter_mut().enumerate() {
+        while k + 1 < v.len() && z[k + 1] < q as f64 {
             k += 1;
         }
         let p = v[k];
         let d = q as f64 - p as f64;
-        *o = (d * d + f[p], idx[p]);
+        *o = (d * d + f[p], p);
     }
 }
 

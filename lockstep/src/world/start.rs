@@ -1,5 +1,6 @@
 //! Start placement and the footprint-reachable region of a world.
 
+use std::cell::OnceCell;
 use std::collections::VecDeque;
 
 use cairn_core::{Grid, GridGeometry};
@@ -100,22 +101,6 @@ pub(crate) fn centres(
         });
     }
     Grid::from_vec(g, inside).ok_or(WorldError::GeometryMismatch)
-}
-
-/// The free cells a robot of radius `r` starting at world `start` can cover with its body:
-/// cells whose centre lies within `r` of a reachable centre position, where centre positions are
-/// cell centres whose disc is legal, 4-connected to the start cell.
-///
-/// The connection test checks the disc at cell centres only, so a gap a hair narrower than the
-/// footprint may count as passable; this is a metric denominator, not a motion planner.
-pub(crate) fn reachable(
-    blocked: &Blocked,
-    r: f64,
-    start: [f64; 2],
-) -> Result<Grid<bool>, WorldError> {
-    let region = centres(blocked, r, start)?;
-    let out = reachable_from_region(blocked, r, region.data());
-    Grid::from_vec(*blocked.geometry(), out).ok_or(WorldError::GeometryMismatch)
 }
 
 /// The free cells a disc of radius `r` covers with its centre anywhere in `region` (a mask of
@@ -279,13 +264,15 @@ pub(crate) fn place<R: Rng + ?Sized>(
         StartConfig::Auto {
             near,
             gap: Some(gap),
-        } => place_auto(blocked, r, robots, *near, *gap, rng),
+        } => place_auto(blocked, r, robots, (*near, *gap), &OnceCell::new(), rng),
         StartConfig::Auto { near, gap: None } => {
             // The default gap is the footprint radius; where that does not fit (a maze of
             // corridors barely wider than two robots' gaps), the team lines up closer.
             let mut last = None;
+            // One largest region serves every gap tried.
+            let region = OnceCell::new();
             for gap in [r, 0.5 * r, 0.25 * r] {
-                match place_auto(blocked, r, robots, *near, gap, rng) {
+                match place_auto(blocked, r, robots, (*near, gap), &region, rng) {
                     Ok(p) => return Ok(p),
                     Err(e) => last = Some(e),
                 }
@@ -298,13 +285,14 @@ pub(crate) fn place<R: Rng + ?Sized>(
     }
 }
 
-/// [`StartConfig::Auto`] with a given gap.
+/// [`StartConfig::Auto`] with a given entry point and gap; `region` caches
+/// [`largest_region`] for radius `r` (computed only when there is no entry point).
 fn place_auto<R: Rng + ?Sized>(
     blocked: &Blocked,
     r: f64,
     robots: usize,
-    near: Option<[f64; 2]>,
-    gap: f64,
+    (near, gap): (Option<[f64; 2]>, f64),
+    region: &OnceCell<Vec<bool>>,
     rng: &mut R,
 ) -> Result<Vec<Pose2>, WorldError> {
     if !(gap.is_finite() && gap >= 0.0) {
@@ -335,7 +323,7 @@ fn place_auto<R: Rng + ?Sized>(
     // A deployment enters where the robots can drive the most: anchors are drawn from the
     // largest region a robot can drive in, never from a pocket (on a cave map one random start
     // in five fell in a pocket whose reachable space was all in sight at t = 0).
-    let region = largest_region(blocked, r);
+    let region = region.get_or_init(|| largest_region(blocked, r));
     let legal: Vec<usize> = (0..g.len())
         .filter(|&i| {
             let (x, y) = g.coords(i);
