@@ -126,13 +126,14 @@ mod tests {
 
     #[test]
     fn mistakes_are_named() {
-        let e = AgentFile::parse("fleet = \"a b\"", "x").unwrap_err();
-        assert!(e.to_string().contains("fleet"), "{e}");
-        let e = AgentFile::parse("control_rate = -1.0", "x").unwrap_err();
-        assert!(e.to_string().contains("control_rate"), "{e}");
-        let e = AgentFile::parse("bogus = 1", "x").unwrap_err();
-        assert!(e.to_string().contains("bogus"), "{e}");
-        let e = AgentFile::parse("[zenoh]\nconnect = [\"tcp/10.0.0.1:7447\"]", "x").unwrap_err();
-        assert!(e.to_string().contains("loopback"), "{e}");
+        for (text, named) in [
+            ("fleet = \"a b\"", "fleet"),
+            ("control_rate = -1.0", "control_rate"),
+            ("bogus = 1", "bogus"),
+            ("[zenoh]\nconnect = [\"tcp/10.0.0.1:7447\"]", "loopback"),
+        ] {
+            let e = AgentFile::parse(text, "x").unwrap_err();
+            assert!(e.to_string().contains(named), "{text}: {e}");
+        }
     }
 }

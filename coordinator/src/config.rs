@@ -143,12 +143,14 @@ mod tests {
 
     #[test]
     fn mistakes_are_named() {
-        let e = CoordinatorFile::parse("tick_rate = 0.0", "x").unwrap_err();
-        assert!(e.to_string().contains("tick_rate"), "{e}");
-        let e = CoordinatorFile::parse("[logic]\nround_period = -1.0", "x").unwrap_err();
-        assert!(e.to_string().contains("round_period"), "{e}");
-        let e = CoordinatorFile::parse("clock = \"sundial\"", "x").unwrap_err();
-        assert!(e.to_string().contains("sundial"), "{e}");
+        for (text, named) in [
+            ("tick_rate = 0.0", "tick_rate"),
+            ("[logic]\nround_period = -1.0", "round_period"),
+            ("clock = \"sundial\"", "sundial"),
+        ] {
+            let e = CoordinatorFile::parse(text, "x").unwrap_err();
+            assert!(e.to_string().contains(named), "{text}: {e}");
+        }
     }
 
     #[test]

@@ -2,8 +2,9 @@
 //! random rectangular matrices of both orientations, and against itself under warm starts.
 #![allow(clippy::unwrap_used)]
 
-use cairn_core::assign::{CostMatrix, Solver, solve};
+use cairn_core::assign::{Assignment, CostMatrix, Solver, solve};
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 mod common;
 
@@ -18,6 +19,30 @@ fn matrix() -> impl Strategy<Value = (usize, usize, Vec<f64>, bool)> {
     })
 }
 
+/// `a` assigns as many pairs as the matrix allows, at the reference optimum's total: exactly
+/// for integer costs, to 1e-9 relative otherwise.
+fn equals_reference(
+    a: &Assignment,
+    r: usize,
+    c: usize,
+    data: &[f64],
+    ints: bool,
+) -> Result<(), TestCaseError> {
+    prop_assert_eq!(a.assigned(), r.min(c));
+    let reference = common::reference_total(r, c, data);
+    if ints {
+        prop_assert_eq!(a.total_cost, reference);
+    } else {
+        prop_assert!(
+            (a.total_cost - reference).abs() <= 1e-9 * reference.abs().max(1.0),
+            "{} vs {}",
+            a.total_cost,
+            reference
+        );
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(160))]
 
@@ -25,19 +50,12 @@ proptest! {
     fn optimum_equals_reference((r, c, data, ints) in matrix()) {
         let m = CostMatrix::new(r, c, data.clone()).unwrap();
         let a = solve(&m).unwrap();
-        prop_assert_eq!(a.assigned(), r.min(c));
         let mut used = vec![false; c];
         for (_, j) in a.pairs() {
             prop_assert!(!used[j]);
             used[j] = true;
         }
-        let reference = common::reference_total(r, c, &data);
-        if ints {
-            prop_assert_eq!(a.total_cost, reference);
-        } else {
-            prop_assert!((a.total_cost - reference).abs() <= 1e-9 * reference.abs().max(1.0),
-                "{} vs {}", a.total_cost, reference);
-        }
+        equals_reference(&a, r, c, &data, ints)?;
     }
 
     #[test]
@@ -93,14 +111,7 @@ proptest! {
     fn wide_matrices_equal_reference((r, c, data, ints) in wide_matrix()) {
         let m = CostMatrix::new(r, c, data.clone()).unwrap();
         let a = solve(&m).unwrap();
-        prop_assert_eq!(a.assigned(), r.min(c));
-        let reference = common::reference_total(r, c, &data);
-        if ints {
-            prop_assert_eq!(a.total_cost, reference);
-        } else {
-            prop_assert!((a.total_cost - reference).abs() <= 1e-9 * reference.abs().max(1.0),
-                "{} vs {}", a.total_cost, reference);
-        }
+        equals_reference(&a, r, c, &data, ints)?;
         // A reused solver gives the same answer as a fresh one.
         let mut s = Solver::new();
         s.solve(&CostMatrix::new(c, r, vec![0.0; r * c]).unwrap()).unwrap();

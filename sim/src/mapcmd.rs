@@ -93,33 +93,23 @@ mod tests {
 
     #[test]
     fn info_prints_the_manifest_line() {
-        let json = info(
-            &maps().join("navigation_tutorials/roomba_stage/maps/lse_arena.yaml"),
-            None,
-            None,
-        )
-        .unwrap();
-        assert_eq!(
-            json,
-            r#"{"width":80,"height":60,"resolution":0.05,"free":4455,"occupied":345,"unknown":0}"#
-        );
-        let json = info(
-            &maps().join("pibt2_movingai/map/room-64-64-8.map"),
-            None,
-            None,
-        )
-        .unwrap();
-        assert_eq!(
-            json,
-            r#"{"width":64,"height":64,"resolution":0.2,"free":3232,"occupied":864,"unknown":0}"#
-        );
-        let json = info(
-            &maps().join("pibt2_movingai/map/room-64-64-8.map"),
-            Some(0.5),
-            None,
-        )
-        .unwrap();
-        assert!(json.contains(r#""resolution":0.5,"#), "{json}");
+        let room =
+            r#"{"width":64,"height":64,"resolution":0.2,"free":3232,"occupied":864,"unknown":0}"#;
+        for (map, resolution, want) in [
+            (
+                "navigation_tutorials/roomba_stage/maps/lse_arena.yaml",
+                None,
+                r#"{"width":80,"height":60,"resolution":0.05,"free":4455,"occupied":345,"unknown":0}"#,
+            ),
+            ("pibt2_movingai/map/room-64-64-8.map", None, room),
+            (
+                "pibt2_movingai/map/room-64-64-8.map",
+                Some(0.5),
+                &room.replace("0.2", "0.5"),
+            ),
+        ] {
+            assert_eq!(info(&maps().join(map), resolution, None).unwrap(), want);
+        }
     }
 
     #[test]

@@ -451,50 +451,36 @@ mod tests {
 
     #[test]
     fn bad_values_name_their_key() {
-        let mut c = AgentConfig::default();
-        c.motion.max_v = f64::NAN;
-        assert!(matches!(
-            c.validate(),
-            Err(ConfigError::NotPositive {
-                key: "motion.max_v",
-                ..
-            })
-        ));
-        let c = AgentConfig {
-            intent_discount: 1.5,
-            ..AgentConfig::default()
-        };
-        assert!(matches!(
-            c.validate(),
-            Err(ConfigError::OutOfRange {
-                key: "intent_discount",
-                ..
-            })
-        ));
-        let c = AgentConfig {
-            bid_targets: 0,
-            ..AgentConfig::default()
-        };
-        assert_eq!(c.validate(), Err(ConfigError::Zero { key: "bid_targets" }));
-        // The simulated sensor's size is bounded: its beams are traced once into memory.
-        let mut c = AgentConfig::default();
-        c.objective.gain_range = 10_001.0 * c.resolution;
-        assert!(matches!(
-            c.validate(),
-            Err(ConfigError::OutOfRange {
-                key: "objective.gain_range",
-                ..
-            })
-        ));
-        let mut c = AgentConfig::default();
-        c.sensor.ig_beams = 10_001;
-        assert!(matches!(
-            c.validate(),
-            Err(ConfigError::OutOfRange {
-                key: "sensor.ig_beams",
-                ..
-            })
-        ));
+        type Case = (fn(&mut AgentConfig), &'static str, &'static str);
+        let cases: [Case; 5] = [
+            (|c| c.motion.max_v = f64::NAN, "motion.max_v", "> 0"),
+            (
+                |c| c.intent_discount = 1.5,
+                "intent_discount",
+                "must lie in",
+            ),
+            (|c| c.bid_targets = 0, "bid_targets", "at least 1"),
+            // The simulated sensor's size is bounded: its beams are traced once into memory.
+            (
+                |c| c.objective.gain_range = 10_001.0 * c.resolution,
+                "objective.gain_range",
+                "must lie in",
+            ),
+            (
+                |c| c.sensor.ig_beams = 10_001,
+                "sensor.ig_beams",
+                "must lie in",
+            ),
+        ];
+        for (bad, key, rule) in cases {
+            let mut c = AgentConfig::default();
+            bad(&mut c);
+            let e = c.validate().expect_err(key).to_string();
+            assert!(
+                e.starts_with(&format!("`{key}` ")) && e.contains(rule),
+                "{key}: {e}"
+            );
+        }
     }
 
     #[test]

@@ -71,6 +71,8 @@ dispatch!(
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+#[cfg(target_arch = "x86_64")]
+mod simd;
 
 /// "No column", as in the engine.
 const NONE: usize = usize::MAX;
@@ -133,16 +135,8 @@ fn init_labels_body(c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], row
 /// Two smallest values of `c[j] - v[j]` over distinct columns and the first column of the
 /// smallest (see [`min2_reduced`]).
 fn min2_reduced_body(c: &[f64], v: &[f64]) -> (f64, usize, f64) {
-    let (mut u1, mut j1, mut u2) = (f64::INFINITY, NONE, f64::INFINITY);
-    for (j, (&cj, &vj)) in c.iter().zip(v).enumerate() {
-        let x = cj - vj;
-        if x < u1 {
-            (u2, u1, j1) = (u1, x, j);
-        } else if x < u2 {
-            u2 = x;
-        }
-    }
-    (u1, j1, u2)
+    let n = c.len().min(v.len());
+    min2_from(&c[..n], &v[..n], 0, (f64::INFINITY, NONE, f64::INFINITY))
 }
 
 /// Relaxes every column through `row`: `d[j] = min(d[j], h + (c[j] - v[j]))`, recording `row` as
@@ -183,40 +177,112 @@ fn relax_body(
             arg[l] = if take { k } else { arg[l] };
         }
     }
-    let (mut best, mut at) = lanes_argmin(acc, arg);
     let base = n - cc.remainder().len();
-    let rem = cc
-        .remainder()
-        .iter()
-        .zip(vc.remainder())
-        .zip(dc.into_remainder())
-        .zip(pc.into_remainder());
-    for (t, (((&cj, &vj), dj), pj)) in rem.enumerate() {
-        let x = h + (cj - vj);
-        if x < *dj {
-            *dj = x;
-            *pj = row;
-        }
-        if *dj < best {
-            best = *dj;
-            at = base + t;
-        }
-    }
-    (best, at)
+    relax_from(c, v, d, pred, (h, row), base, lanes_argmin(acc, arg))
 }
 
 /// Combines per-lane minima and first chunk indices into the overall minimum and its first
 /// index (`usize::MAX` when everything is `+inf`).
 #[inline(always)]
 fn lanes_argmin(acc: [f64; LANES], arg: [u64; LANES]) -> (f64, usize) {
-    let best = fold_lanes(acc);
+    let g: [f64; LANES] = std::array::from_fn(|l| (arg[l] as usize * LANES + l) as f64);
+    first_min(&acc, &g)
+}
+
+// The scalar pieces every body shares: the vector kernels fold their lanes and finish the
+// columns past their last full step with these, so all of them agree with the portable bodies by
+// construction.
+
+/// The overall minimum of per-lane minima `a` and the first column holding it, where `g[l]` is
+/// the column (an exact integer in an `f64`) at which lane `l` first reached its minimum
+/// (`NONE` when everything is `+inf`).
+#[inline(always)]
+fn first_min<const L: usize>(a: &[f64; L], g: &[f64; L]) -> (f64, usize) {
+    let best = a.iter().copied().fold(f64::INFINITY, lt_min);
     if best == f64::INFINITY {
-        return (best, usize::MAX);
+        return (best, NONE);
     }
-    let mut at = usize::MAX;
-    for l in 0..LANES {
-        if acc[l] == best {
-            at = at.min(arg[l] as usize * LANES + l);
+    let mut at = NONE;
+    for l in 0..L {
+        if a[l] == best {
+            at = at.min(g[l] as usize);
+        }
+    }
+    (best, at)
+}
+
+/// [`first_min`] for the two smallest values: lane `l` holds its smallest `a1[l]` (first seen at
+/// column `g[l]`) and its runner-up `a2[l]`. Returns `(u1, j1, u2)` as [`min2_reduced`] does.
+#[inline(always)]
+fn first_min2<const L: usize>(a1: &[f64; L], a2: &[f64; L], g: &[f64; L]) -> (f64, usize, f64) {
+    let (mut u1, mut j1, mut lane) = (f64::INFINITY, NONE, NONE);
+    for l in 0..L {
+        let gl = g[l] as usize;
+        if a1[l] < u1 || (a1[l] == u1 && a1[l] != f64::INFINITY && gl < j1) {
+            (u1, j1, lane) = (a1[l], gl, l);
+        }
+    }
+    let mut u2 = f64::INFINITY;
+    for l in 0..L {
+        let other = if l == lane { a2[l] } else { a1[l] };
+        if other < u2 {
+            u2 = other;
+        }
+    }
+    (u1, j1, u2)
+}
+
+/// Continues a minimum of `c[j] - v[j]` over the columns from `from` on.
+#[inline(always)]
+fn min_from(c: &[f64], v: &[f64], from: usize, (mut best, mut at): (f64, usize)) -> (f64, usize) {
+    for t in from..c.len().min(v.len()) {
+        let x = c[t] - v[t];
+        if x < best {
+            (best, at) = (x, t);
+        }
+    }
+    (best, at)
+}
+
+/// Continues the two smallest values of `c[j] - v[j]` over the columns from `from` on.
+#[inline(always)]
+fn min2_from(
+    c: &[f64],
+    v: &[f64],
+    from: usize,
+    (mut u1, mut j1, mut u2): (f64, usize, f64),
+) -> (f64, usize, f64) {
+    for t in from..c.len().min(v.len()) {
+        let x = c[t] - v[t];
+        if x < u1 {
+            (u2, u1, j1) = (u1, x, t);
+        } else if x < u2 {
+            u2 = x;
+        }
+    }
+    (u1, j1, u2)
+}
+
+/// Continues [`relax`] over the columns from `from` on: `through` is `(h, row)`, `best` the
+/// minimum label and its column so far.
+#[inline(always)]
+fn relax_from(
+    c: &[f64],
+    v: &[f64],
+    d: &mut [f64],
+    pred: &mut [usize],
+    (h, row): (f64, usize),
+    from: usize,
+    (mut best, mut at): (f64, usize),
+) -> (f64, usize) {
+    for t in from..d.len() {
+        let x = h + (c[t] - v[t]);
+        if x < d[t] {
+            d[t] = x;
+            pred[t] = row;
+        }
+        if d[t] < best {
+            (best, at) = (d[t], t);
         }
     }
     (best, at)

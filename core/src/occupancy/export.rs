@@ -160,13 +160,15 @@ fn tile_aligned(r: CellRect) -> CellRect {
 
 impl OccupancyMap {
     /// Writes `f(fused fixed-point log-odds)` for every cell of `region` into `out`, a
-    /// row-major buffer covering `frame` (`region ⊆ frame`).
+    /// row-major buffer covering `frame` (`region ⊆ frame`), through `put(tile, cell, value)`,
+    /// tile after tile.
     fn write_region<T: Copy>(
         &self,
         region: CellRect,
         frame: CellRect,
         out: &mut [T],
         f: &impl Fn(i32) -> T,
+        mut put: impl FnMut(TileKey, &mut T, T),
     ) {
         let width = frame.width() as usize;
         let unknown = f(0);
@@ -182,10 +184,10 @@ impl OccupancyMap {
                         let src = cell_index(part.x0, y);
                         let n = dst.len();
                         for (d, &s) in dst.iter_mut().zip(&t.sum[src..src + n]) {
-                            *d = f(self.clamp(s));
+                            put(key, d, f(self.clamp(s)));
                         }
                     }
-                    None => dst.fill(unknown),
+                    None => dst.iter_mut().for_each(|d| put(key, d, unknown)),
                 }
             }
         }
@@ -206,7 +208,7 @@ impl OccupancyMap {
         let geometry = self.geometry_of(&rect);
         let mut grid = Grid::filled(geometry, f(0));
         if !rect.is_empty() {
-            self.write_region(rect, rect, grid.data_mut(), &f);
+            self.write_region(rect, rect, grid.data_mut(), &f, |_, d, v| *d = v);
         }
         Ok(grid)
     }
@@ -246,7 +248,6 @@ impl OccupancyMap {
         rect: CellRect,
         thresholds: &CellThresholds,
     ) -> Result<Vec<u8>, OccupancyError> {
-        use image::ImageEncoder;
         let cells = self.to_cells(rect, thresholds)?;
         let (w, h) = (cells.width() as usize, cells.height() as usize);
         let mut pixels = Vec::with_capacity(w * h);
@@ -257,11 +258,8 @@ impl OccupancyMap {
                 Cell::Unknown => 205,
             }));
         }
-        let mut out = Vec::new();
-        image::codecs::png::PngEncoder::new(&mut out)
-            .write_image(&pixels, w as u32, h as u32, image::ExtendedColorType::L8)
-            .map_err(|e| OccupancyError::Png(e.to_string()))?;
-        Ok(out)
+        crate::mapio::encode_png(&pixels, w as u32, h as u32, 1)
+            .map_err(|e| OccupancyError::Png(e.to_string()))
     }
 
     /// Refreshes `mirror` over `dirty` with `f(fused fixed-point log-odds)`, growing it first if
@@ -272,27 +270,7 @@ impl OccupancyMap {
         dirty: CellRect,
         f: impl Fn(i32) -> T,
     ) -> Result<MirrorRefresh, OccupancyError> {
-        if dirty.is_empty() {
-            return Ok(MirrorRefresh::Unchanged);
-        }
-        if let Some(grid) = mirror
-            .grid
-            .as_mut()
-            .filter(|_| mirror.rect.contains_rect(&dirty))
-        {
-            self.write_region(dirty, mirror.rect, grid.data_mut(), &f);
-            return Ok(MirrorRefresh::Updated(dirty));
-        }
-        let want = if mirror.grid.is_some() {
-            mirror.rect.union(&dirty)
-        } else {
-            dirty
-        };
-        let rect = tile_aligned(want.expanded(mirror.margin));
-        let grid = self.export_with(rect, f)?;
-        mirror.grid = Some(grid);
-        mirror.rect = rect;
-        Ok(MirrorRefresh::Reallocated(rect))
+        self.refresh_through(mirror, dirty, f, |_, d, v| *d = v)
     }
 
     /// [`OccupancyMap::refresh_mirror`] that also appends to `changed` every tile in which some
@@ -307,6 +285,27 @@ impl OccupancyMap {
         f: impl Fn(i32) -> T,
         changed: &mut Vec<TileKey>,
     ) -> Result<MirrorRefresh, OccupancyError> {
+        // Tiles come one after another, so a tile is new to `changed` unless it was the last one
+        // appended.
+        self.refresh_through(mirror, dirty, f, |key, d, v| {
+            if *d != v {
+                *d = v;
+                if changed.last() != Some(&key) {
+                    changed.push(key);
+                }
+            }
+        })
+    }
+
+    /// [`OccupancyMap::refresh_mirror`] writing each cell of a window that already holds `dirty`
+    /// through `put` (see [`OccupancyMap::write_region`]).
+    fn refresh_through<T: Copy>(
+        &self,
+        mirror: &mut Mirror<T>,
+        dirty: CellRect,
+        f: impl Fn(i32) -> T,
+        put: impl FnMut(TileKey, &mut T, T),
+    ) -> Result<MirrorRefresh, OccupancyError> {
         if dirty.is_empty() {
             return Ok(MirrorRefresh::Unchanged);
         }
@@ -315,41 +314,19 @@ impl OccupancyMap {
             .as_mut()
             .filter(|_| mirror.rect.contains_rect(&dirty))
         {
-            let frame = mirror.rect;
-            let out = grid.data_mut();
-            let width = frame.width() as usize;
-            let unknown = f(0);
-            for key in TileKey::covering(&dirty) {
-                let part = key.rect().intersection(&dirty);
-                let tile = self.fused.get(&key);
-                let mut any = false;
-                for y in part.y0..part.y1 {
-                    let row = (y - frame.y0) as usize * width;
-                    let dst = &mut out
-                        [row + (part.x0 - frame.x0) as usize..row + (part.x1 - frame.x0) as usize];
-                    match tile {
-                        Some(t) => {
-                            let src = cell_index(part.x0, y);
-                            let n = dst.len();
-                            for (d, &s) in dst.iter_mut().zip(&t.sum[src..src + n]) {
-                                let v = f(self.clamp(s));
-                                any |= *d != v;
-                                *d = v;
-                            }
-                        }
-                        None => {
-                            any |= dst.iter().any(|d| *d != unknown);
-                            dst.fill(unknown);
-                        }
-                    }
-                }
-                if any {
-                    changed.push(key);
-                }
-            }
+            self.write_region(dirty, mirror.rect, grid.data_mut(), &f, put);
             return Ok(MirrorRefresh::Updated(dirty));
         }
-        self.refresh_mirror(mirror, dirty, f)
+        let want = if mirror.grid.is_some() {
+            mirror.rect.union(&dirty)
+        } else {
+            dirty
+        };
+        let rect = tile_aligned(want.expanded(mirror.margin));
+        let grid = self.export_with(rect, f)?;
+        mirror.grid = Some(grid);
+        mirror.rect = rect;
+        Ok(MirrorRefresh::Reallocated(rect))
     }
 
     /// [`OccupancyMap::refresh_mirror_tracked`] for just the cells `cells` marks in tile `key`:

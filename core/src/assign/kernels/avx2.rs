@@ -1,261 +1,112 @@
-//! The kernels written with AVX2 intrinsics.
+//! The kernels with AVX2 intrinsics: 4-lane vectors, blends for the argmin and masked stores for
+//! the predecessors ([`super::simd`] holds the loops).
 //!
 //! The portable bodies in the parent module do not vectorise: the compiler keeps the argmin
-//! bookkeeping and the predecessor update as scalar compare-and-branch code. Here every step is a
-//! 4-lane vector operation, two vectors per iteration for instruction-level parallelism. Results
-//! are bit-identical to the portable bodies: `_mm256_min_pd(a, b)` is `a < b ? a : b`, the same
-//! select the scalar code uses, and each lane keeps the first index at which its minimum appears,
-//! so the first index over all lanes is the first index overall.
-//!
-//! Column indices are carried as `f64` lanes (exact below 2^53, far above any matrix width).
+//! bookkeeping and the predecessor update as scalar compare-and-branch code.
 
 use std::arch::x86_64::{
-    __m256d, _CMP_LT_OQ, _mm256_add_pd, _mm256_blendv_pd, _mm256_castpd_si256, _mm256_cmp_pd,
-    _mm256_loadu_pd, _mm256_maskstore_epi64, _mm256_max_pd, _mm256_min_pd, _mm256_set1_epi64x,
-    _mm256_set1_pd, _mm256_setr_pd, _mm256_setzero_pd, _mm256_storeu_pd, _mm256_storeu_si256,
-    _mm256_sub_pd,
+    __m256d, __m256i, _CMP_LT_OQ, _mm256_add_pd, _mm256_blendv_pd, _mm256_castpd_si256,
+    _mm256_cmp_pd, _mm256_loadu_pd, _mm256_maskstore_epi64, _mm256_max_pd, _mm256_min_pd,
+    _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setr_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    _mm256_storeu_si256, _mm256_sub_pd,
 };
 
-use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+type V = __m256d;
+/// AVX2 compares into a vector whose lanes are all ones or all zeros.
+type M = __m256d;
+type R = __m256i;
+const W: usize = 4;
 
-use super::NONE;
-
-/// How far ahead in the cost row the sweeps prefetch, in elements: the rows of a large matrix
-/// come from L3 or memory, and the hardware prefetcher alone left the sweeps waiting on them.
-const PREFETCH: usize = 256;
-
-/// Elements per loop iteration: two 4-lane vectors.
-const STEP: usize = 8;
-
-/// Per-lane minima and the index where each was first seen, combined into the overall minimum
-/// and its first index (`NONE` when everything is `+inf`).
 #[inline]
 #[target_feature(enable = "avx2")]
-fn combine(acc: [__m256d; 2], arg: [__m256d; 2]) -> (f64, usize) {
-    let (mut a, mut g) = ([0.0f64; STEP], [0.0f64; STEP]);
-    // SAFETY: each array holds 8 f64, two unaligned 4-lane stores fill it exactly.
-    unsafe {
-        _mm256_storeu_pd(a.as_mut_ptr(), acc[0]);
-        _mm256_storeu_pd(a.as_mut_ptr().add(4), acc[1]);
-        _mm256_storeu_pd(g.as_mut_ptr(), arg[0]);
-        _mm256_storeu_pd(g.as_mut_ptr().add(4), arg[1]);
-    }
-    let best = a
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, |x, y| if y < x { y } else { x });
-    if best == f64::INFINITY {
-        return (best, NONE);
-    }
-    let mut at = NONE;
-    for l in 0..STEP {
-        if a[l] == best {
-            at = at.min(g[l] as usize);
-        }
-    }
-    (best, at)
+fn splat(x: f64) -> V {
+    _mm256_set1_pd(x)
 }
 
 #[inline]
 #[target_feature(enable = "avx2")]
-fn lane_index() -> [__m256d; 2] {
+fn zero() -> V {
+    _mm256_setzero_pd()
+}
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn lane_index() -> [V; 2] {
     [
         _mm256_setr_pd(0.0, 1.0, 2.0, 3.0),
         _mm256_setr_pd(4.0, 5.0, 6.0, 7.0),
     ]
 }
 
-/// See [`super::min_reduced`].
+super::simd::binary_ops!("avx2"; sub => _mm256_sub_pd, add => _mm256_add_pd, min => _mm256_min_pd, max => _mm256_max_pd);
+
+#[inline]
 #[target_feature(enable = "avx2")]
-pub(super) fn min_reduced(c: &[f64], v: &[f64]) -> (f64, usize) {
-    let n = c.len().min(v.len());
-    let (c, v) = (&c[..n], &v[..n]);
-    let inf = _mm256_set1_pd(f64::INFINITY);
-    let (mut acc, mut arg, mut idx) = ([inf; 2], [_mm256_setzero_pd(); 2], lane_index());
-    let step = _mm256_set1_pd(STEP as f64);
-    let mut j = 0;
-    while j + STEP <= n {
-        for u in 0..2 {
-            let o = j + 4 * u;
-            // SAFETY: o + 4 <= n and both slices have n elements; a prefetch never faults.
-            let x = unsafe {
-                _mm_prefetch::<_MM_HINT_T0>(c.as_ptr().wrapping_add(o + PREFETCH).cast());
-                _mm256_sub_pd(
-                    _mm256_loadu_pd(c.as_ptr().add(o)),
-                    _mm256_loadu_pd(v.as_ptr().add(o)),
-                )
-            };
-            let take = _mm256_cmp_pd::<_CMP_LT_OQ>(x, acc[u]);
-            acc[u] = _mm256_min_pd(x, acc[u]);
-            arg[u] = _mm256_blendv_pd(arg[u], idx[u], take);
-            idx[u] = _mm256_add_pd(idx[u], step);
-        }
-        j += STEP;
-    }
-    let (mut best, mut at) = combine(acc, arg);
-    for t in j..n {
-        let x = c[t] - v[t];
-        if x < best {
-            (best, at) = (x, t);
-        }
-    }
-    (best, at)
+fn lt(a: V, b: V) -> M {
+    _mm256_cmp_pd::<_CMP_LT_OQ>(a, b)
 }
 
-/// See [`super::min2_reduced`].
+#[inline]
 #[target_feature(enable = "avx2")]
-pub(super) fn min2_reduced(c: &[f64], v: &[f64]) -> (f64, usize, f64) {
-    let n = c.len().min(v.len());
-    let (c, v) = (&c[..n], &v[..n]);
-    let inf = _mm256_set1_pd(f64::INFINITY);
-    let (mut m1, mut m2) = ([inf; 2], [inf; 2]);
-    let (mut arg, mut idx) = ([_mm256_setzero_pd(); 2], lane_index());
-    let step = _mm256_set1_pd(STEP as f64);
-    let mut j = 0;
-    while j + STEP <= n {
-        for u in 0..2 {
-            let o = j + 4 * u;
-            // SAFETY: o + 4 <= n and both slices have n elements; a prefetch never faults.
-            let x = unsafe {
-                _mm_prefetch::<_MM_HINT_T0>(c.as_ptr().wrapping_add(o + PREFETCH).cast());
-                _mm256_sub_pd(
-                    _mm256_loadu_pd(c.as_ptr().add(o)),
-                    _mm256_loadu_pd(v.as_ptr().add(o)),
-                )
-            };
-            let take = _mm256_cmp_pd::<_CMP_LT_OQ>(x, m1[u]);
-            // The runner-up becomes the old minimum when x wins, else min(runner-up, x).
-            m2[u] = _mm256_min_pd(_mm256_max_pd(m1[u], x), m2[u]);
-            m1[u] = _mm256_min_pd(x, m1[u]);
-            arg[u] = _mm256_blendv_pd(arg[u], idx[u], take);
-            idx[u] = _mm256_add_pd(idx[u], step);
-        }
-        j += STEP;
-    }
-    let (mut a1, mut a2, mut g) = ([0.0f64; STEP], [0.0f64; STEP], [0.0f64; STEP]);
-    // SAFETY: each array holds 8 f64, two unaligned 4-lane stores fill it exactly.
-    unsafe {
-        _mm256_storeu_pd(a1.as_mut_ptr(), m1[0]);
-        _mm256_storeu_pd(a1.as_mut_ptr().add(4), m1[1]);
-        _mm256_storeu_pd(a2.as_mut_ptr(), m2[0]);
-        _mm256_storeu_pd(a2.as_mut_ptr().add(4), m2[1]);
-        _mm256_storeu_pd(g.as_mut_ptr(), arg[0]);
-        _mm256_storeu_pd(g.as_mut_ptr().add(4), arg[1]);
-    }
-    let (mut u1, mut j1, mut lane) = (f64::INFINITY, NONE, NONE);
-    if j > 0 {
-        for l in 0..STEP {
-            let gl = g[l] as usize;
-            if a1[l] < u1 || (a1[l] == u1 && a1[l] != f64::INFINITY && gl < j1) {
-                (u1, j1, lane) = (a1[l], gl, l);
-            }
-        }
-    }
-    let mut u2 = f64::INFINITY;
-    if j > 0 {
-        for l in 0..STEP {
-            let other = if l == lane { a2[l] } else { a1[l] };
-            if other < u2 {
-                u2 = other;
-            }
-        }
-    }
-    for t in j..n {
-        let x = c[t] - v[t];
-        if x < u1 {
-            u2 = u1;
-            (u1, j1) = (x, t);
-        } else if x < u2 {
-            u2 = x;
-        }
-    }
-    (u1, j1, u2)
+fn select(m: M, a: V, b: V) -> V {
+    _mm256_blendv_pd(a, b, m)
 }
+
+#[inline]
+#[target_feature(enable = "avx2")]
+fn splat_row(row: usize) -> R {
+    _mm256_set1_epi64x(row as i64)
+}
+
+/// # Safety
+/// `p` points to 4 readable `f64`.
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn load(p: *const f64) -> V {
+    // SAFETY: the caller's contract.
+    unsafe { _mm256_loadu_pd(p) }
+}
+
+/// # Safety
+/// `p` points to 4 writable `f64`.
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn store(p: *mut f64, v: V) {
+    // SAFETY: the caller's contract.
+    unsafe { _mm256_storeu_pd(p, v) }
+}
+
+/// # Safety
+/// `p` points to 4 writable `usize` of 64 bits.
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn store_rows_where(p: *mut usize, m: M, r: R) {
+    // SAFETY: the caller's contract; lanes outside the mask are not touched.
+    unsafe { _mm256_maskstore_epi64(p.cast(), _mm256_castpd_si256(m), r) }
+}
+
+super::simd::simd_kernels!("avx2");
 
 /// See [`super::init_labels`].
 #[target_feature(enable = "avx2")]
 pub(super) fn init_labels(c: &[f64], v: &[f64], d: &mut [f64], pred: &mut [usize], row: usize) {
     let n = d.len();
     let (c, v, pred) = (&c[..n], &v[..n], &mut pred[..n]);
-    let rv = _mm256_set1_epi64x(row as i64);
+    let rv = splat_row(row);
     let mut j = 0;
-    while j + 4 <= n {
+    while j + W <= n {
         // SAFETY: j + 4 <= n and all four slices have n elements; usize is 64 bits here.
         unsafe {
-            let x = _mm256_sub_pd(
-                _mm256_loadu_pd(c.as_ptr().add(j)),
-                _mm256_loadu_pd(v.as_ptr().add(j)),
+            store(
+                d.as_mut_ptr().add(j),
+                sub(load(c.as_ptr().add(j)), load(v.as_ptr().add(j))),
             );
-            _mm256_storeu_pd(d.as_mut_ptr().add(j), x);
             _mm256_storeu_si256(pred.as_mut_ptr().add(j).cast(), rv);
         }
-        j += 4;
+        j += W;
     }
     for t in j..n {
         d[t] = c[t] - v[t];
         pred[t] = row;
     }
-}
-
-/// See [`super::relax`].
-#[target_feature(enable = "avx2")]
-pub(super) fn relax(
-    c: &[f64],
-    v: &[f64],
-    d: &mut [f64],
-    pred: &mut [usize],
-    h: f64,
-    row: usize,
-) -> (f64, usize) {
-    let n = d.len();
-    let (c, v, pred) = (&c[..n], &v[..n], &mut pred[..n]);
-    let inf = _mm256_set1_pd(f64::INFINITY);
-    let hv = _mm256_set1_pd(h);
-    let rv = _mm256_set1_epi64x(row as i64);
-    let (mut acc, mut arg, mut idx) = ([inf; 2], [_mm256_setzero_pd(); 2], lane_index());
-    let step = _mm256_set1_pd(STEP as f64);
-    let mut j = 0;
-    while j + STEP <= n {
-        for u in 0..2 {
-            let o = j + 4 * u;
-            // SAFETY: o + 4 <= n and all four slices have n elements; usize is 64 bits here.
-            // A prefetch is only a hint and never faults, so its address may run past the row.
-            unsafe {
-                _mm_prefetch::<_MM_HINT_T0>(c.as_ptr().wrapping_add(o + PREFETCH).cast());
-                let x = _mm256_add_pd(
-                    hv,
-                    _mm256_sub_pd(
-                        _mm256_loadu_pd(c.as_ptr().add(o)),
-                        _mm256_loadu_pd(v.as_ptr().add(o)),
-                    ),
-                );
-                let old = _mm256_loadu_pd(d.as_ptr().add(o));
-                let better = _mm256_cmp_pd::<_CMP_LT_OQ>(x, old);
-                let new = _mm256_min_pd(x, old);
-                _mm256_storeu_pd(d.as_mut_ptr().add(o), new);
-                _mm256_maskstore_epi64(
-                    pred.as_mut_ptr().add(o).cast(),
-                    _mm256_castpd_si256(better),
-                    rv,
-                );
-                let take = _mm256_cmp_pd::<_CMP_LT_OQ>(new, acc[u]);
-                acc[u] = _mm256_min_pd(new, acc[u]);
-                arg[u] = _mm256_blendv_pd(arg[u], idx[u], take);
-                idx[u] = _mm256_add_pd(idx[u], step);
-            }
-        }
-        j += STEP;
-    }
-    let (mut best, mut at) = combine(acc, arg);
-    for t in j..n {
-        let x = h + (c[t] - v[t]);
-        if x < d[t] {
-            d[t] = x;
-            pred[t] = row;
-        }
-        if d[t] < best {
-            (best, at) = (d[t], t);
-        }
-    }
-    (best, at)
 }
