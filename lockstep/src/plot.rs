@@ -1,4 +1,5 @@
-//! PNG plots for benchmark reports (plotters, bitmap backend).
+//! PNG plots for benchmark reports (plotters' bitmap backend drawing into memory, encoded with
+//! the workspace's one PNG encoder).
 //!
 //! Text uses plotters' `ttf` feature, which finds a system sans-serif font through fontconfig
 //! (DejaVu on the machines this was written on). Where no font can be loaded, the plots are
@@ -109,52 +110,57 @@ fn draw_coverage(
     text: bool,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let t_max = if t_max > 0.0 { t_max } else { 1.0 };
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut builder = ChartBuilder::on(&root);
-    builder.margin(15);
-    if text {
-        builder
-            .caption("Coverage of the reachable free space", ("sans-serif", 22))
-            .x_label_area_size(40)
-            .y_label_area_size(55);
-    }
-    let mut chart = builder.build_cartesian_2d(0f64..t_max, 0f64..100f64)?;
-    if text {
-        chart
-            .configure_mesh()
-            .x_desc("sim time [s]")
-            .y_desc("coverage [%]")
-            .draw()?;
-    } else {
-        chart.configure_mesh().disable_mesh().draw()?;
-    }
-    for (i, (name, runs)) in curves.iter().enumerate() {
-        let color = palette(i);
-        let b = band(runs, t_max, 400);
-        let mut poly: Vec<(f64, f64)> = b.iter().map(|&(t, _, lo, _)| (t, 100.0 * lo)).collect();
-        poly.extend(b.iter().rev().map(|&(t, _, _, hi)| (t, 100.0 * hi)));
-        chart.draw_series(std::iter::once(Polygon::new(poly, color.mix(0.18))))?;
-        let line = chart.draw_series(LineSeries::new(
-            b.iter().map(|&(t, m, _, _)| (t, 100.0 * m)),
-            color.stroke_width(2),
-        ))?;
+    let size = (900, 560);
+    let mut buf = rgb_buffer(size)?;
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut builder = ChartBuilder::on(&root);
+        builder.margin(15);
         if text {
-            line.label(name.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+            builder
+                .caption("Coverage of the reachable free space", ("sans-serif", 22))
+                .x_label_area_size(40)
+                .y_label_area_size(55);
         }
+        let mut chart = builder.build_cartesian_2d(0f64..t_max, 0f64..100f64)?;
+        if text {
+            chart
+                .configure_mesh()
+                .x_desc("sim time [s]")
+                .y_desc("coverage [%]")
+                .draw()?;
+        } else {
+            chart.configure_mesh().disable_mesh().draw()?;
+        }
+        for (i, (name, runs)) in curves.iter().enumerate() {
+            let color = palette(i);
+            let b = band(runs, t_max, 400);
+            let mut poly: Vec<(f64, f64)> =
+                b.iter().map(|&(t, _, lo, _)| (t, 100.0 * lo)).collect();
+            poly.extend(b.iter().rev().map(|&(t, _, _, hi)| (t, 100.0 * hi)));
+            chart.draw_series(std::iter::once(Polygon::new(poly, color.mix(0.18))))?;
+            let line = chart.draw_series(LineSeries::new(
+                b.iter().map(|&(t, m, _, _)| (t, 100.0 * m)),
+                color.stroke_width(2),
+            ))?;
+            if text {
+                line.label(name.as_str()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            }
+        }
+        if text {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        root.present()?;
     }
-    if text {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
-    }
-    root.present()?;
-    Ok(())
+    write_png(path, &buf, size)
 }
 
 /// A map with each robot's trajectory in its own colour (robot i: [`palette`]`(i)`), start marked
@@ -181,51 +187,82 @@ fn draw_map(
     if w == 0 || h == 0 {
         return Err("empty map".into());
     }
-    let root = BitMapBackend::new(path, (w * scale, h * scale)).into_drawing_area();
-    root.fill(&RGBColor(160, 160, 160))?;
-    let g = *map.geometry();
-    // Image row 0 is the top; grid row 0 is the bottom.
-    for y in 0..h {
-        for x in 0..w {
-            let c = map.get(x as i64, y as i64).copied().unwrap_or_default();
-            let color = match c {
-                Cell::Free => WHITE,
-                Cell::Occupied => BLACK,
-                Cell::Unknown => continue,
-            };
-            let px = (x * scale) as i32;
-            let py = ((h - 1 - y) * scale) as i32;
-            if scale == 1 {
-                root.draw_pixel((px, py), &color)?;
-            } else {
-                root.draw(&Rectangle::new(
-                    [(px, py), (px + scale as i32, py + scale as i32)],
-                    color.filled(),
-                ))?;
+    let size = (w * scale, h * scale);
+    let mut buf = rgb_buffer(size)?;
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&RGBColor(160, 160, 160))?;
+        let g = *map.geometry();
+        // Image row 0 is the top; grid row 0 is the bottom.
+        for y in 0..h {
+            for x in 0..w {
+                let c = map.get(x as i64, y as i64).copied().unwrap_or_default();
+                let color = match c {
+                    Cell::Free => WHITE,
+                    Cell::Occupied => BLACK,
+                    Cell::Unknown => continue,
+                };
+                let px = (x * scale) as i32;
+                let py = ((h - 1 - y) * scale) as i32;
+                if scale == 1 {
+                    root.draw_pixel((px, py), &color)?;
+                } else {
+                    root.draw(&Rectangle::new(
+                        [(px, py), (px + scale as i32, py + scale as i32)],
+                        color.filled(),
+                    ))?;
+                }
             }
         }
-    }
-    let to_px = |p: [f64; 2]| -> (i32, i32) {
-        let [gx, gy] = g.world_to_grid(p[0], p[1]);
-        (
-            (gx * scale as f64).round() as i32,
-            ((h as f64 - gy) * scale as f64).round() as i32,
-        )
-    };
-    let thick = (scale / 2).clamp(1, 4);
-    for (i, traj) in trajectories.iter().enumerate() {
-        let color = palette(i);
-        if traj.len() >= 2 {
-            root.draw(&PathElement::new(
-                traj.iter().map(|&p| to_px(p)).collect::<Vec<_>>(),
-                color.stroke_width(thick),
-            ))?;
+        let to_px = |p: [f64; 2]| -> (i32, i32) {
+            let [gx, gy] = g.world_to_grid(p[0], p[1]);
+            (
+                (gx * scale as f64).round() as i32,
+                ((h as f64 - gy) * scale as f64).round() as i32,
+            )
+        };
+        let thick = (scale / 2).clamp(1, 4);
+        for (i, traj) in trajectories.iter().enumerate() {
+            let color = palette(i);
+            if traj.len() >= 2 {
+                root.draw(&PathElement::new(
+                    traj.iter().map(|&p| to_px(p)).collect::<Vec<_>>(),
+                    color.stroke_width(thick),
+                ))?;
+            }
+            if let Some(&p) = traj.first() {
+                root.draw(&Circle::new(to_px(p), (3 * thick) as i32, color.filled()))?;
+            }
         }
-        if let Some(&p) = traj.first() {
-            root.draw(&Circle::new(to_px(p), (3 * thick) as i32, color.filled()))?;
-        }
+        root.present()?;
     }
-    root.present()?;
+    write_png(path, &buf, size)
+}
+
+/// A black RGB pixel buffer of `size` for plotters' bitmap backend.
+fn rgb_buffer((w, h): (u32, u32)) -> Result<Vec<u8>, Box<dyn std::error::Error>> {
+    let len = (w as usize)
+        .checked_mul(h as usize)
+        .and_then(|n| n.checked_mul(3))
+        .ok_or("plot too large")?;
+    let mut buf = Vec::new();
+    buf.try_reserve_exact(len)?;
+    buf.resize(len, 0);
+    Ok(buf)
+}
+
+/// Writes an RGB buffer as a PNG at `path`, through a temporary file renamed into place, so a
+/// reader never sees half a plot.
+fn write_png(
+    path: &Path,
+    rgb: &[u8],
+    (w, h): (u32, u32),
+) -> Result<(), Box<dyn std::error::Error>> {
+    let bytes = cairn_core::mapio::encode_png(rgb, w, h, 3)?;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)?;
     Ok(())
 }
 
@@ -259,8 +296,9 @@ mod tests {
         *map.get_mut(0, 0).unwrap() = Cell::Occupied;
         let m = dir.join("m.png");
         map_plot(&m, &map, &[vec![[0.5, 0.5], [3.0, 2.0]]], 4).unwrap();
-        let img = image::open(&m).unwrap();
-        assert_eq!((img.width(), img.height()), (32, 24));
+        let file = std::io::BufReader::new(std::fs::File::open(&m).unwrap());
+        let info = png::Decoder::new(file).read_info().unwrap().info().size();
+        assert_eq!(info, (32, 24));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

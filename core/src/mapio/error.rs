@@ -139,7 +139,7 @@ pub enum MapError {
         path: PathBuf,
         /// What the codec said.
         #[source]
-        source: image::ImageError,
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
 

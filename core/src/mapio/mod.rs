@@ -40,6 +40,9 @@ use std::path::{Path, PathBuf};
 use crate::grid::{Cell, Grid, GridGeometry};
 
 pub use error::MapError;
+/// An 8-bit gray (1 channel), gray+alpha (2), RGB (3) or RGBA (4) PNG of `pixels`, rows top first:
+/// the one PNG encoder of the workspace (maps, exports and plots).
+pub use png::encode_8bit as encode_png;
 pub use raster::Thresholds;
 pub use ros::{save_png, save_ros, save_ros_with_yaw};
 

@@ -2,8 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use image::codecs::png::PngEncoder;
-use image::{ExtendedColorType, ImageEncoder};
+use ::png::{BitDepth, ColorType};
 use proptest::prelude::*;
 
 use super::*;
@@ -42,13 +41,21 @@ fn yaml(image: &str) -> String {
     )
 }
 
-fn png_bytes(pixels: &[u8], width: u32, height: u32, color: ExtendedColorType) -> Vec<u8> {
+/// A PNG of `pixels`, 8-bit unless `color` is 16-bit gray (samples big-endian, as PNG stores
+/// them).
+fn png_bytes(pixels: &[u8], width: u32, height: u32, color: (ColorType, BitDepth)) -> Vec<u8> {
     let mut out = Vec::new();
-    PngEncoder::new(&mut out)
-        .write_image(pixels, width, height, color)
-        .unwrap();
+    let mut e = ::png::Encoder::new(&mut out, width, height);
+    e.set_color(color.0);
+    e.set_depth(color.1);
+    let mut w = e.write_header().unwrap();
+    w.write_image_data(pixels).unwrap();
+    w.finish().unwrap();
     out
 }
+
+const L8: (ColorType, BitDepth) = (ColorType::Grayscale, BitDepth::Eight);
+const L16: (ColorType, BitDepth) = (ColorType::Grayscale, BitDepth::Sixteen);
 
 use crate::grid::Cell::{Free as F, Occupied as O, Unknown as U};
 
@@ -159,7 +166,12 @@ fn png_colour_types_classify() {
     // Gray+alpha: alpha is ignored, even fully transparent.
     let la = s.file(
         "la.png",
-        &png_bytes(&[0, 0, 255, 0, 205, 255], 3, 1, ExtendedColorType::La8),
+        &png_bytes(
+            &[0, 0, 255, 0, 205, 255],
+            3,
+            1,
+            (ColorType::GrayscaleAlpha, BitDepth::Eight),
+        ),
     );
     assert_eq!(load_map(&la, Some(1.0)).unwrap().grid.data(), &[O, F, U]);
     // RGB averaged: white, black, (255, 255, 0) -> 170 unknown.
@@ -169,7 +181,7 @@ fn png_colour_types_classify() {
             &[255, 255, 255, 0, 0, 0, 255, 255, 0],
             3,
             1,
-            ExtendedColorType::Rgb8,
+            (ColorType::Rgb, BitDepth::Eight),
         ),
     );
     assert_eq!(load_map(&rgb, Some(1.0)).unwrap().grid.data(), &[F, O, U]);
@@ -179,18 +191,18 @@ fn png_colour_types_classify() {
             &[255, 255, 255, 0, 0, 0, 0, 255, 255, 255, 0, 128],
             3,
             1,
-            ExtendedColorType::Rgba8,
+            (ColorType::Rgba, BitDepth::Eight),
         ),
     );
     assert_eq!(load_map(&rgba, Some(1.0)).unwrap().grid.data(), &[F, O, U]);
     let mut px16 = Vec::new();
     for v in [65535u16, 0, 40000] {
-        px16.extend(v.to_ne_bytes());
+        px16.extend(v.to_be_bytes());
     }
-    let l16 = s.file("l16.png", &png_bytes(&px16, 3, 1, ExtendedColorType::L16));
+    let l16 = s.file("l16.png", &png_bytes(&px16, 3, 1, L16));
     assert_eq!(load_map(&l16, Some(1.0)).unwrap().grid.data(), &[F, O, U]);
     // A PNG named .pgm is still read as a PNG: content decides.
-    let named = s.file("named.pgm", &png_bytes(&[0], 1, 1, ExtendedColorType::L8));
+    let named = s.file("named.pgm", &png_bytes(&[0], 1, 1, L8));
     assert_eq!(load_map(&named, Some(1.0)).unwrap().grid.data(), &[O]);
 }
 
@@ -243,7 +255,7 @@ fn io_and_extension_errors_name_the_file() {
 #[test]
 fn truncated_png_is_an_error() {
     let s = Scratch::new("truncpng");
-    let good = png_bytes(&[7; 100], 10, 10, ExtendedColorType::L8);
+    let good = png_bytes(&[7; 100], 10, 10, L8);
     let p = s.file("t.png", &good[..good.len() / 2]);
     let e = load_map(&p, Some(1.0)).unwrap_err();
     assert!(matches!(e, MapError::Png { .. }), "{e:?}");

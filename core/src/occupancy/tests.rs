@@ -581,19 +581,23 @@ fn exports_agree_with_cell_values() {
     assert_eq!(seen.len(), 3);
     // The PNG decodes to the same picture, north up.
     let png = m.to_png(rect, &CellThresholds::default()).unwrap();
-    let img = image::load_from_memory(&png).unwrap().to_luma8();
-    assert_eq!(
-        (img.width() as i64, img.height() as i64),
-        (rect.width(), rect.height())
-    );
-    for (px, py, p) in img.enumerate_pixels() {
-        let c = *cells.get(px as i64, rect.height() - 1 - py as i64).unwrap();
+    let mut reader = png::Decoder::new(std::io::Cursor::new(&png))
+        .read_info()
+        .unwrap();
+    let mut img = vec![0; reader.output_buffer_size().unwrap()];
+    let frame = reader.next_frame(&mut img).unwrap();
+    assert_eq!(frame.color_type, png::ColorType::Grayscale);
+    let (w, h) = (frame.width as i64, frame.height as i64);
+    assert_eq!((w, h), (rect.width(), rect.height()));
+    for (i, &p) in img.iter().enumerate() {
+        let (px, py) = (i as i64 % w, i as i64 / w);
+        let c = *cells.get(px, rect.height() - 1 - py).unwrap();
         let want = match c {
             Cell::Occupied => 0,
             Cell::Free => 254,
             Cell::Unknown => 205,
         };
-        assert_eq!(p.0[0], want);
+        assert_eq!(p, want);
     }
     assert!(matches!(
         m.to_logodds(CellRect {
