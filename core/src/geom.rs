@@ -132,6 +132,44 @@ fn sinc(x: f64) -> f64 {
     }
 }
 
+/// A robot's body and the gap it keeps: the one model of where a robot can go, shared by the
+/// agent's planner (which never plans through less), its safety envelope (which refuses commands
+/// that would close the gap), and the simulator's reachability and coverage bound (which count
+/// only what such a robot can reach).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// Radius of the disc the body fits in, metres.
+    pub radius: f64,
+    /// The least gap kept between the body and any obstacle surface while driving, metres.
+    pub clearance: f64,
+}
+
+impl Footprint {
+    /// A footprint; `None` unless `radius > 0` and `clearance >= 0`, both finite.
+    pub fn new(radius: f64, clearance: f64) -> Option<Self> {
+        (radius.is_finite() && radius > 0.0 && clearance.is_finite() && clearance >= 0.0)
+            .then_some(Self { radius, clearance })
+    }
+
+    /// The least distance from the robot's centre to an obstacle surface: `radius + clearance`.
+    pub fn keep_out(&self) -> f64 {
+        self.radius + self.clearance
+    }
+
+    /// The narrowest opening between obstacle surfaces the robot drives through:
+    /// `2 · keep_out`.
+    pub fn narrowest_passage(&self) -> f64 {
+        2.0 * self.keep_out()
+    }
+
+    /// The radius to inflate obstacle cells by, between cell centres, on a grid of `resolution`
+    /// metres: [`Footprint::keep_out`] plus half a cell, since an obstacle cell's surface is half
+    /// a cell nearer than its centre.
+    pub fn inflation_radius(&self, resolution: f64) -> f64 {
+        self.keep_out() + 0.5 * resolution
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -172,5 +210,22 @@ mod tests {
         let twice = p.advance(1.0, 0.65).advance(1.0, 0.65);
         assert!(once.distance(&twice) < 1e-12);
         assert!((once.yaw - twice.yaw).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_footprint_keeps_its_clearance_from_surfaces() {
+        let f = Footprint::new(0.2, 0.035).unwrap();
+        assert!((f.keep_out() - 0.235).abs() < 1e-12);
+        assert!((f.narrowest_passage() - 0.47).abs() < 1e-12);
+        assert!((f.inflation_radius(0.05) - 0.26).abs() < 1e-12);
+        for (r, c) in [
+            (0.0, 0.1),
+            (-1.0, 0.0),
+            (0.2, -0.01),
+            (f64::NAN, 0.0),
+            (0.2, f64::INFINITY),
+        ] {
+            assert_eq!(Footprint::new(r, c), None, "{r} {c}");
+        }
     }
 }

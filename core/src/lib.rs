@@ -21,5 +21,5 @@ pub mod planning;
 pub mod raycast;
 
 pub use fleet::RobotId;
-pub use geom::{LaserScan, Pose2, VelocityCommand, wrap_angle};
+pub use geom::{Footprint, LaserScan, Pose2, VelocityCommand, wrap_angle};
 pub use grid::{Cell, CellRect, Grid, GridGeometry};

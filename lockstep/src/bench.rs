@@ -464,18 +464,26 @@ pub fn write_outputs(
 
     // What the robots' footprint can reach of this map, so a reader sees at once whether
     // doors are shut to it (`cairn-sim map info --robot-radius`).
-    let radius = cfg
-        .world
-        .as_ref()
-        .map_or(crate::world::VehicleConfig::default().radius, |w| {
-            w.vehicle.radius
-        });
+    let footprint = cairn_core::Footprint {
+        radius: cfg
+            .world
+            .as_ref()
+            .map_or(crate::world::VehicleConfig::default().radius, |w| {
+                w.vehicle.radius
+            }),
+        clearance: cfg
+            .agent
+            .as_ref()
+            .map_or(crate::world::WorldConfig::default().clearance, |a| {
+                a.avoid.safety_margin
+            }),
+    };
     let ctx = ReportContext {
         map: cfg.map.display().to_string(),
         size: (map.width(), map.height()),
         resolution: map.resolution(),
         reachable_cells: outputs.first().map_or(0, |o| o.reachable_cells),
-        passability: crate::world::passability(map, radius).ok(),
+        passability: crate::world::passability(map, footprint).ok(),
         robots: cfg.robots,
         max_time: cfg.max_time,
         command: cfg.command.clone(),

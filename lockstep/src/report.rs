@@ -242,10 +242,11 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
         let m = |v: Option<f64>| v.map_or("none".to_owned(), |v| format!("{v:.2} m"));
         let _ = writeln!(
             md,
-            "- a robot of radius {} m covers {:.1} % of the map's free cells from the largest \
-             region it can drive in; narrowest passage on the way: {}; widest passage into \
-             free space it cannot reach: {}",
+            "- a robot of radius {} m keeping {} m from walls covers {:.1} % of the map's free \
+             cells from the largest region it can drive in; narrowest passage on the way: {}; \
+             widest passage into free space it cannot reach: {}",
             p.robot_radius,
+            p.clearance,
             100.0 * p.reachable_fraction,
             m(p.narrowest_passage_m),
             m(p.widest_closed_passage_m)
@@ -467,6 +468,7 @@ mod tests {
             reachable_cells: 50,
             passability: Some(crate::world::Passability {
                 robot_radius: 0.2,
+                clearance: 0.035,
                 free_cells: 80,
                 reachable_cells: 60,
                 reachable_fraction: 0.75,

@@ -228,6 +228,18 @@ fn mode_for(strategy: Strategy) -> agent::DecisionMode {
     }
 }
 
+/// The world of `sc` for `robots` robots: its seed, and the agents' safety margin as the
+/// clearance that decides where the robots can go (one footprint for the agents' planner and
+/// envelope and for the world's reachability and bound).
+fn world_config(sc: &Scenario, robots: usize) -> WorldConfig {
+    WorldConfig {
+        robots,
+        seed: sc.seed,
+        clearance: sc.agent.avoid.safety_margin,
+        ..sc.world.clone()
+    }
+}
+
 /// Runs one scenario to its end; see the module docs.
 pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
     run_observed(sc, |_| {})
@@ -238,11 +250,7 @@ pub fn run(sc: &Scenario) -> Result<RunOutput, LockstepError> {
 /// every strategy of one seed.
 pub fn coverage_bound(sc: &Scenario) -> Result<CoverageBound, LockstepError> {
     sc.validate()?;
-    let world_cfg = WorldConfig {
-        robots: sc.robots,
-        seed: sc.seed,
-        ..sc.world.clone()
-    };
+    let world_cfg = world_config(sc, sc.robots);
     let world = World::new(sc.map.clone(), world_cfg)?;
     let reachable = world.reachable_free_cells(world.true_pose(0)?.position())?;
     let speed = sc.agent.motion.max_v.min(sc.world.vehicle.max_v);
@@ -337,11 +345,7 @@ fn run_on_pool(
     mut observe: impl FnMut(&Snapshot<'_>),
 ) -> Result<RunOutput, LockstepError> {
     let n = sc.robots;
-    let world_cfg = WorldConfig {
-        robots: n,
-        seed: sc.seed,
-        ..sc.world.clone()
-    };
+    let world_cfg = world_config(sc, n);
     let mut world = World::new(sc.map.clone(), world_cfg)?;
     let start = world.true_pose(0)?.position();
     let centres = world.drivable_centres(start)?;

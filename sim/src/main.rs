@@ -251,9 +251,18 @@ enum MapCommand {
         /// Also report, under "robot", what a disc robot of this radius (metres) can reach:
         /// the fraction of the free space its body covers from the largest region it can drive
         /// in, the narrowest passage on the way, and the widest passage into the free space it
-        /// cannot reach (the simulator's footprint model).
+        /// cannot reach (the footprint model the simulator and the agents share).
         #[arg(long, value_name = "M")]
         robot_radius: Option<f64>,
+        /// With --robot-radius: the gap the robot keeps from walls, metres (the agents'
+        /// `avoid.safety_margin`); it drives as a disc of radius + clearance.
+        #[arg(
+            long,
+            value_name = "M",
+            default_value_t = 0.035,
+            requires = "robot_radius"
+        )]
+        clearance: f64,
     },
     /// Convert a map: OUT ending in .yaml writes ROS map_server YAML + PGM, .png an 8-bit PNG.
     Convert {
@@ -276,8 +285,10 @@ fn main() -> anyhow::Result<()> {
                 path,
                 resolution,
                 robot_radius,
+                clearance,
             } => {
-                let json = cairn_sim::mapcmd::info(&path, resolution, robot_radius)?;
+                let robot = robot_radius.map(|radius| cairn_core::Footprint { radius, clearance });
+                let json = cairn_sim::mapcmd::info(&path, resolution, robot)?;
                 println!("{json}");
                 Ok(())
             }

@@ -30,20 +30,21 @@ struct Info {
 /// The resolution is the YAML's; for a Moving AI map the given one or
 /// [`mapio::MOVINGAI_DEFAULT_RESOLUTION`]; a bare image needs one given (an error otherwise).
 ///
-/// With `robot_radius`, a `"robot"` object too: how much of the free space a disc of that
-/// radius can cover from the largest region it can drive in, the narrowest passage on the way
-/// and the widest passage into the space it cannot reach (the simulated world's footprint
-/// model: [`cairn_lockstep::world::passability`]).
+/// With `robot`, a `"robot"` object too: how much of the free space a robot of that footprint
+/// (radius and the clearance it keeps) can cover from the largest region it can drive in, the
+/// narrowest passage on the way and the widest passage into the space it cannot reach (the
+/// footprint model the simulated world and the agents share:
+/// [`cairn_lockstep::world::passability`]).
 pub fn info(
     path: &Path,
     resolution: Option<f64>,
-    robot_radius: Option<f64>,
+    robot: Option<cairn_core::Footprint>,
 ) -> anyhow::Result<String> {
     let map = load_map(path, resolution)?;
-    let robot = robot_radius
-        .map(|r| cairn_lockstep::world::passability(&map.grid, r))
+    let robot = robot
+        .map(|f| cairn_lockstep::world::passability(&map.grid, f))
         .transpose()
-        .context("--robot-radius")?;
+        .context("--robot-radius/--clearance")?;
     let counts = mapio::counts(&map.grid);
     let info = Info {
         width: map.grid.width(),
@@ -87,6 +88,14 @@ mod tests {
 
     use super::*;
 
+    /// A robot of radius `r` keeping the agents' default 0.035 m from walls.
+    fn robot(r: f64) -> Option<cairn_core::Footprint> {
+        Some(cairn_core::Footprint {
+            radius: r,
+            clearance: 0.035,
+        })
+    }
+
     fn maps() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../maps")
     }
@@ -118,19 +127,19 @@ mod tests {
         // to a 0.2 m-radius robot, which reaches only its own room.
         let room = maps().join("pibt2_movingai/map/room-64-64-8.map");
         let v: serde_json::Value =
-            serde_json::from_str(&info(&room, None, Some(0.2)).unwrap()).unwrap();
+            serde_json::from_str(&info(&room, None, robot(0.2)).unwrap()).unwrap();
         let r = &v["robot"];
         assert!(r["reachable_fraction"].as_f64().unwrap() < 0.1, "{v}");
         let closed = r["widest_closed_passage_m"].as_f64().unwrap();
         assert!(closed < 0.4, "{v}");
         // At 0.8 m per cell the same doors are 0.8 m wide: open.
         let v: serde_json::Value =
-            serde_json::from_str(&info(&room, Some(0.8), Some(0.2)).unwrap()).unwrap();
+            serde_json::from_str(&info(&room, Some(0.8), robot(0.2)).unwrap()).unwrap();
         assert!(
             v["robot"]["reachable_fraction"].as_f64().unwrap() > 0.9,
             "{v}"
         );
-        assert!(info(&room, None, Some(-1.0)).is_err());
+        assert!(info(&room, None, robot(-1.0)).is_err());
         // Without the flag the line stays the manifest's.
         assert!(!info(&room, None, None).unwrap().contains("robot"));
     }

@@ -4,6 +4,7 @@
 //! sub-structs); [`AgentConfig::validate`] checks ranges and returns a typed error naming the key.
 //! Units are SI and given on every field.
 
+use cairn_core::Footprint;
 pub use cairn_core::fleet::Objective;
 use serde::Deserialize;
 
@@ -34,9 +35,15 @@ pub struct AgentConfig {
     pub resolution: f64,
     /// Robot footprint radius (a disc), metres.
     pub robot_radius: f64,
-    /// Clearance kept beyond the robot radius from obstacle surfaces when planning, metres (see
-    /// [`AgentConfig::planning_radius`]).
+    /// Clearance the planner prefers beyond the robot radius from obstacle surfaces, metres:
+    /// cells nearer than this (but not nearer than the footprint's clearance,
+    /// `avoid.safety_margin`) are tight, entered at `tight_factor` (see
+    /// [`AgentConfig::planning_radius`]). At least `avoid.safety_margin`.
     pub inflation_margin: f64,
+    /// Cost factor of a tight cell (between the footprint's keep-out and the preferred
+    /// clearance): paths keep away from walls where there is room and still pass through
+    /// openings only the footprint fits. At least 1.
+    pub tight_factor: f64,
     /// Sensor model and beam settings used for mapping and information gain.
     pub sensor: SensorConfig,
     /// Minimum time between two deltas of the same tile, seconds. A tile changed more often is
@@ -158,12 +165,11 @@ pub struct AvoidConfig {
     pub horizon: f64,
     /// Time step of the arc check, seconds.
     pub check_step: f64,
-    /// Clearance kept between the footprint and any scan point or occupied cell, metres.
-    /// Default 0.035. It must cover the localisation error (the simulator's default pose noise
-    /// is σ = 0.02 m; at 0.02 robots touched table legs), and stay below `inflation_margin`:
-    /// the planner keeps `robot_radius + inflation_margin` from obstacle cells' surfaces
-    /// ([`AgentConfig::planning_radius`]), and a margin above it refuses the planner's paths
-    /// through doors and necks.
+    /// Clearance kept between the footprint and any scan point or occupied cell, metres: the
+    /// footprint's clearance ([`AgentConfig::footprint`]), which the planner never plans below
+    /// either. Default 0.035. It must cover the localisation error (the simulator's default pose
+    /// noise is σ = 0.02 m; at 0.02 robots touched table legs), and stay at most
+    /// `inflation_margin`, the clearance the planner prefers.
     pub safety_margin: f64,
     /// Peers closer than this and approaching trigger the yield rule, metres.
     pub yield_distance: f64,
@@ -184,6 +190,7 @@ impl Default for AgentConfig {
             resolution: 0.05,
             robot_radius: 0.2,
             inflation_margin: 0.05,
+            tight_factor: 3.0,
             sensor: SensorConfig::default(),
             delta_period: 0.5,
             plan_period: 1.0,
@@ -342,8 +349,23 @@ fn nonzero(key: &'static str, value: usize) -> Result<(), ConfigError> {
 }
 
 impl AgentConfig {
-    /// The radius obstacles are inflated by for planning, between cell centres:
-    /// `robot_radius + inflation_margin + resolution / 2`.
+    /// The robot's footprint: `robot_radius` and the envelope's `avoid.safety_margin`.
+    pub fn footprint(&self) -> Footprint {
+        Footprint {
+            radius: self.robot_radius,
+            clearance: self.avoid.safety_margin,
+        }
+    }
+
+    /// The radius within which obstacles block planning, between cell centres: the footprint's
+    /// [`Footprint::inflation_radius`], so the planner never plans where the envelope would
+    /// stop the robot, and plans everywhere the footprint fits.
+    pub fn blocking_radius(&self) -> f64 {
+        self.footprint().inflation_radius(self.resolution)
+    }
+
+    /// The radius out to which cells near obstacles are tight for planning, between cell
+    /// centres: `robot_radius + inflation_margin + resolution / 2`.
     ///
     /// Inflation compares cell centres, but an obstacle cell's surface is half a cell nearer
     /// than its centre, and the safety envelope measures to that surface. Without the half cell
@@ -359,6 +381,14 @@ impl AgentConfig {
         positive("resolution", self.resolution)?;
         positive("robot_radius", self.robot_radius)?;
         non_negative("inflation_margin", self.inflation_margin)?;
+        if !(self.tight_factor.is_finite() && self.tight_factor >= 1.0) {
+            return Err(ConfigError::OutOfRange {
+                key: "tight_factor",
+                value: self.tight_factor,
+                lo: 1.0,
+                hi: f64::INFINITY,
+            });
+        }
         non_negative("delta_period", self.delta_period)?;
         positive("plan_period", self.plan_period)?;
         positive("bid_period", self.bid_period)?;
@@ -431,6 +461,12 @@ impl AgentConfig {
             });
         }
         non_negative("avoid.safety_margin", a.safety_margin)?;
+        if a.safety_margin > self.inflation_margin {
+            return Err(ConfigError::Order {
+                lower: "avoid.safety_margin",
+                upper: "inflation_margin",
+            });
+        }
         non_negative("avoid.yield_distance", a.yield_distance)?;
         positive("avoid.peer_timeout", a.peer_timeout)?;
         non_negative("avoid.peer_radius", a.peer_radius)?;

@@ -13,7 +13,9 @@ use std::collections::BTreeMap;
 
 use cairn_core::frontier::FrontierConfig;
 use cairn_core::ig::{self, BeamFan, IgScratch, SensorSpec};
-use cairn_core::planning::{CostField, Traversability, UnknownPolicy, astar, inflate, smooth_path};
+use cairn_core::planning::{
+    CostField, TightBand, Traversability, UnknownPolicy, astar, inflate_banded, smooth_path,
+};
 use cairn_core::{Cell, Grid, GridGeometry};
 use rayon::prelude::*;
 
@@ -86,7 +88,7 @@ pub fn frontier_config(cfg: &AgentConfig) -> FrontierConfig {
     FrontierConfig {
         min_cluster_cells: cfg.min_frontier_cells.min(door_cells) as u32,
         max_target_cells: cfg.max_frontier_cells as u32,
-        robot_radius_m: cfg.planning_radius(),
+        robot_radius_m: cfg.blocking_radius(),
         viewpoint_search_m: cfg.motion.viewpoint_search_radius,
     }
 }
@@ -208,11 +210,31 @@ fn stamped_cells(g: &GridGeometry, points: &[[f64; 2]], radius: f64) -> Vec<(i64
     out
 }
 
-/// `cells` inflated by `radius` for planning (unknown cells blocked), with the cells `extra`
-/// as obstacles too.
-fn traversability(cells: &Grid<Cell>, extra: &[(i64, i64)], radius: f64) -> Option<Traversability> {
-    let mut trav = inflate(cells, radius, UnknownPolicy::Blocked).ok()?;
-    trav.block_discs(extra, radius).ok()?;
+/// `cells` inflated for planning (unknown cells blocked): blocked within the footprint's
+/// [`AgentConfig::blocking_radius`] of an obstacle, tight out to the preferred
+/// [`AgentConfig::planning_radius`].
+fn inflated(cells: &Grid<Cell>, cfg: &AgentConfig) -> Option<Traversability> {
+    let band = TightBand {
+        radius_m: cfg.planning_radius(),
+        factor: cfg.tight_factor,
+    };
+    inflate_banded(
+        cells,
+        cfg.blocking_radius(),
+        Some(band),
+        UnknownPolicy::Blocked,
+    )
+    .ok()
+}
+
+/// [`inflated`], with the cells `extra` as obstacles too.
+fn traversability(
+    cells: &Grid<Cell>,
+    extra: &[(i64, i64)],
+    cfg: &AgentConfig,
+) -> Option<Traversability> {
+    let mut trav = inflated(cells, cfg)?;
+    trav.block_discs(extra, cfg.blocking_radius()).ok()?;
     Some(trav)
 }
 
@@ -232,7 +254,7 @@ impl Planner {
         map.update_frontier();
         let map: &MapState = map;
         let cells = map.cells()?;
-        let radius = cfg.planning_radius();
+        let radius = cfg.blocking_radius();
         let (peer_pts, marks) = avoid.split_at(peers.min(avoid.len()));
         let g = *cells.geometry();
         // Two independent pieces, side by side: the frontier targets; the peer-free
@@ -246,7 +268,7 @@ impl Planner {
         // path actually followed now avoids them (`peer_trav`).
         let mark_cells = stamped_cells(&g, marks, 0.0);
         let fields_of = || {
-            let base = inflate(cells, radius, UnknownPolicy::Blocked).ok()?;
+            let base = inflated(cells, cfg)?;
             let peer_trav = if peer_pts.is_empty() {
                 None
             } else {
@@ -449,7 +471,7 @@ pub fn path_ignoring_peers(
     let cells = map.cells()?;
     let radius = cfg.planning_radius();
     let g = *cells.geometry();
-    let trav = traversability(cells, &stamped_cells(&g, marks, 0.0), radius)?;
+    let trav = traversability(cells, &stamped_cells(&g, marks, 0.0), cfg)?;
     let reach = (radius / g.resolution).ceil() as i64 + 1;
     let start = nearest_traversable(&trav, g.world_to_cell(pose.x, pose.y), reach)?;
     let k = (cfg.motion.viewpoint_search_radius / g.resolution).ceil() as i64;
@@ -596,7 +618,7 @@ mod tests {
         let rows = [wall, wall, wall, strip, gap, strip, wall, wall, wall, wall];
         let grid = super::super::testsim::grid_from_rows(&rows, 0.1);
         let g = grid.geometry();
-        let trav = inflate(&grid, 0.15, UnknownPolicy::Blocked).unwrap();
+        let trav = cairn_core::planning::inflate(&grid, 0.15, UnknownPolicy::Blocked).unwrap();
         let field = CostField::compute(&trav, (2, 5)).unwrap();
         // One cluster: the strip's cells and the left side's cells by the gap.
         let w = i64::from(g.width);

@@ -123,7 +123,7 @@ impl AStar {
         let res = trav.geometry().resolution;
         let stride = trav.stride() as isize;
         let cls = trav.raw();
-        let factors = [0.0, 1.0, trav.unknown_factor()];
+        let factors = trav.factors();
         let offsets: [isize; 8] = MOVES.map(|(dx, dy)| dx as isize + dy as isize * stride);
         let mut done = 0usize;
         while done < budget {

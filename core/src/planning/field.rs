@@ -114,7 +114,7 @@ impl FieldSearch {
         // Buckets one cheapest move wide; the dearest move spans √2·factor of them, plus one for
         // the flooring of both ends.
         let width = g.resolution;
-        let span = (std::f64::consts::SQRT_2 * trav.unknown_factor()).ceil() as usize + 1;
+        let span = (std::f64::consts::SQRT_2 * trav.max_factor()).ceil() as usize + 1;
         let mut queue = BucketQueue::new(span);
         queue.push(0, s as u32);
         Ok(Self {
@@ -146,7 +146,7 @@ impl FieldSearch {
         let res = self.field.geometry.resolution;
         let stride = self.field.stride as isize;
         let cls = trav.raw();
-        let factors = [0.0, 1.0, trav.unknown_factor()];
+        let factors = trav.factors();
         let offsets: [isize; 8] = MOVES.map(|(dx, dy)| dx as isize + dy as isize * stride);
         let lengths: [f64; 8] = std::array::from_fn(|k| {
             if k < 4 {

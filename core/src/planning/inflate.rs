@@ -27,6 +27,21 @@ pub enum Passage {
     Free = 1,
     /// Unknown, entered at the unknown-cell penalty factor.
     Penalised = 2,
+    /// Known free, but nearer an obstacle than the robot likes to be (the [`TightBand`]): it may
+    /// stand there, entered at the band's cost factor, so paths keep their distance from walls
+    /// where there is room and still pass where there is not.
+    Tight = 3,
+}
+
+/// A soft band around the blocked cells of [`inflate_banded`]: free cells whose centre lies
+/// within `radius_m` of an obstacle cell's centre, but outside the blocking radius, become
+/// [`Passage::Tight`] and cost `factor` times the move length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TightBand {
+    /// Outer radius of the band, between cell centres, metres (at least the blocking radius).
+    pub radius_m: f64,
+    /// Cost factor of a tight cell (finite, at least 1).
+    pub factor: f64,
 }
 
 /// A traversability map: which cells a robot of a given radius may occupy, and at what cost.
@@ -39,6 +54,7 @@ pub struct Traversability {
     /// Padded `(width + 2) × (height + 2)` row-major [`Passage`] values.
     cells: Vec<u8>,
     unknown_factor: f64,
+    tight_factor: f64,
 }
 
 impl std::fmt::Debug for Traversability {
@@ -46,6 +62,7 @@ impl std::fmt::Debug for Traversability {
         f.debug_struct("Traversability")
             .field("geometry", &self.geometry)
             .field("unknown_factor", &self.unknown_factor)
+            .field("tight_factor", &self.tight_factor)
             .finish_non_exhaustive()
     }
 }
@@ -91,6 +108,7 @@ impl Traversability {
             stride,
             cells: vec![Passage::Blocked as u8; len],
             unknown_factor,
+            tight_factor: 1.0,
         })
     }
 
@@ -104,6 +122,32 @@ impl Traversability {
         self.unknown_factor
     }
 
+    /// Cost factor of [`Passage::Tight`] cells (1 unless the map was inflated with a
+    /// [`TightBand`] or given one by [`Traversability::set_tight_factor`]).
+    pub fn tight_factor(&self) -> f64 {
+        self.tight_factor
+    }
+
+    /// Sets the cost factor of [`Passage::Tight`] cells; it must be finite and at least 1.
+    pub fn set_tight_factor(&mut self, factor: f64) -> Result<(), PlanningError> {
+        if !(factor.is_finite() && factor >= 1.0) {
+            return Err(PlanningError::InvalidPenalty(factor));
+        }
+        self.tight_factor = factor;
+        Ok(())
+    }
+
+    /// The cost factor of entering a cell, indexed by its [`Passage`] value (0 for blocked).
+    #[inline]
+    pub(crate) fn factors(&self) -> [f64; 4] {
+        [0.0, 1.0, self.unknown_factor, self.tight_factor]
+    }
+
+    /// The largest cost factor of any passage.
+    pub(crate) fn max_factor(&self) -> f64 {
+        self.unknown_factor.max(self.tight_factor)
+    }
+
     /// The passage at `(x, y)`; cells outside the grid are [`Passage::Blocked`].
     #[inline]
     pub fn passage(&self, x: i64, y: i64) -> Passage {
@@ -113,6 +157,7 @@ impl Traversability {
         match self.cells[self.padded(x, y)] {
             1 => Passage::Free,
             2 => Passage::Penalised,
+            3 => Passage::Tight,
             _ => Passage::Blocked,
         }
     }
@@ -149,6 +194,7 @@ impl Traversability {
             Passage::Blocked => None,
             Passage::Free => Some(1.0),
             Passage::Penalised => Some(self.unknown_factor),
+            Passage::Tight => Some(self.tight_factor),
         }
     }
 
@@ -174,8 +220,9 @@ impl Traversability {
     /// within `radius_m` of its centre.
     ///
     /// Inflation only ever adds blocked cells, so inflating a grid and then blocking the discs
-    /// of some extra cells gives exactly the map that marking those cells occupied and then
-    /// inflating gives. One inflation can so serve several sets of extra obstacles.
+    /// of some extra cells blocks exactly the cells that marking those cells occupied and then
+    /// inflating blocks (no [`TightBand`] is drawn around them). One inflation can so serve
+    /// several sets of extra obstacles.
     pub fn block_discs(
         &mut self,
         cells: &[(i64, i64)],
@@ -215,6 +262,37 @@ impl Traversability {
             let x1 = (x + span).min(w - 1) as usize;
             let base = (yy as usize + 1) * self.stride + 1;
             self.cells[base + x0..=base + x1].fill(Passage::Blocked as u8);
+        }
+    }
+
+    /// [`Traversability::fill_disc`] with the band: the cells of `band` (spans of the band's
+    /// outer disc) outside `spans` turn from [`Passage::Free`] into [`Passage::Tight`].
+    #[inline]
+    fn fill_banded(&mut self, x: i64, y: i64, spans: &[(i64, i64)], band: &[(i64, i64)]) {
+        let (w, h) = (
+            i64::from(self.geometry.width),
+            i64::from(self.geometry.height),
+        );
+        let inner = (band.len() - spans.len()) / 2;
+        for (k, &(dy, outer)) in band.iter().enumerate() {
+            let yy = y + dy;
+            if !(0..h).contains(&yy) {
+                continue;
+            }
+            // The blocking disc's half-width on this row, if it reaches it.
+            let hard = k
+                .checked_sub(inner)
+                .and_then(|i| spans.get(i))
+                .map_or(-1, |s| s.1);
+            let base = (yy as usize + 1) * self.stride + 1;
+            for xx in (x - outer).max(0)..=(x + outer).min(w - 1) {
+                let c = &mut self.cells[base + xx as usize];
+                if (xx - x).abs() <= hard {
+                    *c = Passage::Blocked as u8;
+                } else if *c == Passage::Free as u8 {
+                    *c = Passage::Tight as u8;
+                }
+            }
         }
     }
 
@@ -289,8 +367,24 @@ pub fn inflate(
     radius_m: f64,
     policy: UnknownPolicy,
 ) -> Result<Traversability, PlanningError> {
+    inflate_banded(grid, radius_m, None, policy)
+}
+
+/// [`inflate`], and with `band` the free cells within the band's radius of an obstacle (and
+/// outside `radius_m`) [`Passage::Tight`].
+pub fn inflate_banded(
+    grid: &Grid<Cell>,
+    radius_m: f64,
+    band: Option<TightBand>,
+    policy: UnknownPolicy,
+) -> Result<Traversability, PlanningError> {
     if !(radius_m.is_finite() && radius_m >= 0.0) {
         return Err(PlanningError::InvalidRadius(radius_m));
+    }
+    if let Some(b) = band
+        && !(b.radius_m.is_finite() && b.radius_m >= radius_m)
+    {
+        return Err(PlanningError::InvalidRadius(b.radius_m));
     }
     let factor = match policy {
         UnknownPolicy::Penalty(f) => {
@@ -302,6 +396,9 @@ pub fn inflate(
         _ => 1.0,
     };
     let mut t = Traversability::blank(*grid.geometry(), factor)?;
+    if let Some(b) = band {
+        t.set_tight_factor(b.factor)?;
+    }
     let w = grid.width() as usize;
     let h = grid.height() as usize;
     if w == 0 || h == 0 {
@@ -325,7 +422,9 @@ pub fn inflate(
         }
     }
     let spans = disc_spans(radius_m, grid.resolution());
-    if spans.len() <= 1 && spans.first().is_none_or(|s| s.1 == 0) {
+    let band_spans = band.map(|b| disc_spans(b.radius_m, grid.resolution()));
+    let trivial = |s: &[(i64, i64)]| s.len() <= 1 && s.first().is_none_or(|s| s.1 == 0);
+    if trivial(&spans) && band_spans.as_deref().is_none_or(trivial) {
         // Radius below one cell: only the obstacles themselves block.
         if unknown_inflates {
             for (y, row) in data.chunks_exact(w).enumerate() {
@@ -361,7 +460,10 @@ pub fn inflate(
                 }
                 continue;
             }
-            t.fill_disc(x as i64, y as i64, &spans);
+            match &band_spans {
+                Some(b) => t.fill_banded(x as i64, y as i64, &spans, b),
+                None => t.fill_disc(x as i64, y as i64, &spans),
+            }
         }
     }
     Ok(t)
@@ -420,6 +522,35 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        #[test]
+        fn the_tight_band_is_the_free_cells_between_the_two_radii(
+            cells in proptest::collection::vec(0u8..3, 12 * 9),
+            radius in 0.0f64..0.45,
+            extra in 0.0f64..0.3,
+            policy in 0u8..3,
+        ) {
+            let data = cells.iter().map(|c| match c { 0 => Cell::Unknown, 1 => Cell::Free, _ => Cell::Occupied }).collect();
+            let grid = Grid::from_vec(geom(12, 9), data).unwrap();
+            let policy = match policy { 0 => UnknownPolicy::Blocked, 1 => UnknownPolicy::Obstacle, _ => UnknownPolicy::Penalty(2.5) };
+            let band = TightBand { radius_m: radius + extra, factor: 3.0 };
+            let t = inflate_banded(&grid, radius, Some(band), policy).unwrap();
+            let hard = naive(&grid, radius, policy);
+            let soft = naive(&grid, radius + extra, policy);
+            for (i, (h, s)) in hard.iter().zip(&soft).enumerate() {
+                let want = if *h == Passage::Free && *s == Passage::Blocked { Passage::Tight } else { *h };
+                let (x, y) = ((i % 12) as i64, (i / 12) as i64);
+                proptest::prop_assert_eq!(t.passage(x, y), want, "cell {} {}", x, y);
+                proptest::prop_assert_eq!(t.factor(x, y), match want {
+                    Passage::Blocked => None,
+                    Passage::Free => Some(1.0),
+                    Passage::Penalised => Some(2.5),
+                    Passage::Tight => Some(3.0),
+                });
+            }
+        }
+    }
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
         #[test]

@@ -16,7 +16,9 @@ mod smooth;
 
 pub use astar::{AStar, AStarStatus, astar};
 pub use field::{CostField, FieldSearch};
-pub use inflate::{Passage, Traversability, UnknownPolicy, disc_offsets, inflate};
+pub use inflate::{
+    Passage, TightBand, Traversability, UnknownPolicy, disc_offsets, inflate, inflate_banded,
+};
 pub use smooth::{path_length, segment_clear, smooth_path};
 
 /// Why a planning request was refused.

@@ -25,7 +25,7 @@ mod passage;
 mod start;
 mod vehicle;
 
-use cairn_core::{Cell, Grid, GridGeometry};
+use cairn_core::{Cell, Footprint, Grid, GridGeometry};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -131,6 +131,13 @@ pub struct WorldConfig {
     pub seed: u64,
     /// Footprint and limits (all robots alike).
     pub vehicle: VehicleConfig,
+    /// The least gap the robots keep between their body and obstacle surfaces, metres: their
+    /// agents' safety margin (`avoid.safety_margin`, the [`cairn_core::Footprint`]'s
+    /// clearance). It decides where a robot can go, as for the agents' planner: start
+    /// placement, the reachable cells (the coverage denominator) and the coverage bound treat a
+    /// robot as a disc of `vehicle.radius + clearance`. Collisions use the body alone.
+    /// Default: the agents' default, 0.035.
+    pub clearance: f64,
     /// Laser scanner (all robots alike).
     pub laser: LaserConfig,
     /// Wheel odometry error constants.
@@ -149,6 +156,7 @@ impl Default for WorldConfig {
             robots: 1,
             seed: 0,
             vehicle: VehicleConfig::default(),
+            clearance: cairn_agent::logic::AvoidConfig::default().safety_margin,
             laser: LaserConfig::default(),
             odometry: OdometryConfig::default(),
             pose_noise: PoseNoiseConfig::default(),
@@ -159,6 +167,14 @@ impl Default for WorldConfig {
 }
 
 impl WorldConfig {
+    /// The robots' footprint: the vehicle's radius and the clearance.
+    pub fn footprint(&self) -> Footprint {
+        Footprint {
+            radius: self.vehicle.radius,
+            clearance: self.clearance,
+        }
+    }
+
     /// Checks every value; the error names the offending key.
     pub fn validate(&self) -> Result<(), WorldError> {
         let fail = WorldError::InvalidConfig;
@@ -173,6 +189,12 @@ impl WorldConfig {
             )));
         }
         self.vehicle.validate().map_err(fail)?;
+        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+            return Err(fail(format!(
+                "clearance must be finite and >= 0 (got {})",
+                self.clearance
+            )));
+        }
         self.laser.validate().map_err(fail)?;
         self.odometry.validate().map_err(fail)?;
         let p = self.pose_noise;
@@ -265,7 +287,7 @@ impl World {
         let mut start_rng = crate::rng::stream(config.seed, crate::rng::PURPOSE_START, 0);
         let poses = start::place(
             &blocked,
-            config.vehicle.radius,
+            config.footprint().keep_out(),
             config.robots,
             &config.start,
             &mut start_rng,
@@ -628,9 +650,10 @@ impl World {
         })
     }
 
-    /// The free cells a robot's body can cover when starting at world `start` (metres); the
-    /// denominator of coverage: cells within the footprint radius of a drivable centre
-    /// ([`World::drivable_centres`]). Errors if `start` is not a free footprint position.
+    /// The free cells a robot's body, with its clearance, can cover when starting at world
+    /// `start` (metres); the denominator of coverage: cells within `radius + clearance` of a
+    /// drivable centre ([`World::drivable_centres`]). Errors if `start` is not a free footprint
+    /// position.
     ///
     /// The connection test checks the disc at cell centres only, so a gap a hair narrower than
     /// the footprint may count as passable; this is a metric denominator, not a motion planner.
@@ -645,16 +668,16 @@ impl World {
         if centres.geometry() != self.blocked.geometry() {
             return Err(WorldError::GeometryMismatch);
         }
-        let r = self.config.vehicle.radius;
+        let r = self.config.footprint().keep_out();
         let out = start::reachable_from_region(&self.blocked, r, centres.data());
         Grid::from_vec(*centres.geometry(), out).ok_or(WorldError::GeometryMismatch)
     }
 
-    /// The cells whose centre a robot starting at world `start` can drive its centre to: the
-    /// positions [`World::reachable_free_cells`] grows the robot's body from. Errors if `start`
-    /// is not a free footprint position.
+    /// The cells whose centre a robot starting at world `start` can drive its centre to, keeping
+    /// its clearance: the positions [`World::reachable_free_cells`] grows the robot's body from.
+    /// Errors if `start` is not a free footprint position.
     pub fn drivable_centres(&self, start: [f64; 2]) -> Result<Grid<bool>, WorldError> {
-        start::centres(&self.blocked, self.config.vehicle.radius, start)
+        start::centres(&self.blocked, self.config.footprint().keep_out(), start)
     }
 
     /// Lower bounds on t50/t90/t99 over the cells set in `reachable` for robots leaving from
@@ -677,7 +700,7 @@ impl World {
         let laser = &self.config.laser;
         let per_turn = (f64::from(laser.beams) * std::f64::consts::TAU / laser.fov).ceil();
         let sight = bound::Sight {
-            radius: self.config.vehicle.radius,
+            radius: self.config.footprint().keep_out(),
             range: laser.range_max + laser.offset[0].hypot(laser.offset[1]),
             rays: per_turn.clamp(360.0, 4096.0) as usize,
         };

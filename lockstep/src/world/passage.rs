@@ -12,18 +12,21 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use cairn_core::{Cell, Grid};
+use cairn_core::{Cell, Footprint, Grid};
 use serde::Serialize;
 
 use super::WorldError;
 use super::start::{largest_region, reachable_from_region};
 use super::vehicle::Blocked;
 
-/// What a robot of one radius can reach of a map.
+/// What a robot of one footprint can reach of a map.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Passability {
     /// The robot's radius, metres.
     pub robot_radius: f64,
+    /// The gap it keeps to obstacle surfaces, metres: it drives as a disc of
+    /// `robot_radius + clearance`.
+    pub clearance: f64,
     /// Free cells of the map.
     pub free_cells: usize,
     /// Free cells its body can cover from the largest region it can drive in.
@@ -39,20 +42,25 @@ pub struct Passability {
     pub widest_closed_passage_m: Option<f64>,
 }
 
-/// [`Passability`] of `map` for a disc of radius `robot_radius` metres.
-pub fn passability(map: &Grid<Cell>, robot_radius: f64) -> Result<Passability, WorldError> {
-    if !(robot_radius.is_finite() && robot_radius > 0.0) {
+/// [`Passability`] of `map` for a robot of `footprint`: a disc of its
+/// [`Footprint::keep_out`], the world's model of where a robot can go.
+pub fn passability(map: &Grid<Cell>, footprint: Footprint) -> Result<Passability, WorldError> {
+    let Some(footprint) = Footprint::new(footprint.radius, footprint.clearance) else {
         return Err(WorldError::InvalidConfig(format!(
-            "robot radius must be > 0 m (got {robot_radius})"
+            "robot radius must be > 0 m and clearance >= 0 m (got {} and {})",
+            footprint.radius, footprint.clearance
         )));
-    }
+    };
+    let (robot_radius, gap) = (footprint.radius, footprint.clearance);
+    let keep_out = footprint.keep_out();
     let blocked = Blocked::new(map);
     let g = *map.geometry();
     let free_cells = map.data().iter().filter(|c| **c == Cell::Free).count();
-    let region = largest_region(&blocked, robot_radius);
+    let region = largest_region(&blocked, keep_out);
     let Some(seed) = region.iter().position(|&r| r) else {
         return Ok(Passability {
             robot_radius,
+            clearance: gap,
             free_cells,
             reachable_cells: 0,
             reachable_fraction: 0.0,
@@ -60,7 +68,7 @@ pub fn passability(map: &Grid<Cell>, robot_radius: f64) -> Result<Passability, W
             widest_closed_passage_m: None,
         });
     };
-    let reach = reachable_from_region(&blocked, robot_radius, &region);
+    let reach = reachable_from_region(&blocked, keep_out, &region);
     let reachable_cells = reach.iter().filter(|&&r| r).count();
     let clearance = clearance(&blocked);
     // Start the widest-path flood at the region's roomiest cell.
@@ -82,6 +90,7 @@ pub fn passability(map: &Grid<Cell>, robot_radius: f64) -> Result<Passability, W
         .fold(f64::NEG_INFINITY, f64::max);
     Ok(Passability {
         robot_radius,
+        clearance: gap,
         free_cells,
         reachable_cells,
         reachable_fraction: if free_cells == 0 {
@@ -238,6 +247,14 @@ fn widest_paths(blocked: &Blocked, clearance: &[f64], seed: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A footprint of radius `r` without clearance.
+    fn disc(r: f64) -> Footprint {
+        Footprint {
+            radius: r,
+            clearance: 0.0,
+        }
+    }
     use cairn_core::GridGeometry;
 
     /// Two 4 × 4 m rooms side by side at `res` m per cell, joined by one door `door` cells wide.
@@ -261,20 +278,45 @@ mod tests {
     }
 
     #[test]
+    fn the_clearance_narrows_what_a_robot_passes() {
+        // A 0.45 m door at 0.05 m per cell (9 cells): a bare 0.2 m disc passes (0.40 m), the
+        // same robot keeping the agents' 0.035 m from walls does not (0.47 m).
+        let map = two_rooms(0.05, 9);
+        let bare = passability(&map, disc(0.2)).unwrap();
+        assert!(bare.reachable_fraction > 0.97, "{bare:?}");
+        let kept = Footprint::new(0.2, 0.035).unwrap();
+        let p = passability(&map, kept).unwrap();
+        assert!(p.reachable_fraction < 0.55, "{p:?}");
+        assert_eq!(p.clearance, 0.035);
+        let door = p.widest_closed_passage_m.unwrap();
+        assert!((0.4..0.47).contains(&door), "{p:?}");
+        assert!(
+            passability(
+                &map,
+                Footprint {
+                    radius: 0.2,
+                    clearance: -0.1
+                }
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
     fn a_one_cell_door_is_closed_to_a_wider_robot_and_open_to_a_narrower_one() {
         // Doors of one 0.2 m cell: closed to a 0.2 m-radius robot (0.4 m wide), open to 0.05 m.
         let map = two_rooms(0.2, 1);
-        let wide = passability(&map, 0.2).unwrap();
+        let wide = passability(&map, disc(0.2)).unwrap();
         assert!(wide.reachable_fraction < 0.55, "{wide:?}");
         assert!(wide.reachable_fraction > 0.45, "{wide:?}");
         let door = wide.widest_closed_passage_m.unwrap();
         assert!((door - 0.2).abs() < 1e-9, "the 1-cell door: {door}");
-        let narrow = passability(&map, 0.05).unwrap();
+        let narrow = passability(&map, disc(0.05)).unwrap();
         assert!(narrow.reachable_fraction > 0.99, "{narrow:?}");
         assert_eq!(narrow.widest_closed_passage_m, None);
         assert!((narrow.narrowest_passage_m.unwrap() - 0.2).abs() < 1e-9);
         // The same building at 0.05 m per cell with a 0.8 m door: open to a 0.2 m robot.
-        let fine = passability(&two_rooms(0.05, 16), 0.2).unwrap();
+        let fine = passability(&two_rooms(0.05, 16), disc(0.2)).unwrap();
         assert!(fine.reachable_fraction > 0.97, "{fine:?}");
         // An even number of cells has no centre cell: half a cell lost each side at most.
         let width = fine.narrowest_passage_m.unwrap();
@@ -323,9 +365,9 @@ mod tests {
     #[test]
     fn bad_radius_is_an_error() {
         let map = two_rooms(0.2, 1);
-        assert!(passability(&map, 0.0).is_err());
-        assert!(passability(&map, f64::NAN).is_err());
-        let none = passability(&map, 5.0).unwrap();
+        assert!(passability(&map, disc(0.0)).is_err());
+        assert!(passability(&map, disc(f64::NAN)).is_err());
+        let none = passability(&map, disc(5.0)).unwrap();
         assert_eq!(none.reachable_cells, 0);
         assert_eq!(none.narrowest_passage_m, None);
     }

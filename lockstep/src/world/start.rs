@@ -103,15 +103,22 @@ pub(crate) fn centres(
     Grid::from_vec(g, inside).ok_or(WorldError::GeometryMismatch)
 }
 
-/// The free cells a disc of radius `r` covers with its centre anywhere in `region` (a mask of
-/// centre cells): cells within `r` of a region cell's centre.
+/// The free cells a disc of radius `r` overlaps with its centre anywhere in `region` (a mask of
+/// centre cells): cells whose square comes within `r` of a region cell's centre.
+///
+/// Overlap, not "centre within `r`": region centres sit at least `r` from every blocking
+/// cell's square, so with the centre test the strip of cells along every wall stays outside
+/// whenever `r` is not a whole number of cells plus a half (a 0.235 m disc on 0.05 m cells
+/// left every wall-side cell out). A cell behind a wall is never overlapped, since the wall's
+/// cells lie between it and every centre.
 pub(crate) fn reachable_from_region(blocked: &Blocked, r: f64, region: &[bool]) -> Vec<bool> {
     let g = *blocked.geometry();
     let rc = r / g.resolution;
-    let reach = rc.floor() as i64;
+    let reach = (rc + 0.5).floor() as i64;
+    let near = |d: i64| (d.abs() as f64 - 0.5).max(0.0);
     let offsets: Vec<(i64, i64)> = (-reach..=reach)
         .flat_map(|dy| (-reach..=reach).map(move |dx| (dx, dy)))
-        .filter(|(dx, dy)| ((dx * dx + dy * dy) as f64) <= rc * rc)
+        .filter(|&(dx, dy)| near(dx).hypot(near(dy)) <= rc)
         .collect();
     let mut out = vec![false; g.len()];
     for i in (0..g.len()).filter(|&i| region.get(i).copied().unwrap_or(false)) {

@@ -555,9 +555,10 @@ fn reachable_stops_at_doors_narrower_than_the_robot() {
     assert!(reach.get(20, 20).copied().unwrap_or(false));
     // The body never covers the corner cell.
     assert!(!reach.get(1, 1).copied().unwrap_or(true));
-    // A smaller robot fits through and reaches the other side.
+    // A smaller robot fits through and reaches the other side: 0.08 m and the 0.035 m
+    // clearance make 0.23 m of the door's 0.3 m.
     let small = VehicleConfig {
-        radius: 0.1,
+        radius: 0.08,
         ..VehicleConfig::default()
     };
     let w = world(map, 1, fixed(&[[1.0, 1.0, 0.0]]), small);
@@ -610,7 +611,10 @@ fn automatic_start_places_a_compact_team_without_overlap() {
         ..WorldConfig::default()
     };
     let w = ok(World::new(map.clone(), near));
-    assert!(ok(w.true_pose(0)).distance(&Pose2::wrapped(0.0, 0.0, 0.0)) < 0.6);
+    // Next to the entry point: the border walls end at 0.05 m and a body keeping its clearance
+    // needs its centre 0.285 m out from them (0.40 m from the corner), the team a little more.
+    let d0 = ok(w.true_pose(0)).distance(&Pose2::wrapped(0.0, 0.0, 0.0));
+    assert!(d0 < 0.65, "{d0}");
     let tiny = WorldConfig {
         robots: 4,
         ..WorldConfig::default()
@@ -818,8 +822,8 @@ fn the_coverage_bound_of_a_corridor_is_the_drive_to_within_laser_range_of_its_en
         VehicleConfig::default(),
     );
     let reachable = ok(w.reachable_free_cells([0.5, 0.6]));
-    // All 3000 free cells but the three in each corner no body reaches.
-    assert_eq!(reachable.data().iter().filter(|&&r| r).count(), 2988);
+    // All 3000 free cells: a body with its clearance overlaps even the corner cells.
+    assert_eq!(reachable.data().iter().filter(|&&r| r).count(), 3000);
     let b = ok(w.coverage_bound(&reachable, 0.5));
     let t = |v: Option<f64>| v.unwrap_or(f64::NAN);
     // Half the cells lie west of x ≈ 15.1 m: seen from x ≈ 5.1 m, 4.5 m along (9 s).
