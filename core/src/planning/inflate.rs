@@ -285,13 +285,22 @@ impl Traversability {
                 .and_then(|i| spans.get(i))
                 .map_or(-1, |s| s.1);
             let base = (yy as usize + 1) * self.stride + 1;
-            for xx in (x - outer).max(0)..=(x + outer).min(w - 1) {
+            let (x0, x1) = ((x - outer).max(0), (x + outer).min(w - 1));
+            // The blocked run is one fill, as in `fill_disc`; only the ring's few cells are
+            // looked at one by one.
+            let (h0, h1) = if hard >= 0 {
+                ((x - hard).max(0), (x + hard).min(w - 1))
+            } else {
+                (x1 + 1, x1)
+            };
+            for xx in (x0..h0.min(x1 + 1)).chain((h1 + 1).max(x0)..=x1) {
                 let c = &mut self.cells[base + xx as usize];
-                if (xx - x).abs() <= hard {
-                    *c = Passage::Blocked as u8;
-                } else if *c == Passage::Free as u8 {
+                if *c == Passage::Free as u8 {
                     *c = Passage::Tight as u8;
                 }
+            }
+            if h0 <= h1 {
+                self.cells[base + h0 as usize..=base + h1 as usize].fill(Passage::Blocked as u8);
             }
         }
     }
