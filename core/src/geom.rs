@@ -42,6 +42,33 @@ impl Pose2 {
         (self.x - other.x).hypot(self.y - other.y)
     }
 
+    /// `self ⊕ b`: the pose `b`, given in this pose's frame, in the frame this pose is given in
+    /// (yaw wrapped).
+    pub fn compose(&self, b: Pose2) -> Pose2 {
+        let [x, y] = self.transform([b.x, b.y]);
+        Pose2::wrapped(x, y, self.yaw + b.yaw)
+    }
+
+    /// `self⁻¹ ⊕ b`: the pose `b` in this pose's frame (both given in the same frame; yaw
+    /// wrapped).
+    pub fn between(&self, b: Pose2) -> Pose2 {
+        let (s, c) = self.yaw.sin_cos();
+        let (dx, dy) = (b.x - self.x, b.y - self.y);
+        Pose2::wrapped(c * dx + s * dy, -s * dx + c * dy, b.yaw - self.yaw)
+    }
+
+    /// `self⁻¹`.
+    pub fn inverse(&self) -> Pose2 {
+        self.between(Pose2::default())
+    }
+
+    /// A point given in this pose's frame, in the frame this pose is given in.
+    #[inline]
+    pub fn transform(&self, p: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.yaw.sin_cos();
+        [self.x + c * p[0] - s * p[1], self.y + s * p[0] + c * p[1]]
+    }
+
     /// The pose after driving a constant-curvature arc of signed length `ds` (metres, along the
     /// path) while turning by `dtheta` (radians), yaw wrapped. Exact for any curvature, including
     /// the straight line (`dtheta = 0`) and rotation on the spot (`ds = 0`).
@@ -201,6 +228,19 @@ mod tests {
         // A quarter circle of radius 2 turning left ends 2 ahead and 2 to the left.
         let s = Pose2::new(0.0, 0.0, 0.0).advance(PI, PI / 2.0);
         assert!((s.x - 2.0).abs() < 1e-12 && (s.y - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn compose_between_and_inverse_agree() {
+        let a = Pose2::new(1.0, -2.0, 0.7);
+        let b = Pose2::new(-0.3, 4.0, -2.5);
+        let back = a.compose(a.between(b));
+        assert!(back.distance(&b) < 1e-12 && wrap_angle(back.yaw - b.yaw).abs() < 1e-12);
+        let id = a.compose(a.inverse());
+        assert!(id.distance(&Pose2::default()) < 1e-12 && id.yaw.abs() < 1e-12);
+        let p = a.transform([0.5, 0.25]);
+        let q = a.between(Pose2::new(p[0], p[1], 0.0));
+        assert!((q.x - 0.5).abs() < 1e-12 && (q.y - 0.25).abs() < 1e-12);
     }
 
     #[test]

@@ -7,6 +7,7 @@ pub mod demo;
 pub mod faults;
 pub mod live;
 pub mod mapcmd;
+pub mod slamcmd;
 pub mod supervise;
 
 pub use cairn_lockstep::{bench, drivers, net, plot, report, rng, runner, world};

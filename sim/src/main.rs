@@ -50,6 +50,42 @@ enum Command {
     /// Plans (TOML) are documented in deploy/faults/README.md; examples in deploy/faults/.
     /// Needs cairn-agent and cairn-coordinator next to cairn-sim: `cargo build --release --bins`.
     Faults(FaultsArgs),
+    /// Run the agent's SLAM on a recorded CARMEN laser log (FLASER lines with odometry), offline.
+    ///
+    /// Writes DIR/trajectory.tum (one pose per scan, the log's timestamps), DIR/map.png,
+    /// DIR/map.yaml + map.pgm and DIR/slam.json (counters, time per scan, real-time factor);
+    /// with --reference also DIR/ate.json (ate_rmse, rpe_rmse, matched: TUM metrics after the
+    /// best rigid alignment). Prints the summary as JSON.
+    ///
+    /// Example: cairn-sim slam --log datasets/csail/csail.clf
+    /// --reference datasets/csail/csail.reference.tum --out out/slam
+    Slam(SlamArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct SlamArgs {
+    /// The CARMEN log (.clf).
+    #[arg(long)]
+    log: PathBuf,
+    /// A reference trajectory in the TUM format to score against (matched by time within
+    /// 0.02 s).
+    #[arg(long, value_name = "FILE")]
+    reference: Option<PathBuf>,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "cairn-slam")]
+    out: PathBuf,
+    /// Readings at or beyond this are "no return", metres (SICK lasers log 81.91).
+    #[arg(long, default_value_t = 81.9, value_name = "M")]
+    range_max: f64,
+    /// Map cell size, metres.
+    #[arg(long, default_value_t = 0.05, value_name = "M")]
+    resolution: f64,
+    /// Beams are used up to this range, metres (longer ones clear free space up to it).
+    #[arg(long, default_value_t = 20.0, value_name = "M")]
+    max_range: f64,
+    /// Laser mounting in the robot frame: x, y (metres), yaw (radians).
+    #[arg(long, num_args = 3, value_names = ["X", "Y", "YAW"], allow_negative_numbers = true)]
+    sensor_offset: Option<Vec<f64>>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -277,6 +313,26 @@ enum MapCommand {
     },
 }
 
+fn slam(args: SlamArgs) -> anyhow::Result<()> {
+    let mut config = cairn_slam::SlamConfig {
+        resolution: args.resolution,
+        ..Default::default()
+    };
+    config.sensor.max_range = args.max_range;
+    if let Some(o) = args.sensor_offset {
+        config.sensor.sensor_offset = [o[0], o[1], o[2]];
+    }
+    let summary = cairn_sim::slamcmd::run(&cairn_sim::slamcmd::SlamRun {
+        log: args.log,
+        reference: args.reference,
+        out: args.out,
+        range_max: args.range_max,
+        config,
+    })?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
@@ -302,6 +358,7 @@ fn main() -> anyhow::Result<()> {
         Command::World(args) => world(args),
         Command::Demo(args) => demo(args),
         Command::Faults(args) => faults(args),
+        Command::Slam(args) => slam(args),
     }
 }
 

@@ -12,7 +12,7 @@ fn help_lists_the_subcommands() {
     let out = sim().arg("--help").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for sub in ["map", "bench", "world", "demo", "faults"] {
+    for sub in ["map", "bench", "world", "demo", "faults", "slam"] {
         assert!(text.contains(sub), "{sub} missing from --help:\n{text}");
     }
 }
@@ -117,5 +117,71 @@ fn bad_config_files_are_named_and_nothing_runs() {
     demo.args(["demo", "--quiet", "--map", map, "--out"]);
     refused(demo.arg(&out).arg("--world-config"), beams, "laser.beams");
     assert!(!out.join("logs").exists(), "the demo started");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn slam_maps_a_log_excerpt_and_names_a_broken_one() {
+    let dir = std::env::temp_dir().join(format!("cairn-sim-slam-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let full = std::fs::read_to_string(root.join("datasets/csail/csail.clf")).unwrap();
+    // The first 40 scans, and the reference as shipped (only those 40 match).
+    let excerpt: String = full
+        .lines()
+        .filter(|l| l.starts_with("FLASER"))
+        .take(40)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let log = dir.join("excerpt.clf");
+    std::fs::write(&log, excerpt).unwrap();
+    let out_dir = dir.join("out");
+    let out = sim()
+        .args(["slam", "--log"])
+        .arg(&log)
+        .arg("--reference")
+        .arg(root.join("datasets/csail/csail.reference.tum"))
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["scans"], 40);
+    for f in [
+        "trajectory.tum",
+        "map.png",
+        "map.yaml",
+        "map.pgm",
+        "slam.json",
+        "ate.json",
+    ] {
+        assert!(out_dir.join(f).is_file(), "{f} missing");
+    }
+    let ate: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("ate.json")).unwrap()).unwrap();
+    assert_eq!(ate["matched"], 40);
+    assert!(ate["ate_rmse"].as_f64().unwrap() < ate["odometry_ate_rmse"].as_f64().unwrap());
+    let tum = std::fs::read_to_string(out_dir.join("trajectory.tum")).unwrap();
+    assert_eq!(tum.lines().filter(|l| !l.starts_with('#')).count(), 40);
+
+    // A broken line is named with its number; nothing is written.
+    let bad = dir.join("bad.clf");
+    std::fs::write(&bad, "FLASER 3 1.0 2.0\n").unwrap();
+    let out = sim()
+        .args(["slam", "--log"])
+        .arg(&bad)
+        .arg("--out")
+        .arg(dir.join("bad"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.clf") && err.contains("line 1"), "{err}");
+    assert!(!dir.join("bad").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

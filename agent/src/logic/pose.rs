@@ -8,25 +8,6 @@
 //! odometry frame is taken as the map frame.
 
 use super::Pose2;
-use super::follow::wrap_angle;
-
-/// `a ⊕ b`: `b` expressed in `a`'s frame, composed onto `a`.
-pub fn compose(a: Pose2, b: Pose2) -> Pose2 {
-    let (s, c) = a.yaw.sin_cos();
-    Pose2::new(
-        a.x + c * b.x - s * b.y,
-        a.y + s * b.x + c * b.y,
-        wrap_angle(a.yaw + b.yaw),
-    )
-}
-
-/// `a⁻¹ ⊕ b`: `b` relative to `a`.
-pub fn relative(a: Pose2, b: Pose2) -> Pose2 {
-    let (s, c) = a.yaw.sin_cos();
-    let dx = b.x - a.x;
-    let dy = b.y - a.y;
-    Pose2::new(c * dx + s * dy, -s * dx + c * dy, wrap_angle(b.yaw - a.yaw))
-}
 
 /// The agent's view of where it is.
 #[derive(Debug, Clone, Default)]
@@ -56,7 +37,7 @@ impl PoseTracker {
     /// The current map-frame pose, if anything was received.
     pub fn current(&self) -> Option<Pose2> {
         match (self.estimate, self.odom_at_estimate, self.last_odom) {
-            (Some(e), Some(oe), Some(o)) => Some(compose(e, relative(oe, o))),
+            (Some(e), Some(oe), Some(o)) => Some(e.compose(oe.between(o))),
             (Some(e), _, _) => Some(e),
             (None, _, Some(o)) => Some(o),
             (None, _, None) => None,
@@ -74,16 +55,7 @@ mod tests {
     use super::*;
 
     fn close(a: Pose2, b: Pose2) -> bool {
-        (a.x - b.x).abs() < 1e-9
-            && (a.y - b.y).abs() < 1e-9
-            && wrap_angle(a.yaw - b.yaw).abs() < 1e-9
-    }
-
-    #[test]
-    fn compose_and_relative_are_inverse() {
-        let a = Pose2::new(1.0, -2.0, 0.7);
-        let b = Pose2::new(-0.3, 4.0, -2.5);
-        assert!(close(compose(a, relative(a, b)), b));
+        a.between(b).position().iter().all(|v| v.abs() < 1e-9) && a.between(b).yaw.abs() < 1e-9
     }
 
     #[test]

@@ -1,0 +1,320 @@
+//! A submap's occupancy grid: log-odds per cell on an unbounded lattice of the submap's frame
+//! (cell `(i, j)` covers `[i·r, (i+1)·r) × [j·r, (j+1)·r)`), growing as scans reach new cells.
+
+use cairn_core::occupancy::SensorModel;
+use cairn_core::raycast::traverse;
+use cairn_core::{Cell, Grid, GridGeometry};
+
+/// Cells added on each side when the grid grows, so that growth is rare.
+const GROW_MARGIN: i64 = 64;
+/// Largest side of a grid, cells: bounds memory whatever the scans claim (16,384² cells of
+/// 4 + 4 bytes would be 2 GiB; a submap is tens of metres).
+pub const MAX_SIDE: i64 = 8192;
+
+/// The update one scan makes: log-odds added at hits and along beams, clamps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Update {
+    /// Log-odds added in a hit cell, nats (> 0).
+    pub hit: f32,
+    /// Log-odds added in a cell a beam passes, nats (< 0).
+    pub miss: f32,
+    /// Lower clamp, nats.
+    pub min: f32,
+    /// Upper clamp, nats.
+    pub max: f32,
+}
+
+impl From<&SensorModel> for Update {
+    fn from(m: &SensorModel) -> Self {
+        Update {
+            hit: m.l_occ as f32,
+            miss: m.l_free as f32,
+            min: m.l_min as f32,
+            max: m.l_max as f32,
+        }
+    }
+}
+
+/// A rectangle of lattice cells: `lo` included, `hi` excluded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Bounds {
+    /// Lowest cell, included.
+    pub lo: [i64; 2],
+    /// Highest cell, excluded.
+    pub hi: [i64; 2],
+}
+
+impl Bounds {
+    fn contains(&self, c: [i64; 2]) -> bool {
+        c[0] >= self.lo[0] && c[1] >= self.lo[1] && c[0] < self.hi[0] && c[1] < self.hi[1]
+    }
+    /// Width and height, cells.
+    pub fn size(&self) -> [i64; 2] {
+        [self.hi[0] - self.lo[0], self.hi[1] - self.lo[1]]
+    }
+}
+
+/// Log-odds occupancy on a growing window of the lattice; 0 is "never observed".
+#[derive(Debug, Clone)]
+pub struct ProbabilityGrid {
+    resolution: f64,
+    bounds: Bounds,
+    logodds: Vec<f32>,
+    /// Scan number that last touched each cell: a scan updates a cell once.
+    stamp: Vec<u32>,
+    scans: u32,
+}
+
+impl ProbabilityGrid {
+    /// An empty grid of `resolution` metres per cell.
+    pub fn new(resolution: f64) -> Self {
+        ProbabilityGrid {
+            resolution,
+            bounds: Bounds {
+                lo: [0, 0],
+                hi: [0, 0],
+            },
+            logodds: Vec::new(),
+            stamp: Vec::new(),
+            scans: 0,
+        }
+    }
+
+    /// Metres per cell.
+    pub fn resolution(&self) -> f64 {
+        self.resolution
+    }
+
+    /// The cells held.
+    pub fn bounds(&self) -> Bounds {
+        self.bounds
+    }
+
+    /// The lattice cell of a point of the frame.
+    #[inline]
+    pub fn cell_of(&self, p: [f64; 2]) -> [i64; 2] {
+        [
+            (p[0] / self.resolution).floor() as i64,
+            (p[1] / self.resolution).floor() as i64,
+        ]
+    }
+
+    #[inline]
+    fn index(&self, c: [i64; 2]) -> Option<usize> {
+        self.bounds.contains(c).then(|| {
+            let w = (self.bounds.hi[0] - self.bounds.lo[0]) as usize;
+            (c[1] - self.bounds.lo[1]) as usize * w + (c[0] - self.bounds.lo[0]) as usize
+        })
+    }
+
+    /// Log-odds of a cell; 0 outside the grid or where nothing was observed.
+    #[inline]
+    pub fn logodds(&self, c: [i64; 2]) -> f32 {
+        self.index(c).map_or(0.0, |i| self.logodds[i])
+    }
+
+    /// Whether the cell was ever observed.
+    #[inline]
+    pub fn known(&self, c: [i64; 2]) -> bool {
+        self.logodds(c) != 0.0
+    }
+
+    /// Grows the window to hold `want` (clipped so no side exceeds [`MAX_SIDE`]); returns false
+    /// if it cannot.
+    fn reserve(&mut self, want: Bounds) -> bool {
+        let lo = [
+            want.lo[0].min(self.bounds.lo[0]),
+            want.lo[1].min(self.bounds.lo[1]),
+        ];
+        let hi = [
+            want.hi[0].max(self.bounds.hi[0]),
+            want.hi[1].max(self.bounds.hi[1]),
+        ];
+        let empty = self.logodds.is_empty();
+        let (lo, hi) = if empty { (want.lo, want.hi) } else { (lo, hi) };
+        let need = Bounds { lo, hi };
+        if !empty && need == self.bounds {
+            return true;
+        }
+        let grown = Bounds {
+            lo: [need.lo[0] - GROW_MARGIN, need.lo[1] - GROW_MARGIN],
+            hi: [need.hi[0] + GROW_MARGIN, need.hi[1] + GROW_MARGIN],
+        };
+        let size = grown.size();
+        if size[0] > MAX_SIDE || size[1] > MAX_SIDE {
+            return false;
+        }
+        let w = size[0] as usize;
+        let mut logodds = vec![0.0f32; w * size[1] as usize];
+        let mut stamp = vec![0u32; logodds.len()];
+        let old = self.bounds.size();
+        for y in 0..old[1] {
+            let src = (y * old[0]) as usize;
+            let dst = ((y + self.bounds.lo[1] - grown.lo[1]) as usize) * w
+                + (self.bounds.lo[0] - grown.lo[0]) as usize;
+            let n = old[0] as usize;
+            logodds[dst..dst + n].copy_from_slice(&self.logodds[src..src + n]);
+            if !self.stamp.is_empty() {
+                stamp[dst..dst + n].copy_from_slice(&self.stamp[src..src + n]);
+            }
+        }
+        self.bounds = grown;
+        self.logodds = logodds;
+        self.stamp = stamp;
+        true
+    }
+
+    /// Inserts one scan: `origin` is the sensor's position and `hits` the beams' end points,
+    /// `rays` the end points of beams without a return (cleared, no hit), all in this grid's
+    /// frame. Each cell changes at most once per scan; hits win over misses. Returns false (and
+    /// changes nothing) if the scan would grow the grid beyond [`MAX_SIDE`].
+    pub fn insert(
+        &mut self,
+        origin: [f64; 2],
+        hits: &[[f64; 2]],
+        rays: &[[f64; 2]],
+        update: &Update,
+    ) -> bool {
+        let o = self.cell_of(origin);
+        let mut want = Bounds {
+            lo: o,
+            hi: [o[0] + 1, o[1] + 1],
+        };
+        for p in hits.iter().chain(rays) {
+            let c = self.cell_of(*p);
+            want.lo = [want.lo[0].min(c[0]), want.lo[1].min(c[1])];
+            want.hi = [want.hi[0].max(c[0] + 1), want.hi[1].max(c[1] + 1)];
+        }
+        if !self.reserve(want) {
+            return false;
+        }
+        if self.stamp.len() != self.logodds.len() {
+            self.stamp = vec![0; self.logodds.len()];
+        }
+        self.scans = self.scans.wrapping_add(1).max(1);
+        let scan = self.scans;
+        let r = self.resolution;
+        for p in hits {
+            if let Some(i) = self.index(self.cell_of(*p)) {
+                self.stamp[i] = scan;
+                self.logodds[i] = (self.logodds[i] + update.hit).clamp(update.min, update.max);
+            }
+        }
+        let from = [origin[0] / r, origin[1] / r];
+        for (k, p) in hits.iter().chain(rays).enumerate() {
+            let is_hit = k < hits.len();
+            let to = [p[0] / r, p[1] / r];
+            let end = self.cell_of(*p);
+            traverse(from, to, |x, y| {
+                if is_hit && [x, y] == end {
+                    return false;
+                }
+                if let Some(i) = self.index([x, y])
+                    && self.stamp[i] != scan
+                {
+                    self.stamp[i] = scan;
+                    let l = (self.logodds[i] + update.miss).clamp(update.min, update.max);
+                    // Keep "observed" distinct from "never observed".
+                    self.logodds[i] = if l == 0.0 { -f32::EPSILON } else { l };
+                }
+                true
+            });
+        }
+        true
+    }
+
+    /// The grid as map cells: occupied above `threshold` nats, free below `-threshold`, unknown
+    /// between and where never observed; the geometry's origin is the window's corner in this
+    /// frame.
+    pub fn to_cells(&self, threshold: f32) -> Grid<Cell> {
+        let size = self.bounds.size();
+        let geometry = GridGeometry::new(
+            size[0].max(0) as u32,
+            size[1].max(0) as u32,
+            self.resolution,
+            [
+                self.bounds.lo[0] as f64 * self.resolution,
+                self.bounds.lo[1] as f64 * self.resolution,
+            ],
+        );
+        let data = self
+            .logodds
+            .iter()
+            .map(|&l| {
+                if l > threshold {
+                    Cell::Occupied
+                } else if l < -threshold {
+                    Cell::Free
+                } else {
+                    Cell::Unknown
+                }
+            })
+            .collect();
+        Grid::from_vec(geometry, data).unwrap_or_else(|| Grid::filled(geometry, Cell::Unknown))
+    }
+
+    /// Bytes held.
+    pub fn memory(&self) -> usize {
+        self.logodds.capacity() * size_of::<f32>() + self.stamp.capacity() * size_of::<u32>()
+    }
+
+    /// Drops the per-scan bookkeeping of a grid no scan will be inserted into again (half its
+    /// memory); an insert after it starts the bookkeeping afresh.
+    pub fn freeze(&mut self) {
+        self.stamp = Vec::new();
+    }
+}
+
+/// Probability of occupancy from log-odds.
+#[inline]
+pub fn probability(l: f32) -> f32 {
+    1.0 / (1.0 + (-l).exp())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn update() -> Update {
+        Update::from(&SensorModel::default())
+    }
+
+    #[test]
+    fn a_scan_marks_its_hit_and_clears_the_beam() {
+        let mut g = ProbabilityGrid::new(0.1);
+        assert!(g.insert([0.05, 0.05], &[[1.05, 0.05]], &[[0.05, 2.05]], &update()));
+        assert!(g.logodds(g.cell_of([1.05, 0.05])) > 0.0);
+        assert!(g.logodds(g.cell_of([0.55, 0.05])) < 0.0);
+        assert!(g.logodds(g.cell_of([0.05, 1.95])) < 0.0);
+        // No hit at the end of a beam without a return.
+        assert!(g.logodds(g.cell_of([0.05, 2.05])) <= 0.0);
+        assert!(!g.known(g.cell_of([3.0, 3.0])));
+    }
+
+    #[test]
+    fn growing_keeps_what_was_inserted() {
+        let mut g = ProbabilityGrid::new(0.05);
+        g.insert([0.0, 0.0], &[[1.0, 0.0]], &[], &update());
+        let before = g.logodds(g.cell_of([1.0, 0.0]));
+        g.insert([0.0, 0.0], &[[-20.0, 15.0]], &[], &update());
+        assert_eq!(g.logodds(g.cell_of([1.0, 0.0])), before);
+        assert!(g.logodds(g.cell_of([-20.0, 15.0])) > 0.0);
+    }
+
+    #[test]
+    fn a_scan_beyond_the_size_limit_changes_nothing() {
+        let mut g = ProbabilityGrid::new(0.05);
+        g.insert([0.0, 0.0], &[[1.0, 0.0]], &[], &update());
+        let b = g.bounds();
+        assert!(!g.insert([0.0, 0.0], &[[1e6, 0.0]], &[], &update()));
+        assert_eq!(g.bounds(), b);
+    }
+
+    #[test]
+    fn a_hit_wins_over_a_miss_of_the_same_scan() {
+        let mut g = ProbabilityGrid::new(0.1);
+        // The second beam passes through the first beam's hit cell.
+        g.insert([0.05, 0.05], &[[0.55, 0.05], [1.05, 0.05]], &[], &update());
+        assert!(g.logodds(g.cell_of([0.55, 0.05])) > 0.0);
+    }
+}

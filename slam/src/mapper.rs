@@ -1,0 +1,711 @@
+//! The SLAM state machine: odometry and scans in, the robot's pose in its map frame out.
+//!
+//! Each scan is matched against the older of the two active submaps (branch and bound in a
+//! window the odometry's uncertainty sets, then Gauss-Newton), inserted into both, and becomes a
+//! node of the pose graph tied to them and, by its odometry, to the node before. A submap is
+//! finished after `scans_per_submap` scans; nodes are matched against finished submaps nearby
+//! to close loops, and the graph is optimised every `optimise_every` nodes and after each
+//! closure.
+
+use cairn_core::{LaserScan, Pose2};
+use nalgebra::Matrix3;
+
+use crate::config::SlamConfig;
+use crate::graph::{self, Edge, Solve};
+use crate::grid::{ProbabilityGrid, Update};
+use crate::matcher::{self, Field, MaxStack, Window};
+use crate::se2::{between, compose, transform};
+
+/// Turns a scan into robot-frame points (the laser's mounting applied).
+pub fn points(cfg: &SlamConfig, scan: &LaserScan) -> Points {
+    let [ox, oy, oyaw] = cfg.sensor.sensor_offset;
+    let mount = Pose2::new(ox, oy, oyaw);
+    let max = cfg.sensor.max_range.min(scan.range_max);
+    let mut out = Points::default();
+    let mut seen = std::collections::HashSet::new();
+    for (i, &r) in scan.ranges.iter().enumerate() {
+        let r = r as f64;
+        let a = scan.angle(i);
+        if r.is_nan() || r < cfg.min_range {
+            out.dropped += 1;
+            continue;
+        }
+        let hit = r < scan.range_max && r <= cfg.sensor.max_range;
+        let along = if hit { r } else { max };
+        let p = transform(mount, [along * a.cos(), along * a.sin()]);
+        if hit {
+            out.hits.push(p);
+            let key = (
+                (p[0] / cfg.voxel).floor() as i64,
+                (p[1] / cfg.voxel).floor() as i64,
+            );
+            if r <= cfg.match_range && seen.insert(key) {
+                out.sparse.push(p);
+            }
+        } else if cfg.sensor.clear_on_dropout {
+            out.rays.push(p);
+        }
+    }
+    out
+}
+
+/// A scan turned into points of the robot frame.
+#[derive(Debug, Clone, Default)]
+pub struct Points {
+    /// End points of beams that hit something within range.
+    pub hits: Vec<[f64; 2]>,
+    /// Where beams without a return within range stop clearing.
+    pub rays: Vec<[f64; 2]>,
+    /// The hits within the match range thinned to one per voxel, for matching.
+    pub sparse: Vec<[f64; 2]>,
+    /// Beams left out: NaN, negative, below the minimum range.
+    pub dropped: usize,
+}
+
+/// How the scan's pose was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// The first scan, or one before the submap had anything to match against.
+    First,
+    /// Too little motion since the last node: the pose is the odometry's; no node was made.
+    Odometry,
+    /// Matched against the map.
+    Matched,
+    /// Too little of the scan fell on mapped cells to match: the pose is the odometry's and the
+    /// scan was inserted there.
+    Unmatched,
+    /// The match failed: the pose is the odometry's prediction, the scan was not inserted.
+    MatchFailed,
+}
+
+/// What one scan did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// The robot's pose in the map frame after the scan.
+    pub pose: Pose2,
+    /// How it was found.
+    pub source: Source,
+    /// The match's score, if one was made.
+    pub score: Option<f32>,
+    /// Whether a loop closure was added.
+    pub closed_loop: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Submap {
+    vertex: usize,
+    grid: ProbabilityGrid,
+    scans: usize,
+    finished: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Node {
+    vertex: usize,
+    t: f64,
+    /// Submaps this node's scan went into.
+    submaps: Vec<usize>,
+    /// The scan as it came (its points are made again when needed: 4 bytes a beam).
+    scan: LaserScan,
+}
+
+/// Counters of what the mapper did, for status and benchmarks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Scans given.
+    pub scans: u64,
+    /// Scans rejected (non-finite odometry, no usable beams).
+    pub rejected: u64,
+    /// Nodes made.
+    pub nodes: u64,
+    /// Matches that fell below the minimum score.
+    pub match_failures: u64,
+    /// Loop closures tried and accepted.
+    pub loops_tried: u64,
+    /// Loop closures accepted.
+    pub loops_accepted: u64,
+    /// Graph optimisations run.
+    pub optimisations: u64,
+}
+
+/// Why a scan was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refused {
+    /// The odometry pose or the time is not finite.
+    NonFinite,
+    /// Time went backwards.
+    Backwards,
+}
+
+/// The mapper.
+#[derive(Debug, Clone)]
+pub struct Slam {
+    cfg: SlamConfig,
+    update: Update,
+    poses: Vec<Pose2>,
+    edges: Vec<Edge>,
+    submaps: Vec<Submap>,
+    /// Indices of the active submaps, oldest first (one or two).
+    active: Vec<usize>,
+    nodes: Vec<Node>,
+    /// The robot's pose in the map frame.
+    pose: Pose2,
+    /// The odometry at the last scan, and at the last node.
+    last_odom: Option<Pose2>,
+    node_odom: Pose2,
+    /// Times of the last scan and of the last node.
+    last_t: f64,
+    node_t: f64,
+    since_optimise: usize,
+    consecutive_failures: usize,
+    counters: Counters,
+}
+
+impl Slam {
+    /// A mapper whose map frame has the robot at `start`.
+    pub fn new(cfg: SlamConfig, start: Pose2) -> Self {
+        let update = Update::from(&cfg.sensor);
+        Slam {
+            cfg,
+            update,
+            poses: Vec::new(),
+            edges: Vec::new(),
+            submaps: Vec::new(),
+            active: Vec::new(),
+            nodes: Vec::new(),
+            pose: start,
+            last_odom: None,
+            node_odom: Pose2::default(),
+            last_t: f64::NEG_INFINITY,
+            node_t: f64::NEG_INFINITY,
+            since_optimise: 0,
+            consecutive_failures: 0,
+            counters: Counters::default(),
+        }
+    }
+
+    /// The robot's current pose in the map frame.
+    pub fn pose(&self) -> Pose2 {
+        self.pose
+    }
+
+    /// What it did so far.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Consecutive scans whose match failed.
+    pub fn consecutive_failures(&self) -> usize {
+        self.consecutive_failures
+    }
+
+    /// The nodes' times and poses in the map frame, oldest first.
+    pub fn trajectory(&self) -> Vec<(f64, Pose2)> {
+        self.nodes
+            .iter()
+            .map(|n| (n.t, self.poses[n.vertex]))
+            .collect()
+    }
+
+    /// The pose of node `i`.
+    pub fn node_pose(&self, i: usize) -> Option<Pose2> {
+        self.nodes.get(i).map(|n| self.poses[n.vertex])
+    }
+
+    /// Nodes made.
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The scans of all nodes at their current poses.
+    pub fn node_scans(&self) -> impl Iterator<Item = (Pose2, &LaserScan)> {
+        self.nodes.iter().map(|n| (self.poses[n.vertex], &n.scan))
+    }
+
+    /// Bytes held by submaps, nodes and edges.
+    pub fn memory(&self) -> usize {
+        let maps: usize = self.submaps.iter().map(|s| s.grid.memory()).sum();
+        let points: usize = self
+            .nodes
+            .iter()
+            .map(|n| size_of::<Node>() + n.scan.ranges.len() * 4 + n.submaps.len() * 8)
+            .sum();
+        maps + points + self.edges.len() * size_of::<Edge>()
+    }
+
+    /// One scan with the odometry pose at its time `t` (seconds).
+    pub fn add_scan(&mut self, t: f64, odom: Pose2, scan: &LaserScan) -> Result<Outcome, Refused> {
+        self.counters.scans += 1;
+        if !odom.is_finite() || !t.is_finite() {
+            self.counters.rejected += 1;
+            return Err(Refused::NonFinite);
+        }
+        if t < self.last_t {
+            self.counters.rejected += 1;
+            return Err(Refused::Backwards);
+        }
+        self.last_t = t;
+        let points = points(&self.cfg, scan);
+        let delta = self
+            .last_odom
+            .map_or(Pose2::default(), |o| between(o, odom));
+        let predicted = compose(self.pose, delta);
+        self.last_odom = Some(odom);
+        let since_node = between(self.node_odom, odom);
+        let first = self.nodes.is_empty();
+        let moved = since_node.x.hypot(since_node.y) >= self.cfg.node_min_distance
+            || since_node.yaw.abs() >= self.cfg.node_min_angle
+            || t - self.node_t >= self.cfg.node_max_interval;
+        if (!first && !moved) || points.sparse.is_empty() {
+            // Too little motion for a node, or nothing to match: dead reckoning.
+            self.pose = predicted;
+            return Ok(Outcome {
+                pose: predicted,
+                source: Source::Odometry,
+                score: None,
+                closed_loop: false,
+            });
+        }
+        let (pose, source, score) = if first {
+            (predicted, Source::First, None)
+        } else {
+            self.localise(predicted, since_node, &points)
+        };
+        self.pose = pose;
+        if source == Source::MatchFailed {
+            self.consecutive_failures += 1;
+            self.counters.match_failures += 1;
+            // Keep the odometry chain: the next match starts from the prediction.
+            return Ok(Outcome {
+                pose,
+                source,
+                score,
+                closed_loop: false,
+            });
+        }
+        self.consecutive_failures = 0;
+        self.node_odom = odom;
+        self.node_t = t;
+        let closed_loop = self.add_node(t, pose, since_node, points, scan);
+        Ok(Outcome {
+            pose: self.pose,
+            source,
+            score,
+            closed_loop,
+        })
+    }
+
+    /// Matches against the oldest active submap around the prediction.
+    fn localise(
+        &mut self,
+        predicted: Pose2,
+        motion: Pose2,
+        points: &Points,
+    ) -> (Pose2, Source, Option<f32>) {
+        let Some(&target) = self.active.first() else {
+            return (predicted, Source::First, None);
+        };
+        let cov = self.cfg.motion.covariance(motion);
+        let sigma_lin = cov[(0, 0)].max(cov[(1, 1)]).max(0.0).sqrt();
+        let sigma_ang = cov[(2, 2)].max(0.0).sqrt();
+        let s = &self.cfg.search;
+        let linear = (s.linear_floor + s.sigmas * sigma_lin).min(s.linear_max);
+        let angular = (s.angular_floor + s.sigmas * sigma_ang).min(s.angular_max);
+        let submap_pose = self.poses[self.submaps[target].vertex];
+        let local = between(submap_pose, predicted);
+        let res = self.cfg.resolution;
+        let step = matcher::angular_step(res, self.cfg.match_range);
+        let grid = &self.submaps[target].grid;
+        let window = Window {
+            center: local,
+            linear,
+            angular,
+        };
+        let sigma = self.cfg.field_sigma;
+        let margin = (3.0 * sigma / res).ceil() as i64 + 2;
+        let field = Field::new(
+            grid,
+            matcher::region(&points.sparse, &window, res, margin),
+            sigma,
+        );
+        let start = if linear > res || angular > step {
+            let stack = MaxStack::new(&field, MaxStack::depth_for(&window, res));
+            match matcher::search(&stack, &points.sparse, window, step, s.prune_score) {
+                Some(m) => m.pose,
+                None => local,
+            }
+        } else {
+            local
+        };
+        // From the search's best and from the prediction: the search ranks whole cells and
+        // whole heading steps, and among near-ties the prediction's basin is the likelier.
+        let refined = [start, local]
+            .iter()
+            .map(|&from| matcher::refine(&field, &points.sparse, from, local, &self.cfg.refine))
+            .min_by(|a, b| a.cost.total_cmp(&b.cost))
+            .expect("two candidates");
+        let fit = matcher::fit(grid, &field, &points.sparse, refined.matched.pose);
+        if fit.overlap < self.cfg.accept.min_overlap {
+            // Too little map under the scan to judge: the robot looks into new space.
+            return (predicted, Source::Unmatched, Some(fit.score));
+        }
+        let jump = refined.matched.pose.distance(&local);
+        if fit.score < self.cfg.accept.min_score || jump > linear + 2.0 * res {
+            return (predicted, Source::MatchFailed, Some(fit.score));
+        }
+        (
+            compose(submap_pose, refined.matched.pose),
+            Source::Matched,
+            Some(fit.score),
+        )
+    }
+
+    /// Inserts the scan, makes the node and its edges, rolls the submaps, closes loops.
+    fn add_node(
+        &mut self,
+        t: f64,
+        pose: Pose2,
+        motion: Pose2,
+        points: Points,
+        scan: &LaserScan,
+    ) -> bool {
+        if self.active.is_empty() {
+            self.start_submap(pose);
+        }
+        let vertex = self.poses.len();
+        self.poses.push(pose);
+        let node = self.nodes.len();
+        let [ox, oy, oyaw] = self.cfg.sensor.sensor_offset;
+        let sensor = compose(pose, Pose2::new(ox, oy, oyaw));
+        let mut inserted = Vec::new();
+        for &j in &self.active {
+            let sp = self.poses[self.submaps[j].vertex];
+            let local = between(sp, pose);
+            let to_local = |p: &[f64; 2]| transform(local, *p);
+            let hits: Vec<[f64; 2]> = points.hits.iter().map(to_local).collect();
+            let rays: Vec<[f64; 2]> = points.rays.iter().map(to_local).collect();
+            let origin = between(sp, sensor);
+            let map = &mut self.submaps[j];
+            if map
+                .grid
+                .insert([origin.x, origin.y], &hits, &rays, &self.update)
+            {
+                map.scans += 1;
+                inserted.push(j);
+                self.edges.push(Edge {
+                    from: map.vertex,
+                    to: vertex,
+                    z: local,
+                    information: self.cfg.constraints.local(),
+                    huber: None,
+                });
+            }
+        }
+        if let Some(prev) = self.nodes.last() {
+            let cov = self.cfg.motion.covariance(motion) + self.cfg.constraints.odometry_floor();
+            let information = cov.try_inverse().unwrap_or_else(Matrix3::zeros);
+            self.edges.push(Edge {
+                from: prev.vertex,
+                to: vertex,
+                z: motion,
+                information,
+                huber: None,
+            });
+        }
+        self.nodes.push(Node {
+            vertex,
+            t,
+            submaps: inserted,
+            scan: scan.clone(),
+        });
+        self.counters.nodes += 1;
+        self.roll_submaps(pose);
+        let closed = self.close_loops(node);
+        self.since_optimise += 1;
+        // A closure triggers an optimisation, but not more than four per `optimise_every` nodes.
+        let due = self.since_optimise >= self.cfg.optimise_every
+            || (closed && 4 * self.since_optimise >= self.cfg.optimise_every);
+        if due {
+            self.optimise();
+        }
+        closed
+    }
+
+    fn start_submap(&mut self, pose: Pose2) {
+        let vertex = self.poses.len();
+        self.poses.push(pose);
+        self.submaps.push(Submap {
+            vertex,
+            grid: ProbabilityGrid::new(self.cfg.resolution),
+            scans: 0,
+            finished: false,
+        });
+        self.active.push(self.submaps.len() - 1);
+    }
+
+    fn roll_submaps(&mut self, pose: Pose2) {
+        let n = self.cfg.scans_per_submap;
+        if let Some(&newest) = self.active.last()
+            && self.active.len() < 2
+            && self.submaps[newest].scans >= n / 2
+        {
+            self.start_submap(pose);
+        }
+        if let Some(&oldest) = self.active.first()
+            && self.submaps[oldest].scans >= n
+        {
+            self.submaps[oldest].finished = true;
+            self.submaps[oldest].grid.freeze();
+            self.active.remove(0);
+        }
+    }
+
+    /// Matches node `node` against finished submaps near it that it is not part of; adds an
+    /// edge for each match that passes. Returns whether any did.
+    fn close_loops(&mut self, node: usize) -> bool {
+        let lc = self.cfg.loops;
+        if lc.every == 0 || !node.is_multiple_of(lc.every) {
+            return false;
+        }
+        let pose = self.poses[self.nodes[node].vertex];
+        let mut candidates: Vec<(f64, usize)> = self
+            .submaps
+            .iter()
+            .enumerate()
+            .filter(|(j, s)| s.finished && !self.nodes[node].submaps.contains(j))
+            .map(|(j, s)| (self.poses[s.vertex].distance(&pose), j))
+            .filter(|(d, _)| *d <= lc.search_distance)
+            .collect();
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        candidates.truncate(lc.per_node);
+        let res = self.cfg.resolution;
+        let step = matcher::angular_step(res, self.cfg.match_range);
+        let mut closed = false;
+        let sparse = points(&self.cfg, &self.nodes[node].scan).sparse;
+        for (_, j) in candidates {
+            self.counters.loops_tried += 1;
+            let sp = self.poses[self.submaps[j].vertex];
+            let local = between(sp, pose);
+            let map = &self.submaps[j];
+            let window = Window {
+                center: local,
+                linear: lc.linear_window,
+                angular: lc.angular_window,
+            };
+            let points = &sparse;
+            let sigma = self.cfg.field_sigma;
+            let margin = (3.0 * sigma / res).ceil() as i64 + 2;
+            let field = Field::new(
+                &map.grid,
+                matcher::region(points, &window, res, margin),
+                sigma,
+            );
+            let stack = MaxStack::new(&field, MaxStack::depth_for(&window, res));
+            let Some(found) = matcher::search(&stack, points, window, step, lc.min_score) else {
+                continue;
+            };
+            let refined = matcher::refine(&field, points, found.pose, found.pose, &self.cfg.refine);
+            let fit = matcher::fit(&map.grid, &field, points, refined.matched.pose);
+            if fit.overlap < lc.min_overlap
+                || fit.score < self.cfg.accept.min_score
+                || refined.matched.pose.distance(&found.pose) > 2.0 * res
+            {
+                continue;
+            }
+            self.edges.push(Edge {
+                from: map.vertex,
+                to: self.nodes[node].vertex,
+                z: refined.matched.pose,
+                information: self.cfg.constraints.closure(),
+                huber: Some(self.cfg.constraints.huber),
+            });
+            self.counters.loops_accepted += 1;
+            closed = true;
+        }
+        closed
+    }
+
+    /// Optimises the graph; the robot's pose moves with its last node.
+    pub fn optimise(&mut self) {
+        self.since_optimise = 0;
+        let Some(last) = self.nodes.last() else {
+            return;
+        };
+        let before = self.poses[last.vertex];
+        let fixed = self.submaps.first().map_or(0, |s| s.vertex);
+        if graph::optimise(&mut self.poses, &self.edges, fixed, &Solve::default()).is_some() {
+            self.counters.optimisations += 1;
+            let after = self.poses[last.vertex];
+            let offset = between(before, self.pose);
+            self.pose = compose(after, offset);
+        }
+    }
+}
+
+/// The map the nodes' scans make at their current poses, in the map frame.
+pub fn render(slam: &Slam, cfg: &SlamConfig) -> ProbabilityGrid {
+    let mut grid = ProbabilityGrid::new(cfg.resolution);
+    let update = Update::from(&cfg.sensor);
+    let [ox, oy, oyaw] = cfg.sensor.sensor_offset;
+    for (pose, scan) in slam.node_scans() {
+        let sensor = compose(pose, Pose2::new(ox, oy, oyaw));
+        let p = points(cfg, scan);
+        let place =
+            |v: &[[f64; 2]]| -> Vec<[f64; 2]> { v.iter().map(|q| transform(pose, *q)).collect() };
+        grid.insert(
+            [sensor.x, sensor.y],
+            &place(&p.hits),
+            &place(&p.rays),
+            &update,
+        );
+    }
+    grid
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Walls of a 10 m × 6 m room with two boxes, as segments.
+    fn walls() -> Vec<[[f64; 2]; 2]> {
+        let mut w = Vec::new();
+        let mut rect = |x0: f64, y0: f64, x1: f64, y1: f64| {
+            w.push([[x0, y0], [x1, y0]]);
+            w.push([[x1, y0], [x1, y1]]);
+            w.push([[x1, y1], [x0, y1]]);
+            w.push([[x0, y1], [x0, y0]]);
+        };
+        // Off the cell boundaries of a 0.05 m grid, as real walls are.
+        rect(-4.987, -3.013, 5.011, 2.991);
+        rect(-2.017, -0.613, -1.009, 0.387);
+        rect(1.513, 0.487, 2.311, 1.089);
+        w
+    }
+
+    /// A 181-beam scan from `pose`: the nearest wall along each beam.
+    fn scan(pose: Pose2, walls: &[[[f64; 2]; 2]]) -> LaserScan {
+        let n = 181;
+        let inc = std::f64::consts::PI / (n - 1) as f64;
+        let ranges = (0..n)
+            .map(|i| {
+                let a = pose.yaw - std::f64::consts::FRAC_PI_2 + i as f64 * inc;
+                let (dx, dy) = (a.cos(), a.sin());
+                let mut best = f64::INFINITY;
+                for [p, q] in walls {
+                    let (ex, ey) = (q[0] - p[0], q[1] - p[1]);
+                    let den = dx * ey - dy * ex;
+                    if den.abs() < 1e-12 {
+                        continue;
+                    }
+                    let (wx, wy) = (p[0] - pose.x, p[1] - pose.y);
+                    let t = (wx * ey - wy * ex) / den;
+                    let u = (wx * dy - wy * dx) / den;
+                    if t > 0.0 && (0.0..=1.0).contains(&u) {
+                        best = best.min(t);
+                    }
+                }
+                best as f32
+            })
+            .collect();
+        LaserScan {
+            angle_min: -std::f64::consts::FRAC_PI_2,
+            angle_increment: inc,
+            range_max: 30.0,
+            ranges,
+        }
+    }
+
+    /// A loop around the room: out along y = -1.8, back along y = 1.9.
+    fn path() -> Vec<Pose2> {
+        let mut p = Vec::new();
+        for i in 0..70 {
+            p.push(Pose2::new(-3.5 + 0.1 * i as f64, -1.8, 0.0));
+        }
+        for i in 0..16 {
+            let a = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * i as f64 / 16.0;
+            p.push(Pose2::wrapped(
+                3.5 + 1.85 * a.cos(),
+                0.05 + 1.85 * a.sin(),
+                a + std::f64::consts::FRAC_PI_2,
+            ));
+        }
+        for i in 0..70 {
+            p.push(Pose2::new(3.5 - 0.1 * i as f64, 1.9, std::f64::consts::PI));
+        }
+        p
+    }
+
+    #[test]
+    fn matching_beats_biased_odometry_around_a_room() {
+        let walls = walls();
+        let truth = path();
+        let mut odom = truth[0];
+        let mut slam = Slam::new(SlamConfig::default(), truth[0]);
+        let mut worst_odom: f64 = 0.0;
+        let mut worst: f64 = 0.0;
+        for (i, t) in truth.iter().enumerate() {
+            if i > 0 {
+                let mut d = between(truth[i - 1], *t);
+                d.x *= 1.03; // wheel scale error
+                d.yaw += 0.004; // heading drift
+                odom = compose(odom, d);
+            }
+            let out = slam
+                .add_scan(i as f64 * 0.5, odom, &scan(*t, &walls))
+                .expect("accepted");
+            worst_odom = worst_odom.max(odom.distance(t));
+            worst = worst.max(out.pose.distance(t));
+        }
+        slam.optimise();
+        let graph_worst = slam
+            .trajectory()
+            .iter()
+            .map(|(t, p)| p.distance(&truth[(t / 0.5).round() as usize]))
+            .fold(0.0, f64::max);
+        let c = slam.counters();
+        assert!(worst_odom > 2.0, "the odometry drifts: {worst_odom}");
+        // Measured: 0.37 m online and after optimisation, against the odometry's 2.46 m, with
+        // 3 % scale error and 0.004 rad a step of heading drift over a 15 m loop. Not yet good
+        // enough: with perfect odometry the pose still drifts to 0.19 m (docs/tuning.md#slam).
+        assert!(
+            worst < 0.5 && worst < worst_odom / 4.0,
+            "online {worst}, odometry {worst_odom}"
+        );
+        assert!(graph_worst < 0.5, "after optimisation {graph_worst}: {c:?}");
+        assert_eq!(c.match_failures, 0, "{c:?}");
+        assert!(c.loops_accepted > 0, "{c:?}");
+    }
+
+    #[test]
+    fn bad_input_is_refused_or_harmless() {
+        let walls = walls();
+        let mut slam = Slam::new(SlamConfig::default(), Pose2::default());
+        let good = scan(Pose2::default(), &walls);
+        assert!(slam.add_scan(0.0, Pose2::default(), &good).is_ok());
+        assert_eq!(
+            slam.add_scan(1.0, Pose2::new(f64::NAN, 0.0, 0.0), &good),
+            Err(Refused::NonFinite)
+        );
+        assert_eq!(
+            slam.add_scan(f64::INFINITY, Pose2::default(), &good),
+            Err(Refused::NonFinite)
+        );
+        assert_eq!(
+            slam.add_scan(-1.0, Pose2::default(), &good),
+            Err(Refused::Backwards)
+        );
+        assert_eq!(slam.counters().rejected, 3);
+        // NaN, zero, infinite, negative and max ranges: no points to match, the pose is the
+        // odometry's, nothing panics.
+        for bad in [f32::NAN, 0.0, f32::INFINITY, -1.0, 30.0] {
+            let mut s = good.clone();
+            s.ranges.iter_mut().for_each(|r| *r = bad);
+            let out = slam
+                .add_scan(2.0, Pose2::new(0.2, 0.0, 0.0), &s)
+                .expect("accepted");
+            assert!(out.pose.is_finite());
+            assert_ne!(out.source, Source::Matched);
+        }
+        assert_eq!(slam.node_count(), 1);
+    }
+}
