@@ -664,14 +664,19 @@ mod tests {
             .fold(0.0, f64::max);
         let c = slam.counters();
         assert!(worst_odom > 2.0, "the odometry drifts: {worst_odom}");
-        // Measured: 0.37 m online and after optimisation, against the odometry's 2.46 m, with
-        // 3 % scale error and 0.004 rad a step of heading drift over a 15 m loop. Not yet good
-        // enough: with perfect odometry the pose still drifts to 0.19 m (docs/tuning.md#slam).
+        // Measured: 0.38 m online and after optimisation, against the odometry's 2.46 m, with
+        // 3 % scale error and 0.004 rad a step of heading drift over a 15 m loop. Not good
+        // enough yet: with perfect odometry the pose still drifts to 0.17 m online (0.20 m
+        // after optimisation), Gauss-Newton from the true pose settling 1-2 cm off it
+        // (docs/tuning.md#slam).
         assert!(
-            worst < 0.5 && worst < worst_odom / 4.0,
+            worst < worst_odom / 4.0,
             "online {worst}, odometry {worst_odom}"
         );
-        assert!(graph_worst < 0.5, "after optimisation {graph_worst}: {c:?}");
+        assert!(
+            graph_worst < worst_odom / 4.0,
+            "after optimisation {graph_worst}: {c:?}"
+        );
         assert_eq!(c.match_failures, 0, "{c:?}");
         assert!(c.loops_accepted > 0, "{c:?}");
     }

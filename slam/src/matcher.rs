@@ -18,7 +18,8 @@ use crate::se2::transform;
 
 /// Deepest level of the max-pooled stack: windows of up to 2⁷ = 128 cells.
 const MAX_DEPTH: usize = 7;
-
+/// Times a Gauss-Newton step is halved before the refinement stops.
+const HALVINGS: usize = 5;
 /// A window of the lattice, `lo` included, `size` cells wide and high, one byte per cell.
 #[derive(Debug, Clone)]
 struct Level {
@@ -60,31 +61,26 @@ impl Field {
         let mut cells = vec![0u8; (size[0] * size[1]) as usize];
         let sigma_cells = (sigma / grid.resolution()).max(0.25);
         let radius = (3.0 * sigma_cells).ceil() as i64;
-        let kernel: Vec<(i64, i64, f32)> = (-radius..=radius)
+        let kernel: Vec<(i64, i64, u8)> = (-radius..=radius)
             .flat_map(|dy| (-radius..=radius).map(move |dx| (dx, dy)))
-            .filter(|&(dx, dy)| dx * dx + dy * dy <= radius * radius)
-            .map(|(dx, dy)| {
+            .filter_map(|(dx, dy)| {
                 let d2 = (dx * dx + dy * dy) as f64;
-                (
-                    dx,
-                    dy,
-                    (-d2 / (2.0 * sigma_cells * sigma_cells)).exp() as f32,
-                )
+                let g = (-d2 / (2.0 * sigma_cells * sigma_cells)).exp();
+                let v = (g * 255.0).round() as u8;
+                (dx * dx + dy * dy <= radius * radius && v > 0).then_some((dx, dy, v))
             })
             .collect();
         // Occupied cells within `radius` of the region contribute.
         for y in lo[1] - radius..hi[1] + radius {
             for x in lo[0] - radius..hi[0] + radius {
-                let l = grid.logodds([x, y]);
-                if l <= 0.0 {
+                if grid.logodds([x, y]) <= 0.0 {
                     continue;
                 }
-                for &(dx, dy, g) in &kernel {
+                for &(dx, dy, v) in &kernel {
                     let (cx, cy) = (x + dx - lo[0], y + dy - lo[1]);
                     if cx < 0 || cy < 0 || cx >= size[0] || cy >= size[1] {
                         continue;
                     }
-                    let v = (g * 255.0).round() as u8;
                     let c = &mut cells[(cy * size[0] + cx) as usize];
                     *c = (*c).max(v);
                 }
@@ -468,13 +464,21 @@ pub fn refine(
         if !step.iter().all(|v| v.is_finite()) {
             break;
         }
-        let next = xi + step;
-        let trial = evaluate(&next);
-        // Accept only steps that lower the cost (Gauss-Newton on a piecewise-bilinear map can
-        // overshoot a cell).
-        if trial.3 + pull(&next) > last.3 + pull(&xi) + 1e-12 {
-            break;
+        // Accept only steps that lower the cost, halving a step that does not (Gauss-Newton
+        // on a piecewise-bilinear map overshoots where the curvature changes within a cell).
+        let current = last.3 + pull(&xi);
+        let mut step = step;
+        let mut taken = None;
+        for _ in 0..HALVINGS {
+            let next = xi + step;
+            let trial = evaluate(&next);
+            if trial.3 + pull(&next) <= current {
+                taken = Some((next, trial));
+                break;
+            }
+            step *= 0.5;
         }
+        let Some((next, trial)) = taken else { break };
         xi = next;
         last = trial;
         if step[0].hypot(step[1]) < eps && step[2].abs() < 1e-5 {
