@@ -62,6 +62,9 @@ pub struct ProbabilityGrid {
     logodds: Vec<f32>,
     /// Scan number that last touched each cell: a scan updates a cell once.
     stamp: Vec<u32>,
+    /// After [`ProbabilityGrid::freeze`]: each cell's class only (1 occupied, −1 free, 0
+    /// unknown), one byte, in place of `logodds` and `stamp`.
+    frozen: Vec<i8>,
     scans: u32,
 }
 
@@ -76,6 +79,7 @@ impl ProbabilityGrid {
             },
             logodds: Vec::new(),
             stamp: Vec::new(),
+            frozen: Vec::new(),
             scans: 0,
         }
     }
@@ -107,10 +111,14 @@ impl ProbabilityGrid {
         })
     }
 
-    /// Log-odds of a cell; 0 outside the grid or where nothing was observed.
+    /// Log-odds of a cell; 0 outside the grid or where nothing was observed. A frozen grid
+    /// answers with its class: 1, −1 or 0.
     #[inline]
     pub fn logodds(&self, c: [i64; 2]) -> f32 {
-        self.index(c).map_or(0.0, |i| self.logodds[i])
+        self.index(c).map_or(0.0, |i| match self.frozen.get(i) {
+            Some(&class) => class as f32,
+            None => self.logodds[i],
+        })
     }
 
     /// Whether the cell was ever observed.
@@ -175,6 +183,9 @@ impl ProbabilityGrid {
         rays: &[[f64; 2]],
         update: &Update,
     ) -> bool {
+        if !self.frozen.is_empty() {
+            return false;
+        }
         let o = self.cell_of(origin);
         let mut want = Bounds {
             lo: o,
@@ -237,8 +248,11 @@ impl ProbabilityGrid {
                 self.bounds.lo[1] as f64 * self.resolution,
             ],
         );
-        let data = self
-            .logodds
+        let values: Vec<f32> = match self.frozen.is_empty() {
+            true => self.logodds.clone(),
+            false => self.frozen.iter().map(|&c| c as f32).collect(),
+        };
+        let data = values
             .iter()
             .map(|&l| {
                 if l > threshold {
@@ -255,13 +269,23 @@ impl ProbabilityGrid {
 
     /// Bytes held.
     pub fn memory(&self) -> usize {
-        self.logodds.capacity() * size_of::<f32>() + self.stamp.capacity() * size_of::<u32>()
+        self.logodds.capacity() * size_of::<f32>()
+            + self.stamp.capacity() * size_of::<u32>()
+            + self.frozen.capacity()
     }
 
-    /// Drops the per-scan bookkeeping of a grid no scan will be inserted into again (half its
-    /// memory); an insert after it starts the bookkeeping afresh.
+    /// Keeps only each cell's class (occupied, free, unknown: what matching reads), one byte a
+    /// cell instead of eight, for a submap no scan goes into again; inserts are refused after.
     pub fn freeze(&mut self) {
-        self.stamp = Vec::new();
+        if self.frozen.is_empty() && !self.logodds.is_empty() {
+            self.frozen = self
+                .logodds
+                .iter()
+                .map(|&l| (l > 0.0) as i8 - (l < 0.0) as i8)
+                .collect();
+            self.logodds = Vec::new();
+            self.stamp = Vec::new();
+        }
     }
 }
 
@@ -308,6 +332,26 @@ mod tests {
         let b = g.bounds();
         assert!(!g.insert([0.0, 0.0], &[[1e6, 0.0]], &[], &update()));
         assert_eq!(g.bounds(), b);
+    }
+
+    #[test]
+    fn a_frozen_grid_keeps_the_classes_and_refuses_inserts() {
+        let mut g = ProbabilityGrid::new(0.1);
+        g.insert([0.05, 0.05], &[[1.05, 0.05]], &[], &update());
+        let (hit, free, far) = (
+            g.cell_of([1.05, 0.05]),
+            g.cell_of([0.55, 0.05]),
+            g.cell_of([3.0, 3.0]),
+        );
+        let before = g.memory();
+        g.freeze();
+        assert!(g.memory() * 4 < before);
+        assert_eq!(
+            (g.logodds(hit), g.logodds(free), g.logodds(far)),
+            (1.0, -1.0, 0.0)
+        );
+        assert!(!g.insert([0.05, 0.05], &[[0.55, 0.05]], &[], &update()));
+        assert_eq!(g.logodds(free), -1.0);
     }
 
     #[test]
