@@ -66,6 +66,8 @@ pub struct Summary {
     pub loops_tried: u64,
     /// Loop closures accepted.
     pub loops_accepted: u64,
+    /// Times the mapper was lost (several failed matches in a row) and found itself again.
+    pub relocalisations: u64,
     /// Wall time of the mapping alone (no I/O), seconds.
     pub seconds: f64,
     /// Mean per scan, milliseconds.
@@ -157,6 +159,7 @@ pub fn run(args: &SlamRun) -> anyhow::Result<Summary> {
         match_failures: c.match_failures,
         loops_tried: c.loops_tried,
         loops_accepted: c.loops_accepted,
+        relocalisations: c.relocalisations,
         seconds,
         ms_per_scan: seconds * 1e3 / log.scans.len() as f64,
         real_time_factor: span / seconds.max(1e-9),

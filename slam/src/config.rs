@@ -66,6 +66,28 @@ pub struct Loops {
     pub min_overlap: f32,
 }
 
+/// Finding the robot again after failed matches (a wheel slip, a robot carried elsewhere).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Relocalise {
+    /// Failed matches in a row after which the mapper is lost (0: never).
+    pub after: usize,
+    /// While lost, every how many scans a search is made.
+    pub every: usize,
+    /// Submaps whose origin is within this of the dead-reckoned pose are searched, metres.
+    pub search_distance: f64,
+    /// Submaps searched per attempt, nearest first.
+    pub submaps: usize,
+    /// Half-width of the positions searched, metres (all headings are).
+    pub linear_window: f64,
+    /// Searches in a row that must agree on a pose (carried along by the odometry) before it
+    /// is taken.
+    pub confirm: usize,
+    /// How far two searches may disagree and still agree, metres ...
+    pub agree_distance: f64,
+    /// ... and radians.
+    pub agree_angle: f64,
+}
+
 /// Standard deviations of the graph's edges.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Constraints {
@@ -153,6 +175,8 @@ pub struct SlamConfig {
     pub optimise_every: usize,
     /// Loop closing.
     pub loops: Loops,
+    /// Relocalisation when lost.
+    pub relocalise: Relocalise,
     /// The graph's edge weights.
     pub constraints: Constraints,
 }
@@ -205,6 +229,16 @@ impl Default for SlamConfig {
                 min_score: 0.5,
                 min_overlap: 0.5,
             },
+            relocalise: Relocalise {
+                after: 3,
+                every: 1,
+                search_distance: 20.0,
+                submaps: 3,
+                linear_window: 4.0,
+                confirm: 3,
+                agree_distance: 0.15,
+                agree_angle: 0.1,
+            },
             constraints: Constraints {
                 local_sigma_xy: 0.02,
                 local_sigma_yaw: 0.01,
@@ -221,7 +255,7 @@ impl Default for SlamConfig {
 impl SlamConfig {
     /// Checks every setting's range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let positive: [(&'static str, f64); 16] = [
+        let positive: [(&'static str, f64); 18] = [
             ("resolution", self.resolution),
             ("voxel", self.voxel),
             ("match_range", self.match_range),
@@ -233,6 +267,11 @@ impl SlamConfig {
             ("search.linear_max", self.search.linear_max),
             ("search.angular_max", self.search.angular_max),
             ("loops.search_distance", self.loops.search_distance),
+            (
+                "relocalise.search_distance",
+                self.relocalise.search_distance,
+            ),
+            ("relocalise.linear_window", self.relocalise.linear_window),
             (
                 "constraints.local_sigma_xy",
                 self.constraints.local_sigma_xy,

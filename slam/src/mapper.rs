@@ -7,7 +7,7 @@
 //! to close loops, and the graph is optimised every `optimise_every` nodes and after each
 //! closure.
 
-use cairn_core::{LaserScan, Pose2};
+use cairn_core::{LaserScan, Pose2, wrap_angle};
 use nalgebra::Matrix3;
 
 use crate::config::SlamConfig;
@@ -76,6 +76,9 @@ pub enum Source {
     Unmatched,
     /// The match failed: the pose is the odometry's prediction, the scan was not inserted.
     MatchFailed,
+    /// Lost (several failed matches in a row), then found again by a search over headings and
+    /// a wide window in the submaps near the dead-reckoned pose: the pose jumped there.
+    Relocalised,
 }
 
 /// What one scan did.
@@ -126,6 +129,8 @@ pub struct Counters {
     pub loops_accepted: u64,
     /// Graph optimisations run.
     pub optimisations: u64,
+    /// Times the mapper found itself again after being lost.
+    pub relocalisations: u64,
 }
 
 /// Why a scan was refused.
@@ -158,6 +163,9 @@ pub struct Slam {
     node_t: f64,
     since_optimise: usize,
     consecutive_failures: usize,
+    /// While lost: the last relocalisation candidate, the odometry at it, and how many searches
+    /// in a row agreed on it.
+    pending: Option<(Pose2, Pose2, usize)>,
     counters: Counters,
 }
 
@@ -180,6 +188,7 @@ impl Slam {
             node_t: f64::NEG_INFINITY,
             since_optimise: 0,
             consecutive_failures: 0,
+            pending: None,
             counters: Counters::default(),
         }
     }
@@ -192,6 +201,13 @@ impl Slam {
     /// What it did so far.
     pub fn counters(&self) -> Counters {
         self.counters
+    }
+
+    /// Whether the mapper is lost: `relocalise.after` matches in a row failed. Scans are then
+    /// not inserted (the map is not torn) until a relocalisation finds the robot again; a
+    /// caller publishing the map should hold its tiles meanwhile.
+    pub fn lost(&self) -> bool {
+        self.cfg.relocalise.after > 0 && self.consecutive_failures >= self.cfg.relocalise.after
     }
 
     /// Consecutive scans whose match failed.
@@ -266,8 +282,11 @@ impl Slam {
                 closed_loop: false,
             });
         }
+        let lost = self.lost();
         let (pose, source, score) = if first {
             (predicted, Source::First, None)
+        } else if lost {
+            self.relocalise(predicted, odom, &points)
         } else {
             self.localise(predicted, since_node, &points)
         };
@@ -286,7 +305,12 @@ impl Slam {
         self.consecutive_failures = 0;
         self.node_odom = odom;
         self.node_t = t;
-        let closed_loop = self.add_node(t, pose, since_node, points, scan);
+        if source == Source::Relocalised {
+            self.counters.relocalisations += 1;
+        }
+        // Across a relocalisation the odometry says nothing about where the robot went.
+        let motion = (source != Source::Relocalised).then_some(since_node);
+        let closed_loop = self.add_node(t, pose, motion, points, scan);
         Ok(Outcome {
             pose: self.pose,
             source,
@@ -360,12 +384,93 @@ impl Slam {
         )
     }
 
+    /// While lost: every `relocalise.every`-th scan is searched for over all headings in a
+    /// `relocalise.linear_window` window of the submaps whose origin is within
+    /// `relocalise.search_distance` of the dead-reckoned pose, nearest first; the first match
+    /// that passes the loop-closure test is taken.
+    fn relocalise(
+        &mut self,
+        predicted: Pose2,
+        odom: Pose2,
+        points: &Points,
+    ) -> (Pose2, Source, Option<f32>) {
+        let rc = self.cfg.relocalise;
+        if rc.every == 0 || !self.consecutive_failures.is_multiple_of(rc.every) {
+            return (predicted, Source::MatchFailed, None);
+        }
+        let mut candidates: Vec<(f64, usize)> = self
+            .submaps
+            .iter()
+            .enumerate()
+            .map(|(j, s)| (self.poses[s.vertex].distance(&predicted), j))
+            .filter(|(d, _)| *d <= rc.search_distance)
+            .collect();
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        candidates.truncate(rc.submaps);
+        let res = self.cfg.resolution;
+        let step = matcher::angular_step(res, self.cfg.match_range);
+        let sigma = self.cfg.field_sigma;
+        let margin = (3.0 * sigma / res).ceil() as i64 + 2;
+        for (_, j) in candidates {
+            let sp = self.poses[self.submaps[j].vertex];
+            let grid = &self.submaps[j].grid;
+            let window = Window {
+                center: between(sp, predicted),
+                linear: rc.linear_window,
+                angular: std::f64::consts::PI,
+            };
+            let field = Field::new(
+                grid,
+                matcher::region(&points.sparse, &window, res, margin),
+                sigma,
+            );
+            let stack = MaxStack::new(&field, MaxStack::depth_for(&window, res));
+            let lc = self.cfg.loops;
+            let Some(found) = matcher::search(&stack, &points.sparse, window, step, lc.min_score)
+            else {
+                continue;
+            };
+            let refined = matcher::refine(
+                &field,
+                &points.sparse,
+                found.pose,
+                found.pose,
+                &self.cfg.refine,
+            );
+            let fit = matcher::fit(grid, &field, &points.sparse, refined.matched.pose);
+            if fit.overlap >= lc.min_overlap && fit.score >= self.cfg.accept.min_score {
+                let found = compose(sp, refined.matched.pose);
+                // A candidate is taken only once `confirm` searches in a row agree on it as the
+                // odometry carries it along: a place that merely looks alike from one spot
+                // does not stay alike as the robot moves.
+                let agrees = self.pending.is_some_and(|(p, at, _)| {
+                    let expected = p.compose(at.between(odom));
+                    expected.distance(&found) <= rc.agree_distance
+                        && wrap_angle(expected.yaw - found.yaw).abs() <= rc.agree_angle
+                });
+                let count = if agrees {
+                    self.pending.map_or(1, |p| p.2 + 1)
+                } else {
+                    1
+                };
+                if count >= rc.confirm {
+                    self.pending = None;
+                    return (found, Source::Relocalised, Some(fit.score));
+                }
+                self.pending = Some((found, odom, count));
+                return (predicted, Source::MatchFailed, Some(fit.score));
+            }
+        }
+        self.pending = None;
+        (predicted, Source::MatchFailed, None)
+    }
+
     /// Inserts the scan, makes the node and its edges, rolls the submaps, closes loops.
     fn add_node(
         &mut self,
         t: f64,
         pose: Pose2,
-        motion: Pose2,
+        motion: Option<Pose2>,
         points: Points,
         scan: &LaserScan,
     ) -> bool {
@@ -401,7 +506,7 @@ impl Slam {
                 });
             }
         }
-        if let Some(prev) = self.nodes.last() {
+        if let (Some(prev), Some(motion)) = (self.nodes.last(), motion) {
             let cov = self.cfg.motion.covariance(motion) + self.cfg.constraints.odometry_floor();
             let information = cov.try_inverse().unwrap_or_else(Matrix3::zeros);
             self.edges.push(Edge {
@@ -679,6 +784,53 @@ mod tests {
         );
         assert_eq!(c.match_failures, 0, "{c:?}");
         assert!(c.loops_accepted > 0, "{c:?}");
+    }
+
+    #[test]
+    fn a_kidnapped_robot_stops_mapping_and_is_found_again() {
+        let walls = walls();
+        let path = path();
+        // At step 40 the robot is carried 1.1 m back and sideways and turned by 0.3 rad; the
+        // odometry does not notice and goes on as if it had driven straight. It then drives the
+        // rest of its way (straight ahead, in free space) from there.
+        let at = 40;
+        let carried = Pose2::new(-0.5, -1.3, 0.3);
+        let truth: Vec<Pose2> = (0..70)
+            .map(|i| match i < at {
+                true => path[i],
+                false => carried.compose(path[at].between(path[i])),
+            })
+            .collect();
+        let mut slam = Slam::new(SlamConfig::default(), truth[0]);
+        let mut odom = truth[0];
+        let mut sources = Vec::new();
+        let mut nodes_while_lost = 0;
+        for (i, t) in truth.iter().enumerate() {
+            if i > 0 {
+                odom = odom.compose(path[i - 1].between(path[i]));
+            }
+            let before = slam.node_count();
+            let out = slam
+                .add_scan(i as f64 * 0.5, odom, &scan(*t, &walls))
+                .expect("accepted");
+            if slam.lost() || out.source == Source::MatchFailed {
+                nodes_while_lost += slam.node_count() - before;
+            }
+            sources.push((out.source, out.pose.distance(t)));
+        }
+        let failed = sources
+            .iter()
+            .filter(|s| s.0 == Source::MatchFailed)
+            .count();
+        let found = sources.iter().position(|s| s.0 == Source::Relocalised);
+        assert!(failed >= 3, "the kidnap is noticed: {sources:?}");
+        assert_eq!(nodes_while_lost, 0, "nothing is inserted while lost");
+        let found = found.expect("found again");
+        assert!(found < at + 8, "found again soon: at scan {found}");
+        // From then on the pose follows the truth again.
+        let worst = sources[found..].iter().map(|s| s.1).fold(0.0, f64::max);
+        assert!(worst < 0.15, "after relocalising: {worst} ({sources:?})");
+        assert_eq!(slam.counters().relocalisations, 1);
     }
 
     #[test]

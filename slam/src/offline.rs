@@ -16,8 +16,9 @@ pub struct Run {
     pub slam: Slam,
     /// One pose per accepted scan, the log's times.
     pub trajectory: Vec<Stamped>,
-    /// Scans per how their pose was found: first, odometry, matched, unmatched, failed.
-    pub sources: [usize; 5],
+    /// Scans per how their pose was found: first, odometry, matched, unmatched, failed,
+    /// relocalised.
+    pub sources: [usize; 6],
     /// Scans the mapper refused.
     pub refused: usize,
 }
@@ -29,6 +30,7 @@ fn slot(s: Source) -> usize {
         Source::Matched => 2,
         Source::Unmatched => 3,
         Source::MatchFailed => 4,
+        Source::Relocalised => 5,
     }
 }
 
@@ -37,7 +39,7 @@ pub fn run(log: &Log, cfg: &SlamConfig) -> Run {
     let start = log.scans.first().map_or(Pose2::default(), |s| s.odom);
     let mut slam = Slam::new(cfg.clone(), start);
     let mut anchors: Vec<(f64, Option<usize>, Pose2)> = Vec::with_capacity(log.scans.len());
-    let mut sources = [0usize; 5];
+    let mut sources = [0usize; 6];
     let mut refused = 0;
     for s in &log.scans {
         match slam.add_scan(s.t, s.odom, &s.scan) {
