@@ -102,12 +102,13 @@ pub fn optimise(poses: &mut [Pose2], edges: &[Edge], fixed: usize, cfg: &Solve) 
         .copied()
         .filter(|e| e.from < n && e.to < n && e.from != e.to)
         .collect();
+    let pos = ordering(n, &edges);
     let initial_cost = cost(poses, &edges);
     let mut current = initial_cost;
     let mut lambda = cfg.lambda;
     let mut accepted = 0;
     for _ in 0..cfg.iterations {
-        let (h, g) = normal_equations(poses, &edges, fixed);
+        let (h, g) = normal_equations(poses, &edges, fixed, &pos);
         let mut step = None;
         for _ in 0..8 {
             if let Some(dx) = solve_damped(&h, &g, lambda, n) {
@@ -116,11 +117,10 @@ pub fn optimise(poses: &mut [Pose2], edges: &[Edge], fixed: usize, cfg: &Solve) 
                     .enumerate()
                     .map(|(i, p)| match i == fixed {
                         true => *p,
-                        false => Pose2::wrapped(
-                            p.x + dx[3 * i],
-                            p.y + dx[3 * i + 1],
-                            p.yaw + dx[3 * i + 2],
-                        ),
+                        false => {
+                            let k = 3 * pos[i];
+                            Pose2::wrapped(p.x + dx[k], p.y + dx[k + 1], p.yaw + dx[k + 2])
+                        }
                     })
                     .collect();
                 let c = cost(&trial, &edges);
@@ -148,16 +148,64 @@ pub fn optimise(poses: &mut [Pose2], edges: &[Edge], fixed: usize, cfg: &Solve) 
     })
 }
 
-/// `H = Σ Jᵀ w Ω J`, `g = Σ Jᵀ w Ω e` over the edges, with a stiff prior holding `fixed`.
+/// Where each vertex goes in the normal equations: reverse Cuthill-McKee (Cuthill and McKee,
+/// "Reducing the Bandwidth of Sparse Symmetric Matrices", ACM 1969, reversed as George
+/// suggested), a breadth-first order from a least-connected vertex that keeps neighbours
+/// close, so loop closures add little fill to the Cholesky factor. `pos[v]` is vertex `v`'s
+/// block.
+fn ordering(n: usize, edges: &[Edge]) -> Vec<usize> {
+    let mut adjacent = vec![Vec::new(); n];
+    for e in edges {
+        adjacent[e.from].push(e.to);
+        adjacent[e.to].push(e.from);
+    }
+    for a in &mut adjacent {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let degree: Vec<usize> = adjacent.iter().map(Vec::len).collect();
+    let mut seen = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut by_degree: Vec<usize> = (0..n).collect();
+    by_degree.sort_by_key(|&v| (degree[v], v));
+    for &start in &by_degree {
+        if seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        let mut head = order.len();
+        order.push(start);
+        while head < order.len() {
+            let v = order[head];
+            head += 1;
+            let mut next: Vec<usize> = adjacent[v].iter().copied().filter(|&u| !seen[u]).collect();
+            next.sort_by_key(|&u| (degree[u], u));
+            for u in next {
+                seen[u] = true;
+                order.push(u);
+            }
+        }
+    }
+    let mut pos = vec![0; n];
+    for (k, &v) in order.iter().rev().enumerate() {
+        pos[v] = k;
+    }
+    pos
+}
+
+/// `H = Σ Jᵀ w Ω J`, `g = Σ Jᵀ w Ω e` over the edges, with a stiff prior holding `fixed`; vertex
+/// `v`'s block at `pos[v]`.
 fn normal_equations(
     poses: &[Pose2],
     edges: &[Edge],
     fixed: usize,
+    pos: &[usize],
 ) -> (CscMatrix<f64>, DVector<f64>) {
     let n = poses.len();
     let mut coo = CooMatrix::new(3 * n, 3 * n);
     let mut g = DVector::zeros(3 * n);
     let put = |coo: &mut CooMatrix<f64>, a: usize, b: usize, m: &Matrix3<f64>| {
+        let (a, b) = (pos[a], pos[b]);
         for r in 0..3 {
             for c in 0..3 {
                 coo.push(3 * a + r, 3 * b + c, m[(r, c)]);
@@ -175,8 +223,8 @@ fn normal_equations(
         put(&mut coo, e.to, e.to, &(tb * jb));
         let (ga, gb): (Vector3<f64>, Vector3<f64>) = (ta * r, tb * r);
         for k in 0..3 {
-            g[3 * e.from + k] += ga[k];
-            g[3 * e.to + k] += gb[k];
+            g[3 * pos[e.from] + k] += ga[k];
+            g[3 * pos[e.to] + k] += gb[k];
         }
     }
     put(&mut coo, fixed, fixed, &(Matrix3::identity() * 1e12));
@@ -306,6 +354,23 @@ mod tests {
         let robust = spoil(Some(1.0));
         assert!(robust < plain / 2.0, "huber {robust} plain {plain}");
         edges.clear();
+    }
+
+    #[test]
+    fn the_ordering_is_a_permutation() {
+        let edges: Vec<Edge> = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 2)]
+            .iter()
+            .map(|&(from, to)| Edge {
+                from,
+                to,
+                z: Pose2::default(),
+                information: Matrix3::identity(),
+                huber: None,
+            })
+            .collect();
+        let mut pos = ordering(6, &edges);
+        pos.sort_unstable();
+        assert_eq!(pos, (0..6).collect::<Vec<_>>());
     }
 
     #[test]
