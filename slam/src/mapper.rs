@@ -384,6 +384,24 @@ impl Slam {
         )
     }
 
+    /// Up to `count` submaps that `keep` lets through whose origin is within `distance` of
+    /// `pose`, nearest first.
+    fn nearest_submaps(
+        &self,
+        pose: Pose2,
+        distance: f64,
+        count: usize,
+        keep: impl Fn(usize) -> bool,
+    ) -> Vec<usize> {
+        let mut near: Vec<(f64, usize)> = (0..self.submaps.len())
+            .filter(|&j| keep(j))
+            .map(|j| (self.poses[self.submaps[j].vertex].distance(&pose), j))
+            .filter(|(d, _)| *d <= distance)
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        near.into_iter().take(count).map(|(_, j)| j).collect()
+    }
+
     /// While lost: every `relocalise.every`-th scan is searched for over all headings in a
     /// `relocalise.linear_window` window of the submaps whose origin is within
     /// `relocalise.search_distance` of the dead-reckoned pose, nearest first; the first match
@@ -398,20 +416,12 @@ impl Slam {
         if rc.every == 0 || !self.consecutive_failures.is_multiple_of(rc.every) {
             return (predicted, Source::MatchFailed, None);
         }
-        let mut candidates: Vec<(f64, usize)> = self
-            .submaps
-            .iter()
-            .enumerate()
-            .map(|(j, s)| (self.poses[s.vertex].distance(&predicted), j))
-            .filter(|(d, _)| *d <= rc.search_distance)
-            .collect();
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-        candidates.truncate(rc.submaps);
+        let candidates = self.nearest_submaps(predicted, rc.search_distance, rc.submaps, |_| true);
         let res = self.cfg.resolution;
         let step = matcher::angular_step(res, self.cfg.match_range);
         let sigma = self.cfg.field_sigma;
         let margin = (3.0 * sigma / res).ceil() as i64 + 2;
-        for (_, j) in candidates {
+        for j in candidates {
             let sp = self.poses[self.submaps[j].vertex];
             let grid = &self.submaps[j].grid;
             let window = Window {
@@ -573,21 +583,15 @@ impl Slam {
             return false;
         }
         let pose = self.poses[self.nodes[node].vertex];
-        let mut candidates: Vec<(f64, usize)> = self
-            .submaps
-            .iter()
-            .enumerate()
-            .filter(|(j, s)| s.finished && !self.nodes[node].submaps.contains(j))
-            .map(|(j, s)| (self.poses[s.vertex].distance(&pose), j))
-            .filter(|(d, _)| *d <= lc.search_distance)
-            .collect();
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-        candidates.truncate(lc.per_node);
+        let own = self.nodes[node].submaps.clone();
+        let candidates = self.nearest_submaps(pose, lc.search_distance, lc.per_node, |j| {
+            self.submaps[j].finished && !own.contains(&j)
+        });
         let res = self.cfg.resolution;
         let step = matcher::angular_step(res, self.cfg.match_range);
         let mut closed = false;
         let sparse = points(&self.cfg, &self.nodes[node].scan).sparse;
-        for (_, j) in candidates {
+        for j in candidates {
             self.counters.loops_tried += 1;
             let sp = self.poses[self.submaps[j].vertex];
             let local = between(sp, pose);
