@@ -64,6 +64,8 @@ pub struct Loops {
     pub min_score: f32,
     /// Least fraction of points on observed cells.
     pub min_overlap: f32,
+    /// After a closure to a submap, the next this many nodes are not matched against it.
+    pub spacing: usize,
 }
 
 /// Finding the robot again after failed matches (a wheel slip, a robot carried elsewhere).
@@ -228,6 +230,7 @@ impl Default for SlamConfig {
                 angular_window: 0.35,
                 min_score: 0.5,
                 min_overlap: 0.5,
+                spacing: 10,
             },
             relocalise: Relocalise {
                 after: 3,

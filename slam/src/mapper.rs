@@ -100,6 +100,8 @@ struct Submap {
     grid: ProbabilityGrid,
     scans: usize,
     finished: bool,
+    /// The last node a loop closure tied to this submap.
+    last_closure: Option<usize>,
 }
 
 #[derive(Debug, Clone)]
@@ -554,6 +556,7 @@ impl Slam {
             grid: ProbabilityGrid::new(self.cfg.resolution),
             scans: 0,
             finished: false,
+            last_closure: None,
         });
         self.active.push(self.submaps.len() - 1);
     }
@@ -585,7 +588,10 @@ impl Slam {
         let pose = self.poses[self.nodes[node].vertex];
         let own = self.nodes[node].submaps.clone();
         let candidates = self.nearest_submaps(pose, lc.search_distance, lc.per_node, |j| {
-            self.submaps[j].finished && !own.contains(&j)
+            let s = &self.submaps[j];
+            // A submap just tied to a node near this one needs no second tie yet.
+            let recent = s.last_closure.is_some_and(|n| node < n + lc.spacing);
+            s.finished && !own.contains(&j) && !recent
         });
         let res = self.cfg.resolution;
         let step = matcher::angular_step(res, self.cfg.match_range);
@@ -629,6 +635,7 @@ impl Slam {
                 huber: Some(self.cfg.constraints.huber),
             });
             self.counters.loops_accepted += 1;
+            self.submaps[j].last_closure = Some(node);
             closed = true;
         }
         closed
