@@ -89,7 +89,6 @@ fn write(path: &Path, text: &str) -> anyhow::Result<()> {
 
 /// Runs the mapper over the log and writes the outputs; returns the summary.
 pub fn run(args: &SlamRun) -> anyhow::Result<Summary> {
-    args.config.validate()?;
     if !(args.range_max.is_finite() && args.range_max > 0.0) {
         bail!(
             "--range-max must be finite and > 0 (got {})",
@@ -116,7 +115,7 @@ pub fn run(args: &SlamRun) -> anyhow::Result<Summary> {
         .with_context(|| format!("creating {}", args.out.display()))?;
 
     let started = Instant::now();
-    let result = offline::run(&log, &args.config);
+    let result = offline::run(&log, &args.config)?;
     let seconds = started.elapsed().as_secs_f64();
     let grid = mapper::render(&result.slam, &args.config).to_cells(CELL_THRESHOLD);
 

@@ -83,7 +83,7 @@ fn main() {
         };
     }
     let t0 = std::time::Instant::now();
-    let run = offline::run(&log, &cfg);
+    let run = offline::run(&log, &cfg).expect("valid settings");
     let dt = t0.elapsed().as_secs_f64();
     let e = eval::errors(&run.trajectory, &reference, 0.02).expect("errors");
     let eo = eval::errors(&log.odometry(), &reference, 0.02).expect("errors");

@@ -293,15 +293,8 @@ impl SlamConfig {
             ),
             ("constraints.huber", self.constraints.huber),
         ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ConfigError {
-                    name,
-                    reason: format!("must be finite and > 0 (got {v})"),
-                });
-            }
-        }
-        let non_negative: [(&'static str, f64); 11] = [
+        check(&positive, |v| v.is_finite() && v > 0.0, "finite and > 0")?;
+        let non_negative: [(&'static str, f64); 14] = [
             ("min_range", self.min_range),
             ("motion.k_r", self.motion.k_r),
             ("motion.k_l", self.motion.k_l),
@@ -316,29 +309,31 @@ impl SlamConfig {
                 "constraints.odometry_sigma_xy",
                 self.constraints.odometry_sigma_xy,
             ),
+            (
+                "constraints.odometry_sigma_yaw",
+                self.constraints.odometry_sigma_yaw,
+            ),
+            ("relocalise.agree_distance", self.relocalise.agree_distance),
+            ("relocalise.agree_angle", self.relocalise.agree_angle),
         ];
-        for (name, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError {
-                    name,
-                    reason: format!("must be finite and >= 0 (got {v})"),
-                });
-            }
-        }
-        let fractions = [
-            ("search.prune_score", self.search.prune_score),
-            ("accept.min_overlap", self.accept.min_overlap),
-            ("accept.min_score", self.accept.min_score),
-            ("loops.min_score", self.loops.min_score),
-            ("loops.min_overlap", self.loops.min_overlap),
+        check(
+            &non_negative,
+            |v| v.is_finite() && v >= 0.0,
+            "finite and >= 0",
+        )?;
+        let fractions: [(&'static str, f64); 5] = [
+            ("search.prune_score", f64::from(self.search.prune_score)),
+            ("accept.min_overlap", f64::from(self.accept.min_overlap)),
+            ("accept.min_score", f64::from(self.accept.min_score)),
+            ("loops.min_score", f64::from(self.loops.min_score)),
+            ("loops.min_overlap", f64::from(self.loops.min_overlap)),
         ];
-        for (name, v) in fractions {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(ConfigError {
-                    name,
-                    reason: format!("must be within [0, 1] (got {v})"),
-                });
-            }
+        check(&fractions, |v| (0.0..=1.0).contains(&v), "within [0, 1]")?;
+        if self.relocalise.confirm == 0 {
+            return Err(ConfigError {
+                name: "relocalise.confirm",
+                reason: "must be >= 1".into(),
+            });
         }
         if self.scans_per_submap < 2 {
             return Err(ConfigError {
@@ -359,5 +354,47 @@ impl SlamConfig {
             });
         }
         Ok(())
+    }
+}
+
+/// The first of `items` that `ok` refuses, as an error saying it must be `what`.
+fn check(
+    items: &[(&'static str, f64)],
+    ok: impl Fn(f64) -> bool,
+    what: &str,
+) -> Result<(), ConfigError> {
+    match items.iter().find(|(_, v)| !ok(*v)) {
+        Some(&(name, v)) => Err(ConfigError {
+            name,
+            reason: format!("must be {what} (got {v})"),
+        }),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_pass_and_mistakes_are_named() {
+        assert_eq!(SlamConfig::default().validate(), Ok(()));
+        type Spoil = fn(&mut SlamConfig);
+        let cases: [(Spoil, &str); 6] = [
+            (|c| c.resolution = 0.0, "resolution"),
+            (|c| c.field_sigma = f64::NAN, "field_sigma"),
+            (|c| c.motion.k_r = -1.0, "motion.k_r"),
+            (
+                |c| c.constraints.odometry_sigma_yaw = -0.1,
+                "constraints.odometry_sigma_yaw",
+            ),
+            (|c| c.accept.min_score = 1.5, "accept.min_score"),
+            (|c| c.relocalise.confirm = 0, "relocalise.confirm"),
+        ];
+        for (spoil, name) in cases {
+            let mut c = SlamConfig::default();
+            spoil(&mut c);
+            assert_eq!(c.validate().map_err(|e| e.name), Err(name));
+        }
     }
 }

@@ -203,11 +203,6 @@ impl MaxStack {
         d
     }
 
-    /// Levels held, the finest included.
-    pub fn depth(&self) -> usize {
-        self.levels.len() - 1
-    }
-
     /// Bytes held.
     pub fn memory(&self) -> usize {
         self.levels.iter().map(|l| l.cells.len()).sum()
@@ -259,13 +254,7 @@ pub fn search(
     }
     let r = stack.resolution;
     let w = (window.linear / r).ceil().max(0.0) as i64;
-    let depth = {
-        let mut d = 0;
-        while d < stack.depth() && (1i64 << d) < 2 * w + 1 {
-            d += 1;
-        }
-        d
-    };
+    let depth = MaxStack::depth_for(&window, r).min(stack.levels.len() - 1);
     let na = (window.angular / step).ceil().max(0.0) as i64;
     let n = points.len();
     // Cells of the points at offset (0, 0), per heading.
@@ -373,16 +362,11 @@ pub struct Refine {
     pub rotation_weight: f64,
 }
 
-/// The refined pose, its score, and the Gauss-Newton Hessian `JᵀJ` of the map term at it (the
-/// match's information up to the residuals' variance).
+/// The refined pose, its score, and the cost it minimised.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Refined {
     /// The match.
     pub matched: Match,
-    /// `Σ JᵢᵀJᵢ` over the points.
-    pub hessian: Matrix3<f64>,
-    /// Mean squared residual `(1 − M)²` over the points.
-    pub mse: f64,
     /// The minimised cost: `Σ (1 − M)²` plus the pull towards the prior.
     pub cost: f64,
 }
@@ -490,8 +474,6 @@ pub fn refine(
             pose: Pose2::wrapped(xi[0], xi[1], xi[2]),
             score: (last.2 / n) as f32,
         },
-        hessian: last.0,
-        mse: last.3 / n,
         cost: last.3 + pull(&xi),
     }
 }

@@ -4,7 +4,7 @@
 use cairn_core::Pose2;
 
 use crate::carmen::Log;
-use crate::config::SlamConfig;
+use crate::config::{ConfigError, SlamConfig};
 use crate::eval::Stamped;
 use crate::mapper::{Slam, Source};
 use crate::se2::{between, compose};
@@ -34,10 +34,11 @@ fn slot(s: Source) -> usize {
     }
 }
 
-/// Runs `log` through a mapper whose map frame starts at the first scan's odometry pose.
-pub fn run(log: &Log, cfg: &SlamConfig) -> Run {
+/// Runs `log` through a mapper whose map frame starts at the first scan's odometry pose; an
+/// invalid `cfg` is refused.
+pub fn run(log: &Log, cfg: &SlamConfig) -> Result<Run, ConfigError> {
     let start = log.scans.first().map_or(Pose2::default(), |s| s.odom);
-    let mut slam = Slam::new(cfg.clone(), start);
+    let mut slam = Slam::new(cfg.clone(), start)?;
     let mut anchors: Vec<(f64, Option<usize>, Pose2)> = Vec::with_capacity(log.scans.len());
     let mut sources = [0usize; 6];
     let mut refused = 0;
@@ -64,10 +65,10 @@ pub fn run(log: &Log, cfg: &SlamConfig) -> Run {
                 .map_or(rel, |p| compose(p, rel)),
         })
         .collect();
-    Run {
+    Ok(Run {
         slam,
         trajectory,
         sources,
         refused,
-    }
+    })
 }

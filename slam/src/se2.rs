@@ -35,11 +35,6 @@ pub fn transform(p: Pose2, point: [f64; 2]) -> [f64; 2] {
     p.transform(point)
 }
 
-/// The pose as a vector `[x, y, yaw]`.
-pub fn vector(p: Pose2) -> Vector3<f64> {
-    Vector3::new(p.x, p.y, p.yaw)
-}
-
 /// Wheel odometry's error model for a differential drive (Siegwart, Nourbakhsh and Scaramuzza,
 /// *Introduction to Autonomous Mobile Robots*, MIT Press, 2nd ed. 2011, §5.2.4): each wheel's
 /// travel has a variance proportional to its length, `k·|Δs|`, independently per wheel.

@@ -17,7 +17,7 @@ fn the_csail_log_maps_close_to_the_gmapping_reference() {
     let log = carmen::parse(&data("csail.clf"), 81.9).expect("the log parses");
     let reference = eval::parse_tum(&data("csail.reference.tum")).expect("the reference parses");
     assert_eq!(log.scans.len(), 406);
-    let run = offline::run(&log, &SlamConfig::default());
+    let run = offline::run(&log, &SlamConfig::default()).expect("valid");
     assert_eq!(run.trajectory.len(), 406, "one pose per scan");
     let e = eval::errors(&run.trajectory, &reference, 0.02).expect("poses match by time");
     assert_eq!(e.matched, 406);
@@ -36,7 +36,7 @@ fn the_csail_log_maps_close_to_the_gmapping_reference() {
 fn the_same_log_gives_the_same_trajectory() {
     let mut log = carmen::parse(&data("csail.clf"), 81.9).expect("the log parses");
     log.scans.truncate(80);
-    let a = offline::run(&log, &SlamConfig::default());
-    let b = offline::run(&log, &SlamConfig::default());
+    let a = offline::run(&log, &SlamConfig::default()).expect("valid");
+    let b = offline::run(&log, &SlamConfig::default()).expect("valid");
     assert_eq!(a.trajectory, b.trajectory);
 }
