@@ -117,7 +117,7 @@ pub fn run(args: &SlamRun) -> anyhow::Result<Summary> {
     let started = Instant::now();
     let result = offline::run(&log, &args.config)?;
     let seconds = started.elapsed().as_secs_f64();
-    let grid = mapper::render(&result.slam, &args.config).to_cells(CELL_THRESHOLD);
+    let grid = mapper::render(&result.slam).to_cells(CELL_THRESHOLD);
 
     write(
         &args.out.join("trajectory.tum"),

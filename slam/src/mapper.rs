@@ -495,21 +495,12 @@ impl Slam {
         let vertex = self.poses.len();
         self.poses.push(pose);
         let node = self.nodes.len();
-        let [ox, oy, oyaw] = self.cfg.sensor.sensor_offset;
-        let sensor = compose(pose, Pose2::new(ox, oy, oyaw));
         let mut inserted = Vec::new();
         for &j in &self.active {
             let sp = self.poses[self.submaps[j].vertex];
             let local = between(sp, pose);
-            let to_local = |p: &[f64; 2]| transform(local, *p);
-            let hits: Vec<[f64; 2]> = points.hits.iter().map(to_local).collect();
-            let rays: Vec<[f64; 2]> = points.rays.iter().map(to_local).collect();
-            let origin = between(sp, sensor);
             let map = &mut self.submaps[j];
-            if map
-                .grid
-                .insert([origin.x, origin.y], &hits, &rays, &self.update)
-            {
+            if insert_points(&mut map.grid, local, &points, &self.cfg, &self.update) {
                 map.scans += 1;
                 inserted.push(j);
                 self.edges.push(Edge {
@@ -661,22 +652,33 @@ impl Slam {
     }
 }
 
-/// The map the nodes' scans make at their current poses, in the map frame.
-pub fn render(slam: &Slam, cfg: &SlamConfig) -> ProbabilityGrid {
-    let mut grid = ProbabilityGrid::new(cfg.resolution);
-    let update = Update::from(&cfg.sensor);
+/// Inserts a scan's points into `grid`, the robot at `robot` in the grid's frame (the laser's
+/// mounting applied to the beams' origin); false if the grid refused it.
+fn insert_points(
+    grid: &mut ProbabilityGrid,
+    robot: Pose2,
+    points: &Points,
+    cfg: &SlamConfig,
+    update: &Update,
+) -> bool {
     let [ox, oy, oyaw] = cfg.sensor.sensor_offset;
+    let sensor = compose(robot, Pose2::new(ox, oy, oyaw));
+    let place =
+        |v: &[[f64; 2]]| -> Vec<[f64; 2]> { v.iter().map(|q| transform(robot, *q)).collect() };
+    grid.insert(
+        [sensor.x, sensor.y],
+        &place(&points.hits),
+        &place(&points.rays),
+        update,
+    )
+}
+
+/// The map the nodes' scans make at their current poses, in the map frame.
+pub fn render(slam: &Slam) -> ProbabilityGrid {
+    let cfg = &slam.cfg;
+    let mut grid = ProbabilityGrid::new(cfg.resolution);
     for (pose, scan) in slam.node_scans() {
-        let sensor = compose(pose, Pose2::new(ox, oy, oyaw));
-        let p = points(cfg, scan);
-        let place =
-            |v: &[[f64; 2]]| -> Vec<[f64; 2]> { v.iter().map(|q| transform(pose, *q)).collect() };
-        grid.insert(
-            [sensor.x, sensor.y],
-            &place(&p.hits),
-            &place(&p.rays),
-            &update,
-        );
+        insert_points(&mut grid, pose, &points(cfg, scan), cfg, &slam.update);
     }
     grid
 }
