@@ -7,20 +7,26 @@
 //! BLOCKS=20 cargo run --release -p cairn-slam --example csail   # + max error per 20 scans
 //! ```
 //!
+//! Another log: `LOG=x.clf REF=x.tum RANGE_MAX=10` (`LIMIT=n`: its first n scans only).
+//!
 //! Overrides: MIN_SCORE, MIN_OVERLAP, LIN_FLOOR, ANG_FLOOR, K (motion k_r = k_l), LOOP_EVERY,
-//! LOOP_SCORE, LOOP_WIN, SPS (scans per submap), SIGMA (field), OPT_EVERY, ODO_SIG, LOC_SIG,
+//! LOOP_SCORE, LOOP_WIN, LOOP_TRAVEL, SPS (scans per submap), SIGMA (field), RSIG (refinement field), OPT_EVERY, ODO_SIG, LOC_SIG,
 //! CL_SIG, TW / RW (Gauss-Newton pulls), HUBER, HIT (p_hit).
 use cairn_slam::{SlamConfig, carmen, eval, offline};
 
 fn main() {
-    let text = std::fs::read_to_string("datasets/csail/csail.clf").expect("log");
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    let path = |k: &str, default: &str| std::env::var(k).unwrap_or_else(|_| default.to_owned());
+    let text = std::fs::read_to_string(path("LOG", "datasets/csail/csail.clf")).expect("log");
     let reference = eval::parse_tum(
-        &std::fs::read_to_string("datasets/csail/csail.reference.tum").expect("ref"),
+        &std::fs::read_to_string(path("REF", "datasets/csail/csail.reference.tum")).expect("ref"),
     )
     .expect("tum");
-    let log = carmen::parse(&text, 81.9).expect("parse");
+    let mut log = carmen::parse(&text, env("RANGE_MAX").unwrap_or(81.9)).expect("parse");
+    if let Some(n) = env("LIMIT") {
+        log.scans.truncate(n as usize);
+    }
     let mut cfg = SlamConfig::default();
-    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
     if let Some(v) = env("MIN_SCORE") {
         cfg.accept.min_score = v as f32;
     }
@@ -49,8 +55,14 @@ fn main() {
     if let Some(v) = env("SIGMA") {
         cfg.field_sigma = v;
     }
+    if let Some(v) = env("RSIG") {
+        cfg.refine_sigma = v;
+    }
     if let Some(v) = env("OPT_EVERY") {
         cfg.optimise_every = v as usize;
+    }
+    if let Some(v) = env("LOOP_TRAVEL") {
+        cfg.loops.travel = v;
     }
     if let Some(v) = env("LOOP_WIN") {
         cfg.loops.linear_window = v;

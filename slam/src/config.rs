@@ -66,6 +66,10 @@ pub struct Loops {
     pub min_overlap: f32,
     /// After a closure to a submap, the next this many nodes are not matched against it.
     pub spacing: usize,
+    /// After any closure, no node is matched until the robot has driven this far, metres (0:
+    /// no such wait). A robot that keeps to a few rooms is next to finished submaps all the
+    /// time; without it every other node was searched, which cost most of the mapper's time.
+    pub travel: f64,
 }
 
 /// Finding the robot again after failed matches (a wheel slip, a robot carried elsewhere).
@@ -154,6 +158,10 @@ pub struct SlamConfig {
     /// Standard deviation of the Gaussian the matching field blurs occupied cells by, metres
     /// (two cells: the Gauss-Newton basin is then about six cells wide).
     pub field_sigma: f64,
+    /// The same for the field Gauss-Newton refines a local match on, metres (one cell). See
+    /// docs/tuning.md#slam: 0.1 (the search's) drifted on simulated logs (office 300 s: ATE
+    /// 0.78 m against 0.10 m for odometry alone).
+    pub refine_sigma: f64,
     /// The inverse sensor model (hit, miss, clamps, `max_range`, `sensor_offset`).
     pub sensor: SensorModel,
     /// The odometry's error model.
@@ -193,6 +201,7 @@ impl Default for SlamConfig {
             voxel: 0.05,
             match_range: 10.0,
             field_sigma: 0.1,
+            refine_sigma: 0.05,
             no_return_range: 5.0,
             sensor,
             motion: MotionModel {
@@ -231,6 +240,7 @@ impl Default for SlamConfig {
                 min_score: 0.5,
                 min_overlap: 0.5,
                 spacing: 10,
+                travel: 0.5,
             },
             relocalise: Relocalise {
                 after: 3,
@@ -258,11 +268,12 @@ impl Default for SlamConfig {
 impl SlamConfig {
     /// Checks every setting's range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let positive: [(&'static str, f64); 18] = [
+        let positive: [(&'static str, f64); 19] = [
             ("resolution", self.resolution),
             ("voxel", self.voxel),
             ("match_range", self.match_range),
             ("field_sigma", self.field_sigma),
+            ("refine_sigma", self.refine_sigma),
             ("no_return_range", self.no_return_range),
             ("sensor.max_range", self.sensor.max_range),
             ("motion.wheel_base", self.motion.wheel_base),
@@ -294,7 +305,7 @@ impl SlamConfig {
             ("constraints.huber", self.constraints.huber),
         ];
         check(&positive, |v| v.is_finite() && v > 0.0, "finite and > 0")?;
-        let non_negative: [(&'static str, f64); 14] = [
+        let non_negative: [(&'static str, f64); 15] = [
             ("min_range", self.min_range),
             ("motion.k_r", self.motion.k_r),
             ("motion.k_l", self.motion.k_l),
@@ -302,6 +313,7 @@ impl SlamConfig {
             ("search.angular_floor", self.search.angular_floor),
             ("loops.linear_window", self.loops.linear_window),
             ("loops.angular_window", self.loops.angular_window),
+            ("loops.travel", self.loops.travel),
             ("node_min_distance", self.node_min_distance),
             ("node_min_angle", self.node_min_angle),
             ("node_max_interval", self.node_max_interval),

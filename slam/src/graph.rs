@@ -14,6 +14,8 @@
 //! Loop-closure edges carry a Huber loss (iteratively reweighted), so one wrong closure pulls
 //! with bounded force.
 
+use std::collections::BTreeSet;
+
 use cairn_core::Pose2;
 use nalgebra::{DVector, Matrix3, Vector3};
 use nalgebra_sparse::factorization::CscCholesky;
@@ -148,47 +150,41 @@ pub fn optimise(poses: &mut [Pose2], edges: &[Edge], fixed: usize, cfg: &Solve) 
     })
 }
 
-/// Where each vertex goes in the normal equations: reverse Cuthill-McKee (Cuthill and McKee,
-/// "Reducing the Bandwidth of Sparse Symmetric Matrices", ACM 1969, reversed as George
-/// suggested), a breadth-first order from a least-connected vertex that keeps neighbours
-/// close, so loop closures add little fill to the Cholesky factor. `pos[v]` is vertex `v`'s
-/// block.
+/// Where each vertex goes in the normal equations: minimum degree (Tinney and Walker, "Direct
+/// solutions of sparse network equations by optimally ordered triangular factorization", Proc.
+/// IEEE 1967; George and Liu, "The evolution of the minimum degree ordering algorithm", SIAM
+/// Review 1989), on the graph of vertices (3×3 blocks): the vertex with the fewest neighbours
+/// in the elimination graph goes next, ties to the lower index, and its neighbours become a
+/// clique. Loop closures tie a node to submaps far back along the chain; a bandwidth order
+/// (reverse Cuthill-McKee, used before) filled the factor between them: on a 300 s office run
+/// with 480 closures the factor held 293,000 entries and a factorisation took 62 ms.
+/// `pos[v]` is vertex `v`'s block.
 fn ordering(n: usize, edges: &[Edge]) -> Vec<usize> {
-    let mut adjacent = vec![Vec::new(); n];
+    let mut adjacent = vec![BTreeSet::new(); n];
     for e in edges {
-        adjacent[e.from].push(e.to);
-        adjacent[e.to].push(e.from);
+        adjacent[e.from].insert(e.to);
+        adjacent[e.to].insert(e.from);
     }
-    for a in &mut adjacent {
-        a.sort_unstable();
-        a.dedup();
-    }
-    let degree: Vec<usize> = adjacent.iter().map(Vec::len).collect();
-    let mut seen = vec![false; n];
-    let mut order = Vec::with_capacity(n);
-    let mut by_degree: Vec<usize> = (0..n).collect();
-    by_degree.sort_by_key(|&v| (degree[v], v));
-    for &start in &by_degree {
-        if seen[start] {
-            continue;
+    let mut queue: BTreeSet<(usize, usize)> = (0..n).map(|v| (adjacent[v].len(), v)).collect();
+    let mut pos = vec![0; n];
+    let mut next = 0;
+    while let Some((_, v)) = queue.pop_first() {
+        pos[v] = next;
+        next += 1;
+        let neighbours: Vec<usize> = std::mem::take(&mut adjacent[v]).into_iter().collect();
+        for &u in &neighbours {
+            queue.remove(&(adjacent[u].len(), u));
+            adjacent[u].remove(&v);
         }
-        seen[start] = true;
-        let mut head = order.len();
-        order.push(start);
-        while head < order.len() {
-            let v = order[head];
-            head += 1;
-            let mut next: Vec<usize> = adjacent[v].iter().copied().filter(|&u| !seen[u]).collect();
-            next.sort_by_key(|&u| (degree[u], u));
-            for u in next {
-                seen[u] = true;
-                order.push(u);
+        for (i, &a) in neighbours.iter().enumerate() {
+            for &b in &neighbours[i + 1..] {
+                adjacent[a].insert(b);
+                adjacent[b].insert(a);
             }
         }
-    }
-    let mut pos = vec![0; n];
-    for (k, &v) in order.iter().rev().enumerate() {
-        pos[v] = k;
+        for &u in &neighbours {
+            queue.insert((adjacent[u].len(), u));
+        }
     }
     pos
 }

@@ -166,6 +166,8 @@ pub struct Slam {
     last_t: f64,
     node_t: f64,
     since_optimise: usize,
+    /// Metres driven (between nodes) since the last loop closure.
+    since_closure: f64,
     consecutive_failures: usize,
     /// While lost: the last relocalisation candidate, the odometry at it, and how many searches
     /// in a row agreed on it.
@@ -192,6 +194,7 @@ impl Slam {
             last_t: f64::NEG_INFINITY,
             node_t: f64::NEG_INFINITY,
             since_optimise: 0,
+            since_closure: f64::INFINITY,
             consecutive_failures: 0,
             pending: None,
             counters: Counters::default(),
@@ -368,9 +371,17 @@ impl Slam {
         } else {
             &[start, local]
         };
+        // Gauss-Newton runs on a field blurred less than the search's: the search needs the wide
+        // basin, the refinement starts within a cell of the answer, and a wide blur biases it
+        // (occupied cells near corners and furniture pull points along a wall).
+        let fine = Field::new(
+            grid,
+            matcher::region(&points.sparse, &window, res, margin),
+            self.cfg.refine_sigma,
+        );
         let refined = starts
             .iter()
-            .map(|&from| matcher::refine(&field, &points.sparse, from, local, &self.cfg.refine))
+            .map(|&from| matcher::refine(&fine, &points.sparse, from, local, &self.cfg.refine))
             .min_by(|a, b| a.cost.total_cmp(&b.cost))
             .expect("at least one start");
         let fit = matcher::fit(grid, &field, &points.sparse, refined.matched.pose);
@@ -512,6 +523,9 @@ impl Slam {
                 });
             }
         }
+        if let Some(m) = motion {
+            self.since_closure += m.x.hypot(m.y);
+        }
         if let (Some(prev), Some(motion)) = (self.nodes.last(), motion) {
             let cov = self.cfg.motion.covariance(motion) + self.cfg.constraints.odometry_floor();
             let information = cov.try_inverse().unwrap_or_else(Matrix3::zeros);
@@ -576,7 +590,7 @@ impl Slam {
     /// edge for each match that passes. Returns whether any did.
     fn close_loops(&mut self, node: usize) -> bool {
         let lc = self.cfg.loops;
-        if lc.every == 0 || !node.is_multiple_of(lc.every) {
+        if lc.every == 0 || !node.is_multiple_of(lc.every) || self.since_closure < lc.travel {
             return false;
         }
         let pose = self.poses[self.nodes[node].vertex];
@@ -630,6 +644,7 @@ impl Slam {
             });
             self.counters.loops_accepted += 1;
             self.submaps[j].last_closure = Some(node);
+            self.since_closure = 0.0;
             closed = true;
         }
         closed

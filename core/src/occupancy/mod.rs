@@ -62,6 +62,7 @@
 mod export;
 mod merge;
 mod model;
+mod rebuild;
 mod rejoin;
 mod store;
 #[cfg(test)]
@@ -73,6 +74,7 @@ pub use export::{
 };
 pub use merge::{ApplyOutcome, DigestEntry, TileDelta};
 pub use model::{LOGODDS_SCALE, Scan, SensorModel};
+pub use rebuild::LayerRebuild;
 pub use rejoin::{OwnMerge, REJOIN_GAP};
 pub use store::{MapLimits, OccupancyMap, ScanUpdate};
 
