@@ -118,6 +118,8 @@ pub struct BenchConfig {
     /// The agents' map cell size, metres, over what `agent` says (`None`: the agent config's,
     /// 0.05 m by default). Independent of the world map's resolution.
     pub agent_resolution: Option<f64>,
+    /// Where the agents' poses come from, over what `agent` says (`None`: the agent config's).
+    pub localization: Option<cairn_agent::logic::Localization>,
 }
 
 impl BenchConfig {
@@ -129,6 +131,7 @@ impl BenchConfig {
             map,
             resolution: None,
             agent_resolution: None,
+            localization: None,
             robots: 4,
             strategies: vec![
                 Strategy::Hungarian,
@@ -200,6 +203,9 @@ pub fn scenario_of(
     }
     if let Some(r) = cfg.agent_resolution {
         sc.agent.resolution = r;
+    }
+    if let Some(l) = cfg.localization {
+        sc.agent.localization = l;
     }
     // One objective for both sides: the agent file's, else the coordinator file's (`run`
     // refuses two files that disagree), with the gain range capped by the world's laser below.

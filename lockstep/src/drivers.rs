@@ -39,6 +39,8 @@ pub struct Readings {
 pub struct SensorFeed {
     scan_every: u64,
     localization_every: u64,
+    /// Only one localisation fix, the exact start (agents running their own SLAM).
+    start_only: bool,
     laser_rng: Vec<ChaCha8Rng>,
     pose_rng: Vec<ChaCha8Rng>,
 }
@@ -50,6 +52,7 @@ impl SensorFeed {
         Self {
             scan_every: steps_per(scan_rate, dt),
             localization_every: steps_per(LOCALIZATION_RATE, dt),
+            start_only: false,
             laser_rng: (0..robots)
                 .map(|i| rng::stream(seed, rng::PURPOSE_LASER, i as u64))
                 .collect(),
@@ -57,6 +60,13 @@ impl SensorFeed {
                 .map(|i| rng::stream(seed, rng::PURPOSE_POSE, i as u64))
                 .collect(),
         }
+    }
+
+    /// No localisation but one fix at step 0, the true start pose: what agents with their own
+    /// SLAM get (a known start in the fleet frame, as an operator or a placement jig gives).
+    pub fn start_only(mut self) -> Self {
+        self.start_only = true;
+        self
     }
 
     /// The readings of step `k`. With `scans` false no robot scans this step (the live world's
@@ -81,7 +91,22 @@ impl SensorFeed {
                     .then_some(covariance),
             });
         }
-        if k.is_multiple_of(self.localization_every) {
+        if self.start_only {
+            if k == 0 {
+                for i in 0..n {
+                    out.localization.push(v1::PoseEstimate {
+                        header: None,
+                        robot: i as u32,
+                        pose: Some(pose_to_wire(world.true_pose(i)?)),
+                        covariance: Some(cov([
+                            [1e-9, 0.0, 0.0],
+                            [0.0, 1e-9, 0.0],
+                            [0.0, 0.0, 1e-9],
+                        ])),
+                    });
+                }
+            }
+        } else if k.is_multiple_of(self.localization_every) {
             let sig = world.config().pose_noise;
             let var_xy = sig.sigma_xy.powi(2).max(1e-9);
             let var_yaw = sig.sigma_yaw.powi(2).max(1e-9);

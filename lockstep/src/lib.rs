@@ -17,6 +17,7 @@
 pub mod bench;
 pub mod drivers;
 pub mod judge;
+pub mod localization;
 pub mod plot;
 pub mod report;
 pub mod runner;

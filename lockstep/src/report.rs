@@ -86,6 +86,25 @@ pub struct RunSummary {
     pub ended: String,
     /// Wall-clock seconds the run took (the only non-deterministic field).
     pub wall_seconds: f64,
+    /// Where the agents' poses came from: `"truth"` (the simulator's localisation, truth plus
+    /// noise) or `"slam"` (their own SLAM from a known start).
+    #[serde(default)]
+    pub localization: String,
+    /// The agents' pose estimates against the true poses, sampled once a second: the RMS
+    /// position error after the best rigid alignment (TUM ATE; Sturm et al., IROS 2012) per
+    /// robot, and over all robots' samples, metres.
+    #[serde(default)]
+    pub ate_rmse_robots: Vec<f64>,
+    /// See `ate_rmse_robots`.
+    #[serde(default)]
+    pub ate_rmse: Option<f64>,
+    /// RMS translational error of the one-second relative motions (TUM RPE), all robots, metres.
+    #[serde(default)]
+    pub rpe_rmse: Option<f64>,
+    /// Fraction of the cells robot 0's merged map knows (free or occupied) whose class agrees
+    /// with the true map at the cell's centre.
+    #[serde(default)]
+    pub map_accuracy: Option<f64>,
 }
 
 /// Everything one run produced, for reports and plots.
@@ -422,6 +441,11 @@ mod tests {
             max_flat_s: 12.0,
             ended: "explored".to_owned(),
             wall_seconds: 0.5,
+            localization: "truth".to_owned(),
+            ate_rmse_robots: vec![0.01, 0.02],
+            ate_rmse: Some(0.015),
+            rpe_rmse: Some(0.005),
+            map_accuracy: Some(0.99),
         }
     }
 

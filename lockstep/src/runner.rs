@@ -58,6 +58,7 @@ use mail::{post, seal, sense_and_tick, take_in};
 
 use crate::drivers::{CommandHold, Readings, SensorFeed};
 use crate::judge::{self, StallMeter};
+use crate::localization::{self, PoseLog};
 use crate::net::{Endpoint, NetConfig, NetError, Network};
 use crate::report::{RunRecord, RunSummary};
 use crate::rng;
@@ -394,7 +395,12 @@ fn run_on_pool(
     }
     sc.ticks_per(sc.scan_rate, "scan_rate")?;
     let control_every = sc.ticks_per(sc.node.control_rate, "control_rate")?;
+    let slam = sc.agent.localization == agent::Localization::Slam;
     let mut feed = SensorFeed::new(sc.seed, n, sc.scan_rate, sc.dt);
+    if slam {
+        feed = feed.start_only();
+    }
+    let mut poses = PoseLog::new(n);
     let mut hold = CommandHold::new(n);
 
     let check_every = ((1.0 / sc.dt).round() as u64).max(1);
@@ -498,6 +504,7 @@ fn run_on_pool(
             let coverage = observed as f64 / reachable_idx.len().max(1) as f64;
             let unseen_left = observed < reachable_idx.len();
             for (i, node) in nodes.iter().enumerate() {
+                poses.sample(t, i, node.agent().pose(), world.true_pose(i)?);
                 let status = node.agent().status();
                 stalls.sample(
                     t,
@@ -545,7 +552,7 @@ fn run_on_pool(
     let rounds = coordinator
         .as_ref()
         .map_or(0, |c| c.coordinator().stats().rounds);
-    record(
+    let mut out = record(
         &world,
         &sc.map,
         &reachable,
@@ -561,7 +568,18 @@ fn run_on_pool(
             max_speed: None,
             max_stall: Some(stalls.max_stall()),
         },
-    )
+    )?;
+    let errors = poses.errors();
+    let s = &mut out.record.summary;
+    s.localization = if slam { "slam" } else { "truth" }.to_owned();
+    s.ate_rmse_robots = errors.ate_robots;
+    s.ate_rmse = errors.ate;
+    s.rpe_rmse = errors.rpe;
+    s.map_accuracy = nodes
+        .first()
+        .and_then(|node| node.agent().map().cells())
+        .and_then(|cells| localization::map_accuracy(cells, &sc.map));
+    Ok(out)
 }
 
 /// What [`record`] needs beyond the world: the run's labels and how it ended.
@@ -672,6 +690,11 @@ pub fn record(
         max_flat_s: judge::max_flat(&curve, judge::FLAT_UNTIL),
         ended: meta.ended.clone(),
         wall_seconds: 0.0,
+        localization: String::new(),
+        ate_rmse_robots: Vec::new(),
+        ate_rmse: None,
+        rpe_rmse: None,
+        map_accuracy: None,
     };
     Ok(RunOutput {
         record: RunRecord {

@@ -272,6 +272,30 @@ struct BenchArgs {
     /// keys it leaves out keep their defaults).
     #[arg(long, value_name = "FILE")]
     world_config: Option<PathBuf>,
+    /// Where the agents' poses come from: `truth` (the simulator's localisation, truth plus
+    /// noise, at 10 Hz) or `slam` (the agents' own SLAM on odometry and laser; the simulator
+    /// gives each robot its exact start pose once and no localisation after). Overrides the
+    /// agent config's `localization`. report.json has each run's ATE, RPE and map accuracy.
+    #[arg(long, value_enum)]
+    localization: Option<LocalizationArg>,
+}
+
+/// `--localization`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum LocalizationArg {
+    /// The simulator's localisation.
+    Truth,
+    /// The agents' own SLAM from a known start.
+    Slam,
+}
+
+impl From<LocalizationArg> for cairn_agent::logic::Localization {
+    fn from(a: LocalizationArg) -> Self {
+        match a {
+            LocalizationArg::Truth => Self::External,
+            LocalizationArg::Slam => Self::Slam,
+        }
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -550,6 +574,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         node: agent_file.as_ref().map(|f| f.node_config()),
         world: cairn_sim::world::WorldFile::from_flag(args.world_config.as_deref())?,
         agent_resolution: args.agent_resolution,
+        localization: args.localization.map(Into::into),
     };
     let outcome = cairn_sim::bench::run(&cfg)?;
     for f in &outcome.files {

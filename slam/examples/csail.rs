@@ -10,7 +10,7 @@
 //! Another log: `LOG=x.clf REF=x.tum RANGE_MAX=10` (`LIMIT=n`: its first n scans only).
 //!
 //! Overrides: MIN_SCORE, MIN_OVERLAP, LIN_FLOOR, ANG_FLOOR, K (motion k_r = k_l), LOOP_EVERY,
-//! LOOP_SCORE, LOOP_WIN, LOOP_TRAVEL, SPS (scans per submap), SIGMA (field), RSIG (refinement field), OPT_EVERY, ODO_SIG, LOC_SIG,
+//! LOOP_SCORE, LOOP_WIN, LOOP_TRAVEL, SPS (scans per submap), SIGMA (field), RSIG (refinement field), RES (cell size), OPT_EVERY, ODO_SIG, LOC_SIG,
 //! CL_SIG, TW / RW (Gauss-Newton pulls), HUBER, HIT (p_hit).
 use cairn_slam::{SlamConfig, carmen, eval, offline};
 
@@ -54,6 +54,9 @@ fn main() {
     }
     if let Some(v) = env("SIGMA") {
         cfg.field_sigma = v;
+    }
+    if let Some(v) = env("RES") {
+        cfg.resolution = v;
     }
     if let Some(v) = env("RSIG") {
         cfg.refine_sigma = v;

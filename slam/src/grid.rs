@@ -62,9 +62,16 @@ pub struct ProbabilityGrid {
     logodds: Vec<f32>,
     /// Scan number that last touched each cell: a scan updates a cell once.
     stamp: Vec<u32>,
+    /// Per cell, the mean position of the hits in it, as a fraction of the cell from its lower
+    /// left corner, and how many there were: a wall crosses a cell anywhere, and matching
+    /// against the cell's centre instead was off by up to half a cell, a bias each new submap
+    /// drew afresh (docs/tuning.md#slam).
+    spots: Vec<Spot>,
     /// After [`ProbabilityGrid::freeze`]: each cell's class only (1 occupied, −1 free, 0
     /// unknown), one byte, in place of `logodds` and `stamp`.
     frozen: Vec<i8>,
+    /// After [`ProbabilityGrid::freeze`]: the hits' mean position, 4 bits a coordinate.
+    frozen_spots: Vec<u8>,
     scans: u32,
 }
 
@@ -79,7 +86,9 @@ impl ProbabilityGrid {
             },
             logodds: Vec::new(),
             stamp: Vec::new(),
+            spots: Vec::new(),
             frozen: Vec::new(),
+            frozen_spots: Vec::new(),
             scans: 0,
         }
     }
@@ -121,6 +130,25 @@ impl ProbabilityGrid {
         })
     }
 
+    /// Where in cell `c` its hits lie on average, as a fraction of the cell (`[0.5, 0.5]`
+    /// without hits).
+    #[inline]
+    pub fn spot(&self, c: [i64; 2]) -> [f64; 2] {
+        let Some(i) = self.index(c) else {
+            return [0.5, 0.5];
+        };
+        if let Some(&q) = self.frozen_spots.get(i) {
+            return [
+                (f64::from(q >> 4) + 0.5) / 16.0,
+                (f64::from(q & 15) + 0.5) / 16.0,
+            ];
+        }
+        match self.spots.get(i) {
+            Some(s) if s.n > 0 => [f64::from(s.x), f64::from(s.y)],
+            _ => [0.5, 0.5],
+        }
+    }
+
     /// Whether the cell was ever observed.
     #[inline]
     pub fn known(&self, c: [i64; 2]) -> bool {
@@ -155,6 +183,7 @@ impl ProbabilityGrid {
         let w = size[0] as usize;
         let mut logodds = vec![0.0f32; w * size[1] as usize];
         let mut stamp = vec![0u32; logodds.len()];
+        let mut spots = vec![Spot::default(); logodds.len()];
         let old = self.bounds.size();
         for y in 0..old[1] {
             let src = (y * old[0]) as usize;
@@ -165,10 +194,14 @@ impl ProbabilityGrid {
             if !self.stamp.is_empty() {
                 stamp[dst..dst + n].copy_from_slice(&self.stamp[src..src + n]);
             }
+            if !self.spots.is_empty() {
+                spots[dst..dst + n].copy_from_slice(&self.spots[src..src + n]);
+            }
         }
         self.bounds = grown;
         self.logodds = logodds;
         self.stamp = stamp;
+        self.spots = spots;
         true
     }
 
@@ -205,10 +238,19 @@ impl ProbabilityGrid {
         self.scans = self.scans.wrapping_add(1).max(1);
         let scan = self.scans;
         let r = self.resolution;
+        if self.spots.len() != self.logodds.len() {
+            self.spots = vec![Spot::default(); self.logodds.len()];
+        }
         for p in hits {
-            if let Some(i) = self.index(self.cell_of(*p)) {
+            let c = self.cell_of(*p);
+            if let Some(i) = self.index(c) {
                 self.stamp[i] = scan;
                 self.logodds[i] = (self.logodds[i] + update.hit).clamp(update.min, update.max);
+                let s = &mut self.spots[i];
+                s.n = s.n.saturating_add(1);
+                let n = s.n as f32;
+                s.x += ((p[0] / r - c[0] as f64) as f32 - s.x) / n;
+                s.y += ((p[1] / r - c[1] as f64) as f32 - s.y) / n;
             }
         }
         let from = [origin[0] / r, origin[1] / r];
@@ -271,7 +313,9 @@ impl ProbabilityGrid {
     pub fn memory(&self) -> usize {
         self.logodds.capacity() * size_of::<f32>()
             + self.stamp.capacity() * size_of::<u32>()
+            + self.spots.capacity() * size_of::<Spot>()
             + self.frozen.capacity()
+            + self.frozen_spots.capacity()
     }
 
     /// Keeps only each cell's class (occupied, free, unknown: what matching reads), one byte a
@@ -283,10 +327,31 @@ impl ProbabilityGrid {
                 .iter()
                 .map(|&l| (l > 0.0) as i8 - (l < 0.0) as i8)
                 .collect();
+            let q = |v: f32| ((v * 16.0) as i32).clamp(0, 15) as u8;
+            self.frozen_spots = self
+                .spots
+                .iter()
+                .map(|s| match s.n {
+                    0 => 0x88,
+                    _ => (q(s.x) << 4) | q(s.y),
+                })
+                .collect();
+            if self.frozen_spots.len() != self.frozen.len() {
+                self.frozen_spots = vec![0x88; self.frozen.len()];
+            }
             self.logodds = Vec::new();
             self.stamp = Vec::new();
+            self.spots = Vec::new();
         }
     }
+}
+
+/// The mean position of a cell's hits within it and their count.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Spot {
+    x: f32,
+    y: f32,
+    n: u32,
 }
 
 /// Probability of occupancy from log-odds.

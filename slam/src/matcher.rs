@@ -18,6 +18,8 @@ use crate::se2::transform;
 
 /// Deepest level of the max-pooled stack: windows of up to 2⁷ = 128 cells.
 const MAX_DEPTH: usize = 7;
+/// Sub-cell positions per axis the field places an occupied cell's Gaussian at.
+const SUB: usize = 8;
 /// Times a Gauss-Newton step is halved before the refinement stops.
 const HALVINGS: usize = 5;
 /// A window of the lattice, `lo` included, `size` cells wide and high, one byte per cell.
@@ -40,7 +42,8 @@ impl Level {
 }
 
 /// The matching field of a region of a submap: at each cell, `exp(−d² / 2σ²)` with `d` the
-/// distance to the nearest occupied cell (log-odds > 0), in 1/255 steps; 0 far from anything
+/// distance from the cell's centre to the nearest occupied cell's hits (log-odds > 0; the hits'
+/// mean position in the cell, to an eighth of a cell), in 1/255 steps; 0 far from anything
 /// occupied and outside the region.
 #[derive(Debug, Clone)]
 pub struct Field {
@@ -60,14 +63,23 @@ impl Field {
         let size = [hi[0] - lo[0], hi[1] - lo[1]];
         let mut cells = vec![0u8; (size[0] * size[1]) as usize];
         let sigma_cells = (sigma / grid.resolution()).max(0.25);
-        let radius = (3.0 * sigma_cells).ceil() as i64;
-        let kernel: Vec<(i64, i64, u8)> = (-radius..=radius)
-            .flat_map(|dy| (-radius..=radius).map(move |dx| (dx, dy)))
-            .filter_map(|(dx, dy)| {
-                let d2 = (dx * dx + dy * dy) as f64;
-                let g = (-d2 / (2.0 * sigma_cells * sigma_cells)).exp();
-                let v = (g * 255.0).round() as u8;
-                (dx * dx + dy * dy <= radius * radius && v > 0).then_some((dx, dy, v))
+        let radius = (3.0 * sigma_cells).ceil() as i64 + 1;
+        // One kernel per sub-cell position of the hits' mean (SUB × SUB of them): the value at
+        // each neighbouring cell's centre of a Gaussian about that position.
+        let kernels: Vec<Vec<(i64, i64, u8)>> = (0..SUB * SUB)
+            .map(|k| {
+                let sx = ((k % SUB) as f64 + 0.5) / SUB as f64;
+                let sy = ((k / SUB) as f64 + 0.5) / SUB as f64;
+                (-radius..=radius)
+                    .flat_map(|dy| (-radius..=radius).map(move |dx| (dx, dy)))
+                    .filter_map(|(dx, dy)| {
+                        let ex = dx as f64 + 0.5 - sx;
+                        let ey = dy as f64 + 0.5 - sy;
+                        let g = (-(ex * ex + ey * ey) / (2.0 * sigma_cells * sigma_cells)).exp();
+                        let v = (g * 255.0).round() as u8;
+                        (v > 0).then_some((dx, dy, v))
+                    })
+                    .collect()
             })
             .collect();
         // Occupied cells within `radius` of the region contribute.
@@ -76,7 +88,9 @@ impl Field {
                 if grid.logodds([x, y]) <= 0.0 {
                     continue;
                 }
-                for &(dx, dy, v) in &kernel {
+                let [sx, sy] = grid.spot([x, y]);
+                let q = |v: f64| ((v * SUB as f64) as usize).min(SUB - 1);
+                for &(dx, dy, v) in &kernels[q(sy) * SUB + q(sx)] {
                     let (cx, cy) = (x + dx - lo[0], y + dy - lo[1]);
                     if cx < 0 || cy < 0 || cx >= size[0] || cy >= size[1] {
                         continue;

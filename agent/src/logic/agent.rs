@@ -14,13 +14,14 @@ use cairn_core::fleet::{Assignment, Intent, RobotId};
 use cairn_core::occupancy::{OccupancyError, TileDelta};
 
 use super::avoid;
-use super::config::{AgentConfig, ConfigError, DecisionMode};
+use super::config::{AgentConfig, ConfigError, DecisionMode, Localization};
 use super::coord::{Assigned, AssignmentOutcome, CoordState};
 use super::decline::GivenUp;
 use super::follow::{PathFollower, wrap_angle};
 use super::goal::Goal;
 use super::mapping::MapState;
 use super::pose::PoseTracker;
+use super::slam::{ScanStep, SlamState};
 use super::targets::{PlanCycle, Planner};
 use super::watchdog::{Mark, Progress};
 use super::{LaserScan, Pose2, VelocityCommand};
@@ -64,6 +65,8 @@ pub struct Agent {
     pub(super) id: RobotId,
     pub(super) cfg: AgentConfig,
     pub(super) pose: PoseTracker,
+    /// The own SLAM (`localization = slam`).
+    pub(super) slam: Option<SlamState>,
     pub(super) map: MapState,
     pub(super) coord: CoordState,
     pub(super) peers: BTreeMap<RobotId, Peer>,
@@ -118,11 +121,21 @@ impl Agent {
             cycles: 0,
             stalls: 0,
             envelope_interventions: 0,
+            localization_lost: false,
+            map_rebuilds: 0,
         };
+        let slam = (cfg.localization == Localization::Slam).then(|| {
+            SlamState::new(
+                cairn_slam::SlamConfig::default(),
+                cfg.rebuild_shift,
+                cfg.rebuild_period,
+            )
+        });
         Ok(Self {
             id,
             cfg,
             pose: PoseTracker::default(),
+            slam,
             map,
             coord: CoordState::default(),
             peers: BTreeMap::new(),
@@ -201,7 +214,19 @@ impl Agent {
             return;
         }
         self.advance_clock(now);
-        self.pose.on_pose(pose);
+        match self.slam.as_mut() {
+            // The first estimate is the start in the fleet frame; the SLAM tracks from there.
+            Some(slam) => {
+                if !slam.started() {
+                    if slam.start(pose).is_err() {
+                        self.status.rejected_inputs += 1;
+                        return;
+                    }
+                    self.pose.on_pose(pose);
+                }
+            }
+            None => self.pose.on_pose(pose),
+        }
     }
 
     /// An odometry reading (odometry frame) with body velocities `v` (m/s) and `w` (rad/s);
@@ -258,7 +283,27 @@ impl Agent {
                 }
             }
         }
-        if self.insert_due(now, pose) {
+        if let Some(slam) = self.slam.as_mut() {
+            let odom = self.pose.odometry().unwrap_or(pose);
+            match slam.on_scan(now, odom, &mapped) {
+                ScanStep::NotStarted => {}
+                ScanStep::Refused => self.status.rejected_inputs += 1,
+                ScanStep::Pose {
+                    pose,
+                    node,
+                    rebuild,
+                } => {
+                    self.pose.on_pose(pose);
+                    if rebuild {
+                        slam.rebuild(now, &mut self.map);
+                    } else if let Some(at) = node {
+                        self.map.insert_scan(at, &mapped);
+                    }
+                }
+            }
+            self.status.localization_lost = slam.lost();
+            self.status.map_rebuilds = slam.rebuilds;
+        } else if self.insert_due(now, pose) {
             self.map.insert_scan(pose, &mapped);
             self.last_insert = Some((now, pose));
         }

@@ -25,6 +25,20 @@ pub enum DecisionMode {
     Utility,
 }
 
+/// Where the agent's pose in the fleet frame comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Localization {
+    /// Pose estimates from outside (AMCL, a SLAM node, the simulator), dead-reckoned with
+    /// odometry in between.
+    #[default]
+    External,
+    /// The agent's own SLAM (`cairn-slam`) on odometry and laser. The first pose estimate
+    /// received is the start in the fleet frame (a known start); later ones are ignored. The
+    /// own map layer is the SLAM's scans at their optimised poses, rebuilt after a correction.
+    Slam,
+}
+
 /// Everything the agent's logic can be tuned with.
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -87,6 +101,14 @@ pub struct AgentConfig {
     pub motion: MotionConfig,
     /// Safety envelope and peer handling.
     pub avoid: AvoidConfig,
+    /// Where the pose comes from.
+    pub localization: Localization,
+    /// With `localization = slam`: the own layer is rebuilt from the SLAM's scans once some
+    /// scan's pose moved more than this since it was inserted, metres (half a cell at the
+    /// default resolution) ...
+    pub rebuild_shift: f64,
+    /// ... but not more often than this, seconds.
+    pub rebuild_period: f64,
 }
 
 /// The range sensor as the agent models it.
@@ -206,6 +228,9 @@ impl Default for AgentConfig {
             intent_discount: 0.1,
             motion: MotionConfig::default(),
             avoid: AvoidConfig::default(),
+            localization: Localization::default(),
+            rebuild_shift: 0.025,
+            rebuild_period: 2.0,
         }
     }
 }
@@ -379,6 +404,8 @@ impl AgentConfig {
     /// Checks every value; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("resolution", self.resolution)?;
+        positive("rebuild_shift", self.rebuild_shift)?;
+        non_negative("rebuild_period", self.rebuild_period)?;
         positive("robot_radius", self.robot_radius)?;
         non_negative("inflation_margin", self.inflation_margin)?;
         if !(self.tight_factor.is_finite() && self.tight_factor >= 1.0) {

@@ -156,6 +156,42 @@ impl MapState {
     /// Readings are therefore moved half a cell into the obstacle. At 5 cm cells the error was a
     /// wall 5 cm too thick; at 0.5 m (Moving AI maps) it closed every one-cell door.
     pub fn insert_scan(&mut self, pose: Pose2, scan: &LaserScan) {
+        let s = self.to_scan(scan);
+        match self
+            .map
+            .insert_scan(self.me, [pose.x, pose.y, pose.yaw], &s)
+        {
+            Ok(up) => {
+                self.queued.extend(up.tiles.iter().copied());
+                self.refresh(up.dirty, Some((&up.tiles, &up.cells)));
+            }
+            Err(_) => self.rejected_scans += 1,
+        }
+    }
+
+    /// Replaces the own layer by `scans` inserted afresh (the own SLAM moved their poses: see
+    /// [`super::slam`]); the changed tiles are queued for sending at their new version.
+    pub fn rebuild<'a>(&mut self, scans: impl Iterator<Item = (Pose2, &'a LaserScan)>) {
+        let scans: Vec<([f64; 3], Scan)> = scans
+            .map(|(p, s)| ([p.x, p.y, p.yaw], self.to_scan(s)))
+            .collect();
+        match self
+            .map
+            .rebuild_layer(self.me, scans.iter().map(|(p, s)| (*p, s)))
+        {
+            Ok(r) => {
+                self.rejected_scans += r.refused as u64;
+                let up = r.update;
+                self.queued.extend(up.tiles.iter().copied());
+                self.refresh(up.dirty, Some((&up.tiles, &up.cells)));
+            }
+            Err(_) => self.rejected_scans += 1,
+        }
+    }
+
+    /// A laser scan in the occupancy map's terms, each return moved half a cell into the
+    /// surface (see [`MapState::insert_scan`]).
+    fn to_scan(&self, scan: &LaserScan) -> Scan {
         let into_surface = (0.5 * self.map.resolution()) as f32;
         let max = scan.range_max as f32;
         let ranges = scan
@@ -169,23 +205,13 @@ impl MapState {
                 }
             })
             .collect();
-        let s = Scan {
+        Scan {
             angle_min: scan.angle_min,
             angle_increment: scan.angle_increment,
             range_min: 0.0,
             // Unchanged: a no-return reading (at `range_max`) must stay one.
             range_max: scan.range_max,
             ranges,
-        };
-        match self
-            .map
-            .insert_scan(self.me, [pose.x, pose.y, pose.yaw], &s)
-        {
-            Ok(up) => {
-                self.queued.extend(up.tiles.iter().copied());
-                self.refresh(up.dirty, Some((&up.tiles, &up.cells)));
-            }
-            Err(_) => self.rejected_scans += 1,
         }
     }
 

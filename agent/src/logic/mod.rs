@@ -25,6 +25,7 @@ pub mod coord;
 pub mod follow;
 pub mod mapping;
 pub mod pose;
+pub mod slam;
 pub mod targets;
 
 mod agent;
@@ -41,6 +42,8 @@ mod watchdog;
 mod yield_rule;
 
 pub use agent::{ActiveMode, Agent, AgentError, Outputs, PeerDelta, Phase, Status};
-pub use config::{AgentConfig, AvoidConfig, ConfigError, DecisionMode, MotionConfig, SensorConfig};
+pub use config::{
+    AgentConfig, AvoidConfig, ConfigError, DecisionMode, Localization, MotionConfig, SensorConfig,
+};
 
 pub use cairn_core::geom::{LaserScan, Pose2, VelocityCommand};

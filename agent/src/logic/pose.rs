@@ -44,6 +44,11 @@ impl PoseTracker {
         }
     }
 
+    /// The latest odometry reading (odometry frame).
+    pub fn odometry(&self) -> Option<Pose2> {
+        self.last_odom
+    }
+
     /// The last reported body velocities (m/s, rad/s).
     pub fn velocity(&self) -> (f64, f64) {
         self.velocity

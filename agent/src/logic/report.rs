@@ -94,6 +94,10 @@ pub struct Status {
     pub stalls: u64,
     /// Ticks on which the safety envelope reduced or stopped the commanded motion.
     pub envelope_interventions: u64,
+    /// With the own SLAM: whether it is lost (nothing goes into the map until it is found).
+    pub localization_lost: bool,
+    /// With the own SLAM: times the own layer was rebuilt after a correction.
+    pub map_rebuilds: u64,
 }
 
 /// Everything a tick produces. The caller sends `deltas` to peers, `bid` to the coordinator,

@@ -99,17 +99,17 @@ fn matching_beats_biased_odometry_around_a_room() {
         .fold(0.0, f64::max);
     let c = slam.counters();
     assert!(worst_odom > 2.0, "the odometry drifts: {worst_odom}");
-    // Measured: 0.38 m online and after optimisation, against the odometry's 2.46 m, with
-    // 3 % scale error and 0.004 rad a step of heading drift over a 15 m loop. Not good
-    // enough yet: with perfect odometry the pose still drifts to 0.17 m online (0.20 m
-    // after optimisation), Gauss-Newton from the true pose settling 1-2 cm off it
+    // Measured: 0.076 m online and after optimisation (0.38 m before the field placed hits
+    // within their cells), against the odometry's 2.46 m, with 3 % scale error and 0.004 rad
+    // a step of heading drift over a 15 m loop. With perfect odometry the pose still strays
+    // to 0.053 m online (0.046 m after optimisation; 0.17 and 0.20 m before): not zero yet
     // (docs/tuning.md#slam).
     assert!(
-        worst < worst_odom / 4.0,
+        worst < worst_odom / 20.0,
         "online {worst}, odometry {worst_odom}"
     );
     assert!(
-        graph_worst < worst_odom / 4.0,
+        graph_worst < worst_odom / 20.0,
         "after optimisation {graph_worst}: {c:?}"
     );
     assert_eq!(c.match_failures, 0, "{c:?}");
