@@ -28,7 +28,8 @@ pub const DEFAULT_CMD_TIMEOUT: f64 = 0.5;
 pub struct Readings {
     /// Wheel odometry (every step).
     pub odometry: Vec<v1::Odometry>,
-    /// Localisation fixes (empty on steps without one).
+    /// Localisation fixes (empty on steps without one; with [`SensorFeed::start_only`] only
+    /// for the robots that have not moved yet: find a robot's by its `robot` field).
     pub localization: Vec<v1::PoseEstimate>,
     /// Laser scans (empty on steps without one).
     pub scans: Vec<v1::LaserScan>,
@@ -39,7 +40,8 @@ pub struct Readings {
 pub struct SensorFeed {
     scan_every: u64,
     localization_every: u64,
-    /// Only one localisation fix, the exact start (agents running their own SLAM).
+    /// Localisation only at the start (agents running their own SLAM): see
+    /// [`SensorFeed::start_only`].
     start_only: bool,
     laser_rng: Vec<ChaCha8Rng>,
     pose_rng: Vec<ChaCha8Rng>,
@@ -62,8 +64,9 @@ impl SensorFeed {
         }
     }
 
-    /// No localisation but one fix at step 0, the true start pose: what agents with their own
-    /// SLAM get (a known start in the fleet frame, as an operator or a placement jig gives).
+    /// No localisation but the exact start pose, at the localisation rate until the robot has
+    /// moved: what agents with their own SLAM get (a known start in the fleet frame, as an
+    /// operator or a placement jig gives; they take the first fix and ignore the rest).
     pub fn start_only(mut self) -> Self {
         self.start_only = true;
         self
@@ -92,8 +95,13 @@ impl SensorFeed {
             });
         }
         if self.start_only {
-            if k == 0 {
+            // The exact start, at the localisation rate, until the robot has moved (on a live
+            // link the first fixes may reach an agent that is not subscribed yet).
+            if k.is_multiple_of(self.localization_every) {
                 for i in 0..n {
+                    if world.distance_driven(i)? > 0.0 {
+                        continue;
+                    }
                     out.localization.push(v1::PoseEstimate {
                         header: None,
                         robot: i as u32,

@@ -328,7 +328,11 @@ fn sensor_inputs(readings: &mut Readings, i: usize, t: f64) -> Vec<Input> {
         o.header = header();
         inputs.push(Input::Odometry(o));
     }
-    if let Some(l) = readings.localization.get_mut(i) {
+    if let Some(l) = readings
+        .localization
+        .iter_mut()
+        .find(|l| l.robot as usize == i)
+    {
         let mut l = std::mem::take(l);
         l.header = header();
         inputs.push(Input::Localization(l));

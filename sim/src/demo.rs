@@ -55,6 +55,9 @@ pub struct DemoConfig {
     /// World config file for the world process (`--world-config`), validated before anything
     /// starts.
     pub world_config: Option<PathBuf>,
+    /// Where the agents' poses come from (their config files' `localization`); with `Slam` the
+    /// world publishes only the start poses.
+    pub localization: cairn_agent::logic::Localization,
 }
 
 /// What a demo run produced.
@@ -100,6 +103,7 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         Strategy::Nearest => DecisionMode::Nearest,
         Strategy::Utility => DecisionMode::Utility,
     };
+    agent.localization = cfg.localization;
     let bins = Binaries::beside_this(cfg.bin_dir.as_deref())?;
     let logs = cfg.out.join("logs");
     let mut sup = Supervisor::new(&logs)?;
@@ -120,6 +124,7 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         label: Some(cfg.strategy.name().into()),
         out: cfg.out.clone(),
         world_config: cfg.world_config.clone(),
+        start_pose_only: cfg.localization == cairn_agent::logic::Localization::Slam,
     };
     let robots = u32::try_from(cfg.robots).context("--robots")?;
     let mut launch = FleetLaunch::new(bins, &fleet_name, &endpoint, robots, &cfg.out, world);

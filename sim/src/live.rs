@@ -68,6 +68,9 @@ pub struct LiveConfig {
     /// The robots' speed limit, m/s, for the report's coverage bound
     /// ([`World::coverage_bound`]); the vehicles' limit if that is lower.
     pub bound_speed: f64,
+    /// Publish no localisation but each robot's exact start pose until it moves (agents with
+    /// their own SLAM: `cairn-sim world --localization slam`).
+    pub start_pose_only: bool,
 }
 
 /// Simulation step, seconds.
@@ -130,6 +133,9 @@ pub async fn run(
     let reachable_cells = reachable.data().iter().filter(|r| **r).count() as u64;
     let n = cfg.robots;
     let mut feed = SensorFeed::new(cfg.seed, n, cfg.scan_rate, DT);
+    if cfg.start_pose_only {
+        feed = feed.start_only();
+    }
     let mut hold = CommandHold::new(n);
 
     let counters = Counters::default();
@@ -213,9 +219,12 @@ pub async fn run(
             m.header = Some(link.header(&odom_keys[i], t));
             put(&link, &odom_keys[i], &m).await;
         }
-        for (i, mut m) in readings.localization.into_iter().enumerate() {
-            m.header = Some(link.header(&loc_keys[i], t));
-            put(&link, &loc_keys[i], &m).await;
+        for mut m in readings.localization {
+            let Some(key) = loc_keys.get(m.robot as usize) else {
+                continue;
+            };
+            m.header = Some(link.header(key, t));
+            put(&link, key, &m).await;
         }
         for (i, mut m) in readings.scans.into_iter().enumerate() {
             m.header = Some(link.header(&scan_keys[i], t));
@@ -307,6 +316,10 @@ pub async fn run(
             },
         )?;
         rec.record.summary.wall_seconds = wall;
+        // Which localisation the world served. The agents' estimates do not reach this
+        // process, so their ATE and map accuracy are lockstep figures only.
+        rec.record.summary.localization =
+            if cfg.start_pose_only { "slam" } else { "truth" }.to_owned();
         let bench_cfg = crate::bench::BenchConfig {
             resolution: cfg.resolution,
             robots: n,

@@ -165,6 +165,11 @@ struct WorldArgs {
     /// keep their defaults).
     #[arg(long, value_name = "FILE")]
     world_config: Option<PathBuf>,
+    /// What the robots' localisation topic carries: `truth` (the true pose plus the world
+    /// file's noise, at 10 Hz) or `slam` (only each robot's exact start pose, until it moves:
+    /// for agents with `localization = "slam"`).
+    #[arg(long, value_enum, default_value = "truth")]
+    localization: LocalizationArg,
 }
 
 #[derive(Debug, clap::Args)]
@@ -212,6 +217,10 @@ struct DemoArgs {
     /// deploy/world.toml); checked before anything starts.
     #[arg(long, value_name = "FILE")]
     world_config: Option<PathBuf>,
+    /// Where the agents' poses come from: `truth` (the world's localisation topic) or `slam`
+    /// (each agent's own SLAM; the world publishes only the start poses).
+    #[arg(long, value_enum, default_value = "truth")]
+    localization: LocalizationArg,
 }
 
 #[derive(Debug, clap::Args)]
@@ -417,6 +426,7 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
         bound_speed: args
             .bound_speed
             .unwrap_or_else(|| cairn_agent::logic::AgentConfig::default().motion.max_v),
+        start_pose_only: args.localization == LocalizationArg::Slam,
     };
     let outcome = runtime()?.block_on(cairn_sim::live::run(
         cfg,
@@ -450,6 +460,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         bin_dir: args.bin_dir,
         progress: !args.quiet,
         world_config: args.world_config,
+        localization: args.localization.into(),
     };
     let o = runtime()?.block_on(cairn_sim::demo::run(cfg))?;
     let s = &o.summary;

@@ -70,8 +70,9 @@ pub struct ProbabilityGrid {
     /// After [`ProbabilityGrid::freeze`]: each cell's class only (1 occupied, −1 free, 0
     /// unknown), one byte, in place of `logodds` and `stamp`.
     frozen: Vec<i8>,
-    /// After [`ProbabilityGrid::freeze`]: the hits' mean position, 4 bits a coordinate.
-    frozen_spots: Vec<u8>,
+    /// After [`ProbabilityGrid::freeze`]: the hits' mean position in each occupied cell, 4 bits
+    /// a coordinate, by cell index (sorted): the occupied cells are a few percent of a submap.
+    frozen_spots: Vec<(u32, u8)>,
     scans: u32,
 }
 
@@ -137,14 +138,23 @@ impl ProbabilityGrid {
         let Some(i) = self.index(c) else {
             return [0.5, 0.5];
         };
-        if let Some(&q) = self.frozen_spots.get(i) {
-            return [
-                (f64::from(q >> 4) + 0.5) / 16.0,
-                (f64::from(q & 15) + 0.5) / 16.0,
-            ];
+        if !self.frozen.is_empty() {
+            return match self
+                .frozen_spots
+                .binary_search_by_key(&(i as u32), |&(k, _)| k)
+            {
+                Ok(k) => {
+                    let q = self.frozen_spots[k].1;
+                    [
+                        (f64::from(q >> 4) + 0.5) / 16.0,
+                        (f64::from(q & 15) + 0.5) / 16.0,
+                    ]
+                }
+                Err(_) => [0.5, 0.5],
+            };
         }
         match self.spots.get(i) {
-            Some(s) if s.n > 0 => [f64::from(s.x), f64::from(s.y)],
+            Some(s) if s.n > 0 => s.mean(),
             _ => [0.5, 0.5],
         }
     }
@@ -246,11 +256,7 @@ impl ProbabilityGrid {
             if let Some(i) = self.index(c) {
                 self.stamp[i] = scan;
                 self.logodds[i] = (self.logodds[i] + update.hit).clamp(update.min, update.max);
-                let s = &mut self.spots[i];
-                s.n = s.n.saturating_add(1);
-                let n = s.n as f32;
-                s.x += ((p[0] / r - c[0] as f64) as f32 - s.x) / n;
-                s.y += ((p[1] / r - c[1] as f64) as f32 - s.y) / n;
+                self.spots[i].add([p[0] / r - c[0] as f64, p[1] / r - c[1] as f64]);
             }
         }
         let from = [origin[0] / r, origin[1] / r];
@@ -315,7 +321,7 @@ impl ProbabilityGrid {
             + self.stamp.capacity() * size_of::<u32>()
             + self.spots.capacity() * size_of::<Spot>()
             + self.frozen.capacity()
-            + self.frozen_spots.capacity()
+            + self.frozen_spots.capacity() * size_of::<(u32, u8)>()
     }
 
     /// Keeps only each cell's class (occupied, free, unknown: what matching reads), one byte a
@@ -327,18 +333,15 @@ impl ProbabilityGrid {
                 .iter()
                 .map(|&l| (l > 0.0) as i8 - (l < 0.0) as i8)
                 .collect();
-            let q = |v: f32| ((v * 16.0) as i32).clamp(0, 15) as u8;
+            let q = |v: u16| (v >> 12) as u8;
             self.frozen_spots = self
-                .spots
+                .frozen
                 .iter()
-                .map(|s| match s.n {
-                    0 => 0x88,
-                    _ => (q(s.x) << 4) | q(s.y),
-                })
+                .zip(&self.spots)
+                .enumerate()
+                .filter(|(_, (class, s))| **class == 1 && s.n > 0)
+                .map(|(i, (_, s))| (i as u32, (q(s.x) << 4) | q(s.y)))
                 .collect();
-            if self.frozen_spots.len() != self.frozen.len() {
-                self.frozen_spots = vec![0x88; self.frozen.len()];
-            }
             self.logodds = Vec::new();
             self.stamp = Vec::new();
             self.spots = Vec::new();
@@ -346,12 +349,37 @@ impl ProbabilityGrid {
     }
 }
 
-/// The mean position of a cell's hits within it and their count.
+/// The mean position of a cell's hits within it (in 1/65536 of the cell) and their count
+/// (saturating: the mean has long settled by then).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Spot {
-    x: f32,
-    y: f32,
-    n: u32,
+    x: u16,
+    y: u16,
+    n: u16,
+}
+
+impl Spot {
+    const SCALE: f64 = 65536.0;
+
+    /// One more hit at `f`, a fraction of the cell (in `[0, 1)`).
+    fn add(&mut self, f: [f64; 2]) {
+        self.n = self.n.saturating_add(1);
+        let n = f64::from(self.n);
+        let step = |old: u16, v: f64| {
+            let m = f64::from(old) / Self::SCALE;
+            let m = m + (v.clamp(0.0, 1.0) - m) / n;
+            (m * Self::SCALE).round().clamp(0.0, Self::SCALE - 1.0) as u16
+        };
+        self.x = step(self.x, f[0]);
+        self.y = step(self.y, f[1]);
+    }
+
+    fn mean(&self) -> [f64; 2] {
+        [
+            (f64::from(self.x) + 0.5) / Self::SCALE,
+            (f64::from(self.y) + 0.5) / Self::SCALE,
+        ]
+    }
 }
 
 /// Probability of occupancy from log-odds.

@@ -122,3 +122,56 @@ fn three_robots_explore_a_small_map_over_zenoh() {
     std::fs::remove_dir_all(&out).unwrap();
     std::fs::remove_file(&demo_out).unwrap();
 }
+
+/// The same demo with the agents on their own SLAM: the world publishes only the start poses,
+/// and the fleet still maps the map.
+#[test]
+fn two_robots_on_their_own_slam_explore_a_small_map_over_zenoh() {
+    let sim = bin("cairn-sim");
+    bin("cairn-agent");
+    bin("cairn-coordinator");
+    let bins = sim.parent().unwrap().to_path_buf();
+    let out = std::env::temp_dir().join(format!("cairn-e2e-slam-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let status = Command::new(&sim)
+        .current_dir(workspace())
+        .args([
+            "demo",
+            "--map",
+            "maps/navigation2/nav2_bringup/maps/tb3_sandbox.yaml",
+            "--robots",
+            "2",
+            "--localization",
+            "slam",
+            "--max-time",
+            "200",
+            "--min-coverage",
+            "0.95",
+            "--wall-limit",
+            "300",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .arg("--bin-dir")
+        .arg(&bins)
+        .status()
+        .unwrap();
+    let log_of = |name: &str| {
+        std::fs::read_to_string(out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
+    };
+    assert!(
+        status.success(),
+        "demo failed ({status}):\n{}",
+        log_of("world")
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let run = &report[0];
+    assert_eq!(run["localization"], "slam");
+    assert!(run["coverage"].as_f64().unwrap() >= 0.95, "{run}");
+    for name in ["agent-0", "agent-1"] {
+        assert!(!log_of(name).contains("panicked"), "{name} panicked");
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}

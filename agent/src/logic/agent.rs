@@ -184,7 +184,21 @@ impl Agent {
 
     /// The current pose estimate, if any.
     pub fn pose(&self) -> Option<Pose2> {
+        self.current_pose()
+    }
+
+    /// The pose in the fleet frame: none before the first estimate with the own SLAM (the
+    /// odometry frame is not the fleet's), else the tracker's.
+    fn current_pose(&self) -> Option<Pose2> {
+        if self.slam.as_ref().is_some_and(|s| !s.started()) {
+            return None;
+        }
         self.pose.current()
+    }
+
+    /// The own SLAM (`localization = slam`), once started.
+    pub fn slam(&self) -> Option<&cairn_slam::Slam> {
+        self.slam.as_ref().and_then(SlamState::slam)
     }
 
     /// The path being followed (world metres), if any.
@@ -244,7 +258,7 @@ impl Agent {
     /// queued for sending (see [`AgentConfig::delta_period`]) and the scan points are kept for
     /// the safety envelope. Ignored before the first pose.
     pub fn on_scan(&mut self, now: f64, scan: &LaserScan) {
-        let Some(pose) = self.pose.current() else {
+        let Some(pose) = self.current_pose() else {
             return;
         };
         if !now.is_finite()
@@ -452,7 +466,7 @@ impl Agent {
         let deltas = self.map.take_deltas(now, self.cfg.delta_period);
         self.blocked.retain(|m| m.until > now);
         self.given_up.retain(|m| m.until > now);
-        let Some(pose) = self.pose.current() else {
+        let Some(pose) = self.current_pose() else {
             self.status.phase = Phase::NoPose;
             return Outputs {
                 cmd: VelocityCommand::default(),
@@ -509,7 +523,7 @@ impl Agent {
     /// benchmarks and callers that want a fresh plan. Does nothing before the first pose.
     pub fn plan_now(&mut self, now: f64) {
         self.advance_clock(now);
-        let Some(pose) = self.pose.current() else {
+        let Some(pose) = self.current_pose() else {
             return;
         };
         let now = self.clock;

@@ -157,6 +157,7 @@ fn prepare(cfg: &FaultsConfig) -> anyhow::Result<Prepared> {
         label: Some(plan.name.clone()),
         out: cfg.out.clone(),
         world_config: None,
+        start_pose_only: false,
     };
     let mut launch = FleetLaunch::new(
         bins,

@@ -112,6 +112,8 @@ pub struct WorldRun {
     pub out: PathBuf,
     /// World config file (`--world-config`).
     pub world_config: Option<PathBuf>,
+    /// Only the robots' start poses on the localisation topic (`--localization slam`).
+    pub start_pose_only: bool,
 }
 
 /// A fleet to launch: see the module docs. Build it with [`FleetLaunch::new`] and adjust the
@@ -316,6 +318,9 @@ impl FleetLaunch {
             "--world-config",
             w.world_config.as_ref().map(|p| p.display().to_string()),
         );
+        if w.start_pose_only {
+            args.extend(["--localization".to_owned(), "slam".to_owned()]);
+        }
         sup.spawn(
             "world",
             Spec {
@@ -367,12 +372,14 @@ mod tests {
             label: None,
             out: dir.to_path_buf(),
             world_config: None,
+            start_pose_only: false,
         };
         let mut l = FleetLaunch::new(bins, "roundtrip", "tcp/127.0.0.1:17447", 2, dir, world);
         l.router = router;
         // Values away from the defaults, so a field the file drops shows.
         l.agent.mode = DecisionMode::Utility;
         l.agent.resolution = 0.1;
+        l.agent.localization = cairn_agent::logic::Localization::Slam;
         l.agent.robot_radius = 0.173;
         l.agent.sensor.max_range = 3.5;
         l.agent.objective.gain_range = 1.0 / 3.0;

@@ -126,9 +126,10 @@ fn explore(ticks: usize, localization: Localization) -> Run {
 fn an_agent_with_its_own_slam_explores_on_drifting_odometry_and_stays_right() {
     let r = explore(1500, Localization::Slam);
     let dead = explore(1500, Localization::External);
-    // Measured (release, five start headings): 0.06-0.14 m largest error against 4.9-7.1 m of
-    // odometry, 1.4-6.4 % of the known cells wrong (0.1 m cells, so a 5 cm error near a wall
-    // flips cells); dead reckoning from the same start: 4.5 m off, 76 % of its known cells wrong.
+    // Measured: 0.073 m largest error against 5.4 m of odometry, 4.1 % of the known cells
+    // wrong (0.1 m cells, so a 5 cm error near a wall flips cells; over five start headings
+    // 0.06-0.14 m and 1.4-6.4 %); dead reckoning from the same start: 4.5 m off, 76 % of its
+    // known cells wrong.
     assert!(
         r.odometry_error > 4.0,
         "the odometry drifts: {:.2} m",
