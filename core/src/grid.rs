@@ -311,9 +311,56 @@ impl<T> Grid<T> {
     }
 }
 
+impl Grid<Cell> {
+    /// The fraction of this map's known cells (free or occupied) whose class `truth` has at the
+    /// cell's centre, whatever the two grids' geometries; cells outside `truth` count as
+    /// wrong. `None` if nothing is known. How a SLAM map is judged against the true map.
+    pub fn agreement(&self, truth: &Grid<Cell>) -> Option<f64> {
+        let (mut known, mut right) = (0usize, 0usize);
+        for (i, &c) in self.data.iter().enumerate() {
+            if c == Cell::Unknown {
+                continue;
+            }
+            known += 1;
+            let (x, y) = self.geometry.coords(i);
+            let [wx, wy] = self.geometry.cell_center(i64::from(x), i64::from(y));
+            let (tx, ty) = truth.geometry.world_to_cell(wx, wy);
+            right += usize::from(truth.get(tx, ty) == Some(&c));
+        }
+        (known > 0).then(|| right as f64 / known as f64)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn agreement_counts_known_cells_that_match_the_truth() {
+        let geo = |res: f64| GridGeometry::new(4, 1, res, [0.0, 0.0]);
+        let truth = Grid::from_vec(
+            geo(1.0),
+            vec![Cell::Free, Cell::Free, Cell::Occupied, Cell::Free],
+        )
+        .expect("4 cells");
+        let map = Grid::from_vec(
+            geo(1.0),
+            vec![Cell::Free, Cell::Occupied, Cell::Occupied, Cell::Unknown],
+        )
+        .expect("4 cells");
+        assert_eq!(map.agreement(&truth), Some(2.0 / 3.0));
+        assert_eq!(
+            Grid::filled(geo(1.0), Cell::Unknown).agreement(&truth),
+            None
+        );
+        // A finer map over the same ground: each half cell judged at its own centre.
+        let fine = Grid::from_vec(
+            GridGeometry::new(2, 1, 0.5, [2.0, 0.0]),
+            vec![Cell::Occupied; 2],
+        )
+        .expect("2 cells");
+        assert_eq!(fine.agreement(&truth), Some(1.0));
+    }
 
     fn geom() -> GridGeometry {
         GridGeometry::new(4, 3, 0.5, [-1.0, 2.0])

@@ -1,8 +1,8 @@
-//! How well the agents knew where they were, and what their map says: the pose estimates
-//! against the world's true poses (ATE and RPE, `cairn_slam::eval`), and the merged map's cells
-//! against the true map.
+//! How well the agents knew where they were: the pose estimates against the world's true poses
+//! (ATE and RPE, `cairn_slam::eval`). The merged map against the true map is
+//! [`cairn_core::Grid::agreement`].
 
-use cairn_core::{Cell, Grid, Pose2};
+use cairn_core::Pose2;
 use cairn_slam::eval::{self, Stamped};
 
 /// Each robot's estimated and true poses at the same instants.
@@ -65,32 +65,9 @@ impl PoseLog {
     }
 }
 
-/// The fraction of `map`'s known cells (free or occupied) whose class equals the true map's at
-/// the cell's centre; cells outside the true map count as wrong. `None` if nothing is known.
-pub fn map_accuracy(map: &Grid<Cell>, truth: &Grid<Cell>) -> Option<f64> {
-    let g = map.geometry();
-    let (mut known, mut right) = (0usize, 0usize);
-    for y in 0..i64::from(map.height()) {
-        for x in 0..i64::from(map.width()) {
-            let c = *map.get(x, y).expect("within the grid");
-            if c == Cell::Unknown {
-                continue;
-            }
-            known += 1;
-            let [wx, wy] = g.cell_center(x, y);
-            let (tx, ty) = truth.geometry().world_to_cell(wx, wy);
-            if truth.get(tx, ty) == Some(&c) {
-                right += 1;
-            }
-        }
-    }
-    (known > 0).then(|| right as f64 / known as f64)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cairn_core::GridGeometry;
 
     #[test]
     fn exact_estimates_have_no_error_and_an_offset_one_is_measured() {
@@ -117,28 +94,5 @@ mod tests {
             "{e:?}"
         );
         assert!(e.rpe.expect("pairs") > 0.2, "{e:?}");
-    }
-
-    #[test]
-    fn map_accuracy_counts_known_cells_that_agree() {
-        let geo = |res: f64| GridGeometry {
-            width: 4,
-            height: 1,
-            resolution: res,
-            origin: [0.0, 0.0],
-        };
-        let truth = Grid::from_vec(
-            geo(1.0),
-            vec![Cell::Free, Cell::Free, Cell::Occupied, Cell::Free],
-        )
-        .expect("4 cells");
-        let map = Grid::from_vec(
-            geo(1.0),
-            vec![Cell::Free, Cell::Occupied, Cell::Occupied, Cell::Unknown],
-        )
-        .expect("4 cells");
-        assert_eq!(map_accuracy(&map, &truth), Some(2.0 / 3.0));
-        let unknown = Grid::filled(geo(1.0), Cell::Unknown);
-        assert_eq!(map_accuracy(&unknown, &truth), None);
     }
 }

@@ -58,7 +58,7 @@ use mail::{post, seal, sense_and_tick, take_in};
 
 use crate::drivers::{CommandHold, Readings, SensorFeed};
 use crate::judge::{self, StallMeter};
-use crate::localization::{self, PoseLog};
+use crate::localization::PoseLog;
 use crate::net::{Endpoint, NetConfig, NetError, Network};
 use crate::report::{RunRecord, RunSummary};
 use crate::rng;
@@ -582,7 +582,7 @@ fn run_on_pool(
     s.map_accuracy = nodes
         .first()
         .and_then(|node| node.agent().map().cells())
-        .and_then(|cells| localization::map_accuracy(cells, &sc.map));
+        .and_then(|cells| cells.agreement(&sc.map));
     Ok(out)
 }
 

@@ -19,6 +19,36 @@ use cairn_tests::declarations::check_declarations;
 use cairn_tests::{bin, workspace};
 use cairn_transport::DECLARATIONS_ENV;
 
+/// `cairn-sim demo` on the small sandbox map with `extra` flags: at most 200 sim s and 300 s of
+/// wall clock, 95 % coverage to succeed, output in `out`, the binaries from `bins`.
+fn demo(
+    sim: &std::path::Path,
+    bins: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> Command {
+    let mut c = Command::new(sim);
+    c.current_dir(workspace())
+        .args([
+            "demo",
+            "--map",
+            "maps/navigation2/nav2_bringup/maps/tb3_sandbox.yaml",
+            "--max-time",
+            "200",
+            "--min-coverage",
+            "0.95",
+            "--wall-limit",
+            "300",
+            "--quiet",
+        ])
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .arg("--bin-dir")
+        .arg(bins);
+    c
+}
+
 #[test]
 fn three_robots_explore_a_small_map_over_zenoh() {
     let sim = bin("cairn-sim");
@@ -29,30 +59,9 @@ fn three_robots_explore_a_small_map_over_zenoh() {
     let _ = std::fs::remove_dir_all(&out);
     let demo_out = std::env::temp_dir().join(format!("cairn-e2e-{}.out", std::process::id()));
     let started = Instant::now();
-    let mut child = Command::new(&sim)
+    let mut child = demo(&sim, &bins, &out, &["--robots", "3", "--rate", "1"])
         .env(DECLARATIONS_ENV, "1")
         .stdout(std::fs::File::create(&demo_out).unwrap())
-        .current_dir(workspace())
-        .args([
-            "demo",
-            "--map",
-            "maps/navigation2/nav2_bringup/maps/tb3_sandbox.yaml",
-            "--robots",
-            "3",
-            "--rate",
-            "1",
-            "--max-time",
-            "200",
-            "--min-coverage",
-            "0.95",
-            "--wall-limit",
-            "300",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&out)
-        .arg("--bin-dir")
-        .arg(&bins)
         .spawn()
         .unwrap();
     // The demo enforces its own wall limit; this is the test's last resort.
@@ -133,30 +142,14 @@ fn two_robots_on_their_own_slam_explore_a_small_map_over_zenoh() {
     let bins = sim.parent().unwrap().to_path_buf();
     let out = std::env::temp_dir().join(format!("cairn-e2e-slam-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let status = Command::new(&sim)
-        .current_dir(workspace())
-        .args([
-            "demo",
-            "--map",
-            "maps/navigation2/nav2_bringup/maps/tb3_sandbox.yaml",
-            "--robots",
-            "2",
-            "--localization",
-            "slam",
-            "--max-time",
-            "200",
-            "--min-coverage",
-            "0.95",
-            "--wall-limit",
-            "300",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&out)
-        .arg("--bin-dir")
-        .arg(&bins)
-        .status()
-        .unwrap();
+    let status = demo(
+        &sim,
+        &bins,
+        &out,
+        &["--robots", "2", "--localization", "slam"],
+    )
+    .status()
+    .unwrap();
     let log_of = |name: &str| {
         std::fs::read_to_string(out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
     };

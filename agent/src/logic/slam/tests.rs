@@ -95,27 +95,15 @@ fn explore(ticks: usize, localization: Localization) -> Run {
         done |= out.status.phase == Phase::Done;
         world.step(DT, &[out.cmd]);
     }
-    let cells = agent.map().cells().expect("mapped");
-    let g = cells.geometry();
-    let (mut known, mut wrong) = (0usize, 0usize);
-    for y in 0..i64::from(cells.height()) {
-        for x in 0..i64::from(cells.width()) {
-            let c = *cells.get(x, y).expect("inside");
-            if c == Cell::Unknown {
-                continue;
-            }
-            known += 1;
-            let [wx, wy] = g.cell_center(x, y);
-            let (tx, ty) = map.geometry().world_to_cell(wx, wy);
-            if map.get(tx, ty) != Some(&c) {
-                wrong += 1;
-            }
-        }
-    }
+    let agreement = agent
+        .map()
+        .cells()
+        .and_then(|cells| cells.agreement(&map))
+        .expect("mapped");
     Run {
         slam_error,
         odometry_error,
-        coverage_wrong: wrong as f64 / known.max(1) as f64,
+        coverage_wrong: 1.0 - agreement,
         rebuilds: agent.status().map_rebuilds,
         lost: agent.status().localization_lost,
         done,
