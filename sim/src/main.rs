@@ -283,8 +283,9 @@ struct BenchArgs {
     world_config: Option<PathBuf>,
     /// Where the agents' poses come from: `truth` (the simulator's localisation, truth plus
     /// noise, at 10 Hz) or `slam` (the agents' own SLAM on odometry and laser; the simulator
-    /// gives each robot its exact start pose once and no localisation after). Overrides the
-    /// agent config's `localization`. report.json has each run's ATE, RPE and map accuracy.
+    /// gives each robot its exact start pose until it moves, and no localisation after).
+    /// Overrides the agent config's `localization`. report.json has each run's ATE, RPE and map
+    /// accuracy.
     #[arg(long, value_enum)]
     localization: Option<LocalizationArg>,
 }
