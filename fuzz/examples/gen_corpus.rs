@@ -126,6 +126,8 @@ fn messages() -> Vec<AnyMessage> {
             tiles_merged: 33,
             distance: 12.75,
             rejected: rejected.to_wire(),
+            localization_lost: false,
+            map_rebuilds: 2,
         }),
         AnyMessage::TileDelta(restamped(samples::tile(), SenderKind::Robot, 7, 9)),
         AnyMessage::MapDigest(MapDigest {

@@ -103,6 +103,8 @@ fn small_messages_fit() {
                 count: u64::MAX,
             })
             .collect(),
+        localization_lost: true,
+        map_rebuilds: u64::MAX,
     });
 }
 

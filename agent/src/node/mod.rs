@@ -485,6 +485,8 @@ impl Node {
             tiles_merged: self.stats.tiles_merged,
             distance: self.distance,
             rejected: rejected.to_wire(),
+            localization_lost: s.localization_lost,
+            map_rebuilds: s.map_rebuilds,
         }
     }
 }

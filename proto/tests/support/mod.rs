@@ -175,12 +175,22 @@ pub fn robot_status() -> impl Strategy<Value = RobotStatus> {
         1..=4i32,
         pose(),
         prop::option::of(target),
-        any::<(u64, u64, u64)>(),
+        any::<(u64, u64, u64, bool, u64)>(),
         0.0..1e6f64,
         rejected,
     )
         .prop_map(
-            |(h, robot, state, mode, pose, target, (a, b, c), distance, rejected)| RobotStatus {
+            |(
+                h,
+                robot,
+                state,
+                mode,
+                pose,
+                target,
+                (a, b, c, lost, rebuilds),
+                distance,
+                rejected,
+            )| RobotStatus {
                 header: Some(h),
                 robot,
                 state,
@@ -192,6 +202,8 @@ pub fn robot_status() -> impl Strategy<Value = RobotStatus> {
                 tiles_merged: c,
                 distance,
                 rejected,
+                localization_lost: lost,
+                map_rebuilds: rebuilds,
             },
         )
 }
