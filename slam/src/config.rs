@@ -181,7 +181,7 @@ pub struct SlamConfig {
     /// Scans per submap; a new submap starts when the newest has half of them, so each scan is
     /// in two.
     pub scans_per_submap: usize,
-    /// Nodes between optimisations (a loop closure also triggers one).
+    /// Least nodes between optimisations; there is one only after a loop closure.
     pub optimise_every: usize,
     /// Loop closing.
     pub loops: Loops,

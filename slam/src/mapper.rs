@@ -4,8 +4,8 @@
 //! window the odometry's uncertainty sets, then Gauss-Newton), inserted into both, and becomes a
 //! node of the pose graph tied to them and, by its odometry, to the node before. A submap is
 //! finished after `scans_per_submap` scans; nodes are matched against finished submaps nearby
-//! to close loops, and the graph is optimised every `optimise_every` nodes and after each
-//! closure.
+//! to close loops, and the graph is optimised at most every `optimise_every` nodes, when a
+//! closure came in since the last time.
 
 use cairn_core::{LaserScan, Pose2, wrap_angle};
 use nalgebra::Matrix3;
@@ -166,6 +166,8 @@ pub struct Slam {
     last_t: f64,
     node_t: f64,
     since_optimise: usize,
+    /// A loop closure was added since the last optimisation.
+    pending_closure: bool,
     /// Metres driven (between nodes) since the last loop closure.
     since_closure: f64,
     consecutive_failures: usize,
@@ -194,6 +196,7 @@ impl Slam {
             last_t: f64::NEG_INFINITY,
             node_t: f64::NEG_INFINITY,
             since_optimise: 0,
+            pending_closure: false,
             since_closure: f64::INFINITY,
             consecutive_failures: 0,
             pending: None,
@@ -547,9 +550,11 @@ impl Slam {
         self.roll_submaps(pose);
         let closed = self.close_loops(node);
         self.since_optimise += 1;
-        // A closure triggers an optimisation, but not more than four per `optimise_every` nodes.
-        let due = self.since_optimise >= self.cfg.optimise_every
-            || (closed && 4 * self.since_optimise >= self.cfg.optimise_every);
+        self.pending_closure |= closed;
+        // The graph is optimised once `optimise_every` nodes have passed since the last time,
+        // and only if a loop closure came in since: without one the front end's poses already
+        // satisfy the new edges, and on a long run each optimisation costs more.
+        let due = self.pending_closure && self.since_optimise >= self.cfg.optimise_every;
         if due {
             self.optimise();
         }
@@ -653,6 +658,7 @@ impl Slam {
     /// Optimises the graph; the robot's pose moves with its last node.
     pub fn optimise(&mut self) {
         self.since_optimise = 0;
+        self.pending_closure = false;
         let Some(last) = self.nodes.last() else {
             return;
         };
