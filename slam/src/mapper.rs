@@ -13,7 +13,7 @@ use nalgebra::Matrix3;
 use crate::config::{ConfigError, SlamConfig};
 use crate::graph::{self, Edge, Solve};
 use crate::grid::{ProbabilityGrid, Update};
-use crate::matcher::{self, Field, MaxStack, Window};
+use crate::matcher::{self, Blur, Field, MaxStack, Window};
 use crate::se2::{between, compose, transform};
 
 /// Turns a scan into robot-frame points (the laser's mounting applied).
@@ -151,6 +151,10 @@ pub enum Refused {
 pub struct Slam {
     cfg: SlamConfig,
     update: Update,
+    /// The matching field's Gaussians: the search's (`field_sigma`) and the refinement's
+    /// (`refine_sigma`), made once.
+    blur: Blur,
+    fine_blur: Blur,
     poses: Vec<Pose2>,
     edges: Vec<Edge>,
     submaps: Vec<Submap>,
@@ -183,6 +187,8 @@ impl Slam {
         cfg.validate()?;
         let update = Update::from(&cfg.sensor);
         Ok(Slam {
+            blur: Blur::new(cfg.field_sigma, cfg.resolution),
+            fine_blur: Blur::new(cfg.refine_sigma, cfg.resolution),
             cfg,
             update,
             poses: Vec::new(),
@@ -353,11 +359,8 @@ impl Slam {
         };
         let sigma = self.cfg.field_sigma;
         let margin = (3.0 * sigma / res).ceil() as i64 + 2;
-        let field = Field::new(
-            grid,
-            matcher::region(&points.sparse, &window, res, margin),
-            sigma,
-        );
+        let region = matcher::region(&points.sparse, &window, res, margin);
+        let field = Field::new(grid, region, &self.blur);
         let start = if linear > res || angular > step {
             let stack = MaxStack::new(&field, MaxStack::depth_for(&window, res));
             match matcher::search(&stack, &points.sparse, window, step, s.prune_score) {
@@ -377,11 +380,7 @@ impl Slam {
         // Gauss-Newton runs on a field blurred less than the search's: the search needs the wide
         // basin, the refinement starts within a cell of the answer, and a wide blur biases it
         // (occupied cells near corners and furniture pull points along a wall).
-        let fine = Field::new(
-            grid,
-            matcher::region(&points.sparse, &window, res, margin),
-            self.cfg.refine_sigma,
-        );
+        let fine = Field::new(grid, region, &self.fine_blur);
         let refined = starts
             .iter()
             .map(|&from| matcher::refine(&fine, &points.sparse, from, local, &self.cfg.refine))
@@ -451,7 +450,7 @@ impl Slam {
             let field = Field::new(
                 grid,
                 matcher::region(&points.sparse, &window, res, margin),
-                sigma,
+                &self.blur,
             );
             let stack = MaxStack::new(&field, MaxStack::depth_for(&window, res));
             let lc = self.cfg.loops;
@@ -626,7 +625,7 @@ impl Slam {
             let field = Field::new(
                 &map.grid,
                 matcher::region(points, &window, res, margin),
-                sigma,
+                &self.blur,
             );
             let stack = MaxStack::new(&field, MaxStack::depth_for(&window, res));
             let Some(found) = matcher::search(&stack, points, window, step, lc.min_score) else {

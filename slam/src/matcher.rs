@@ -51,22 +51,23 @@ pub struct Field {
     level: Level,
 }
 
-impl Field {
-    /// The field of `grid` over `region` (clipped to the grid), blurred by `sigma` metres.
-    pub fn new(grid: &ProbabilityGrid, region: Bounds, sigma: f64) -> Self {
-        let b = grid.bounds();
-        let lo = [region.lo[0].max(b.lo[0]), region.lo[1].max(b.lo[1])];
-        let hi = [
-            region.hi[0].min(b.hi[0]).max(lo[0]),
-            region.hi[1].min(b.hi[1]).max(lo[1]),
-        ];
-        let size = [hi[0] - lo[0], hi[1] - lo[1]];
-        let mut cells = vec![0u8; (size[0] * size[1]) as usize];
-        let sigma_cells = (sigma / grid.resolution()).max(0.25);
+/// The Gaussians a [`Field`] stamps around occupied cells: one kernel per sub-cell position of
+/// a cell's hits (SUB × SUB of them), each the Gaussian's value at the neighbouring cells'
+/// centres. It depends only on σ and the cell size, so the mapper makes it once per σ instead
+/// of at every match.
+#[derive(Debug, Clone)]
+pub struct Blur {
+    resolution: f64,
+    radius: i64,
+    kernels: Vec<Vec<(i64, i64, u8)>>,
+}
+
+impl Blur {
+    /// The kernels of a Gaussian of `sigma` metres on cells of `resolution` metres.
+    pub fn new(sigma: f64, resolution: f64) -> Self {
+        let sigma_cells = (sigma / resolution).max(0.25);
         let radius = (3.0 * sigma_cells).ceil() as i64 + 1;
-        // One kernel per sub-cell position of the hits' mean (SUB × SUB of them): the value at
-        // each neighbouring cell's centre of a Gaussian about that position.
-        let kernels: Vec<Vec<(i64, i64, u8)>> = (0..SUB * SUB)
+        let kernels = (0..SUB * SUB)
             .map(|k| {
                 let sx = ((k % SUB) as f64 + 0.5) / SUB as f64;
                 let sy = ((k / SUB) as f64 + 0.5) / SUB as f64;
@@ -82,6 +83,28 @@ impl Field {
                     .collect()
             })
             .collect();
+        Blur {
+            resolution,
+            radius,
+            kernels,
+        }
+    }
+}
+
+impl Field {
+    /// The field of `grid` over `region` (clipped to the grid), blurred by `blur` (made for the
+    /// grid's cell size).
+    pub fn new(grid: &ProbabilityGrid, region: Bounds, blur: &Blur) -> Self {
+        debug_assert!((blur.resolution - grid.resolution()).abs() < 1e-12);
+        let b = grid.bounds();
+        let lo = [region.lo[0].max(b.lo[0]), region.lo[1].max(b.lo[1])];
+        let hi = [
+            region.hi[0].min(b.hi[0]).max(lo[0]),
+            region.hi[1].min(b.hi[1]).max(lo[1]),
+        ];
+        let size = [hi[0] - lo[0], hi[1] - lo[1]];
+        let mut cells = vec![0u8; (size[0] * size[1]) as usize];
+        let (radius, kernels) = (blur.radius, &blur.kernels);
         // Occupied cells within `radius` of the region contribute.
         for y in lo[1] - radius..hi[1] + radius {
             for x in lo[0] - radius..hi[0] + radius {
@@ -554,7 +577,7 @@ mod tests {
     }
 
     fn field(grid: &ProbabilityGrid) -> Field {
-        Field::new(grid, grid.bounds(), 0.05)
+        Field::new(grid, grid.bounds(), &Blur::new(0.05, grid.resolution()))
     }
 
     #[test]
