@@ -28,6 +28,10 @@ pub struct AgentFile {
     pub cmd_timeout: f64,
     /// Seconds (sensor clock) between map digests sent to peers for anti-entropy.
     pub digest_period: f64,
+    /// Largest step, seconds, one sensor stamp may move the sensor clock; a larger jump is
+    /// taken only once 3 stamps in a row confirm it (a driver that paused or restarted), so a
+    /// forged or broken stamp cannot stop the agent's ticks.
+    pub max_clock_jump: f64,
     /// zenoh session: by default a client of the router on 127.0.0.1:7447, waiting for it.
     pub zenoh: ZenohSettings,
     /// The decision logic's tunables (the same struct the lockstep simulator uses).
@@ -44,6 +48,7 @@ impl Default for AgentFile {
             status_period: node.status_period,
             cmd_timeout: node.cmd_timeout,
             digest_period: node.digest_period,
+            max_clock_jump: node.max_clock_jump,
             zenoh: ZenohSettings::default(),
             agent: AgentConfig::default(),
         }
@@ -58,6 +63,7 @@ impl AgentFile {
             status_period: self.status_period,
             cmd_timeout: self.cmd_timeout,
             digest_period: self.digest_period,
+            max_clock_jump: self.max_clock_jump,
         }
     }
 
@@ -97,6 +103,7 @@ impl AgentFile {
                 cairn_proto::limits::MAX_CMD_TIMEOUT,
             ),
             ("digest_period", self.digest_period, 3600.0),
+            ("max_clock_jump", self.max_clock_jump, 3600.0),
         ] {
             if !(v.is_finite() && v > 0.0 && v <= max) {
                 return bad(format!("{name} = {v} must be in (0, {max}]"));

@@ -17,9 +17,10 @@ use anyhow::Context;
 use cairn_faults::net::Endpoint;
 use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::{self, SenderKind};
-use cairn_proto::{MessageKind, WireMessage};
+use cairn_proto::{MessageKind, RejectReason, WireMessage};
 use cairn_transport::faults::Deliver;
-use cairn_transport::{Counters, Inbox, Link, Received, RunOptions, inbox};
+use cairn_transport::replay::future_epoch;
+use cairn_transport::{Counters, Inbox, Link, Received, RunOptions, inbox, inbox_bytes, unix_now};
 use tokio::sync::mpsc;
 use zenoh::Wait;
 use zenoh::query::Query;
@@ -33,6 +34,9 @@ use crate::node::{Input, Node, Output};
 const SENSOR_QUEUE: usize = 256;
 /// Capacity of the fleet inbox (tiles, assignments, intents, poses, digests).
 const FLEET_QUEUE: usize = 8192;
+/// Payload bytes the fleet inbox may hold: 400 tiles of the largest size, far more of the usual
+/// run-length-coded ones.
+const FLEET_QUEUE_BYTES: usize = 64 << 20;
 /// Capacity of the outgoing queue.
 const OUT_QUEUE: usize = 4096;
 /// How long a pull waits for replies.
@@ -67,7 +71,8 @@ pub async fn run(
         .context("fault plan")?;
 
     let (sensors_tx, mut sensors) = inbox::<Input>(SENSOR_QUEUE, "sensors", counters.clone());
-    let (fleet_tx, mut fleet_rx) = inbox::<Input>(FLEET_QUEUE, "fleet", counters.clone());
+    let (fleet_tx, mut fleet_rx) =
+        inbox_bytes::<Input>(FLEET_QUEUE, FLEET_QUEUE_BYTES, "fleet", counters.clone());
     let own = |t| keys::robot(&fleet, id, t);
     let all = |t| keys::all_robots(&fleet, t);
     link.subscribe(
@@ -94,8 +99,9 @@ pub async fn run(
         |r: Received<v1::TileDelta>| Input::Tile(r.msg),
     )
     .await?;
+    let assignment_key = keys::assignment(&fleet);
     link.subscribe(
-        &keys::assignment(&fleet),
+        &assignment_key,
         fleet_tx.clone(),
         |r: Received<v1::Assignment>| Input::Assignment(r.msg),
     )
@@ -166,12 +172,32 @@ pub async fn run(
     };
 
     tokio::pin!(shutdown);
+    opts.snapshot_metrics(&counters);
     let mut report = tokio::time::interval(Duration::from_secs(10));
     loop {
         tokio::select! {
             biased;
             () = &mut shutdown => break,
+            // The robot's own sensors first, then peers' traffic: a flood of peer messages
+            // must not slow the control loop.
+            Some(input) = sensors.recv() => {
+                node.handle(input);
+                if let Some((stamp, msgs)) = node.maybe_tick() {
+                    send(stamp, msgs);
+                }
+            }
             Some(input) = fleet_rx.recv() => {
+                if let Input::Assignment(a) = &input
+                    && future_epoch(a.epoch, unix_now())
+                {
+                    link.reject(
+                        MessageKind::Assignment,
+                        &assignment_key,
+                        RejectReason::Future,
+                        "epoch ahead of our clock",
+                    );
+                    continue;
+                }
                 if let Some(pull) = node.handle(input) {
                     send(node.clock().unwrap_or(0.0), vec![pull]);
                 }
@@ -183,12 +209,6 @@ pub async fn run(
                 let key = pull_key.clone();
                 // Replying is a network operation: off the decision loop.
                 tokio::task::spawn_blocking(move || reply(&link, &key, &query, tiles, stamp));
-            }
-            Some(input) = sensors.recv() => {
-                node.handle(input);
-                if let Some((stamp, msgs)) = node.maybe_tick() {
-                    send(stamp, msgs);
-                }
             }
             _ = report.tick() => {
                 let s = node.agent().status();

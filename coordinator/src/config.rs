@@ -36,8 +36,11 @@ pub struct CoordinatorFile {
     /// wall time.
     pub tick_rate: f64,
     /// File remembering the last epoch, so a restart always uses a strictly higher one even if
-    /// the system clock stepped back. Optional: without it the epoch is the start time in ms.
+    /// the system clock stepped back. Absent: [`default_epoch_file`] (under the state
+    /// directory).
     pub epoch_file: Option<PathBuf>,
+    /// Whether the epoch is remembered at all; `false`: it is the start time in ms alone.
+    pub remember_epoch: bool,
     /// zenoh session: by default an embedded router listening on 127.0.0.1:7447.
     pub zenoh: ZenohSettings,
     /// The assignment logic (the same struct the lockstep simulator uses).
@@ -52,6 +55,7 @@ impl Default for CoordinatorFile {
             clock: Clock::System,
             tick_rate: 20.0,
             epoch_file: None,
+            remember_epoch: true,
             zenoh: ZenohSettings {
                 wait_for_router: false,
                 ..ZenohSettings::router("tcp/127.0.0.1:7447")
@@ -103,6 +107,47 @@ impl CoordinatorFile {
     }
 }
 
+impl CoordinatorFile {
+    /// The file the epoch is remembered in: `epoch_file`, else [`default_epoch_file`]; `None`
+    /// with `remember_epoch = false`.
+    pub fn epoch_path(&self) -> Result<Option<PathBuf>, ConfigError> {
+        if !self.remember_epoch {
+            return Ok(None);
+        }
+        match &self.epoch_file {
+            Some(p) => Ok(Some(p.clone())),
+            None => default_epoch_file(&self.fleet, self.id).map(Some),
+        }
+    }
+}
+
+/// `<state>/cairn/<fleet>-coordinator-<id>.epoch`, where `<state>` is `$STATE_DIRECTORY`
+/// (systemd's `StateDirectory=`), else `$XDG_STATE_HOME`, else `$HOME/.local/state`; the
+/// directory is created.
+pub fn default_epoch_file(fleet: &str, id: u32) -> Result<PathBuf, ConfigError> {
+    let var = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    let state = var("STATE_DIRECTORY")
+        .or_else(|| var("XDG_STATE_HOME"))
+        .or_else(|| var("HOME").map(|h| h.join(".local/state")))
+        .ok_or_else(|| {
+            ConfigError::Invalid(
+                "no state directory for the epoch file: set epoch_file, STATE_DIRECTORY, \
+                 XDG_STATE_HOME or HOME, or remember_epoch = false"
+                    .into(),
+            )
+        })?;
+    let dir = state.join("cairn");
+    std::fs::create_dir_all(&dir).map_err(|source| ConfigError::Read {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    Ok(dir.join(format!("{fleet}-coordinator-{id}.epoch")))
+}
+
 /// The epoch for a new run: strictly above the one remembered in `file` (if any) and at least
 /// `now_ms`, written back to `file` before it is used.
 pub fn next_epoch(file: Option<&Path>, now_ms: u64) -> Result<u64, ConfigError> {
@@ -123,9 +168,11 @@ pub fn next_epoch(file: Option<&Path>, now_ms: u64) -> Result<u64, ConfigError> 
         }
     };
     let epoch = now_ms.max(stored.saturating_add(1)).max(1);
-    std::fs::write(path, format!("{epoch}\n")).map_err(|source| ConfigError::Read {
-        path: path.display().to_string(),
-        source,
+    cairn_core::fsio::write_atomic(path, format!("{epoch}\n").as_bytes()).map_err(|source| {
+        ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        }
     })?;
     Ok(epoch)
 }

@@ -19,7 +19,9 @@ use cairn_core::fleet::RobotId;
 use cairn_faults::net::Endpoint;
 use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::{self, SenderKind};
-use cairn_transport::{Counters, Link, Presence, Received, RunOptions, inbox};
+use cairn_transport::{
+    Counters, Link, Presence, Received, RunOptions, inbox, inbox_bytes, unix_now,
+};
 use tokio::sync::mpsc;
 
 use crate::config::{Clock, CoordinatorFile, next_epoch};
@@ -32,12 +34,6 @@ enum Input {
     Time(f64),
 }
 
-fn unix_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
-}
-
 /// Runs the coordinator until `shutdown` resolves.
 pub async fn run(
     file: CoordinatorFile,
@@ -45,7 +41,8 @@ pub async fn run(
     shutdown: impl Future<Output = ()>,
 ) -> anyhow::Result<()> {
     let fleet = Fleet::new(&file.fleet).context("fleet name")?;
-    let epoch = next_epoch(file.epoch_file.as_deref(), (unix_now() * 1000.0) as u64)?;
+    let epoch_path = file.epoch_path()?;
+    let epoch = next_epoch(epoch_path.as_deref(), (unix_now() * 1000.0) as u64)?;
     let mut logic = file.logic.clone();
     if logic.threads == 0 {
         // Asked once here, not per round: on Linux the answer reads cgroup files.
@@ -56,7 +53,7 @@ pub async fn run(
     let counters = Counters::default();
 
     tracing::info!(
-        fleet = fleet.as_str(), epoch, mode = ?file.zenoh.mode, listen = ?file.zenoh.listen,
+        fleet = fleet.as_str(), epoch, epoch_file = ?epoch_path, mode = ?file.zenoh.mode, listen = ?file.zenoh.listen,
         connect = ?file.zenoh.connect, strategy = file.logic.strategy.name(), clock = ?file.clock,
         "coordinator starting"
     );
@@ -73,7 +70,8 @@ pub async fn run(
         .await
         .context("fault plan")?;
 
-    let (in_tx, mut inputs) = inbox::<Input>(8192, "bids", counters.clone());
+    // Bids are up to 12 MiB each: the queue holds at most 256 MiB of them.
+    let (in_tx, mut inputs) = inbox_bytes::<Input>(8192, 256 << 20, "bids", counters.clone());
     link.subscribe(
         &keys::all_robots(&fleet, RobotTopic::Bid),
         in_tx.clone(),
@@ -115,6 +113,7 @@ pub async fn run(
     let start = unix_now();
     let mut period = tokio::time::interval(Duration::from_secs_f64(1.0 / file.tick_rate));
     period.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    opts.snapshot_metrics(&counters);
     let mut report = tokio::time::interval(Duration::from_secs(10));
     tokio::pin!(shutdown);
     loop {
@@ -168,9 +167,15 @@ pub async fn run(
         }
         for b in &bids {
             if let Err(e) = driver.bid(now, b) {
-                counters.incr("rejected.bid.objective");
-                counters.incr("rejected.objective");
-                tracing::warn!("{e}");
+                let reason = e.reason();
+                let name = format!("rejected.BidReport.{reason}");
+                if counters.get(&name) == 0 {
+                    tracing::warn!("{e}");
+                } else {
+                    tracing::debug!("{e}");
+                }
+                counters.incr(&name);
+                counters.incr(&format!("rejected.{reason}"));
             }
         }
         if let Some(msg) = driver.tick(now)

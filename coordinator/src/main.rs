@@ -26,6 +26,24 @@ enum Command {
     /// By default its zenoh session is a router on tcp/127.0.0.1:7447, so agents and the
     /// simulator connect to it and nothing else is needed.
     Run(RunArgs),
+    /// Write everything a secured fleet needs into --out: users and passwords, the router's
+    /// access control (robot N's agent may publish only robot N's agent keys, its driver only
+    /// its sensor keys, only the coordinator coord/**, the viewer nothing), the coordinator's
+    /// config and one identity file per agent, driver, simulator and viewer.
+    FleetInit {
+        /// Fleet name.
+        #[arg(long)]
+        fleet: String,
+        /// Number of robots (ids 0..N).
+        #[arg(long)]
+        robots: u32,
+        /// Output folder (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// The router's endpoint: the coordinator listens there, everyone else connects.
+        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+        endpoint: String,
+    },
     /// Solve a LAPMAT1 cost matrix REPS times, printing `<solve_ms> <total_cost>` per solve.
     Solve {
         /// Cost matrix in the LAPMAT1 format.
@@ -84,6 +102,22 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Solve { file, reps } => cairn_coordinator::solve::run(&file, reps),
+        Command::FleetInit {
+            fleet,
+            robots,
+            out,
+            endpoint,
+        } => cairn_coordinator::fleet_init::run(&cairn_coordinator::fleet_init::FleetInit {
+            fleet,
+            robots,
+            out,
+            endpoint,
+        })
+        .map(|files| {
+            for f in files {
+                println!("{}", f.display());
+            }
+        }),
         Command::Run(args) => {
             cairn_transport::init_logging(args.log_json);
             run(args)

@@ -12,6 +12,7 @@
 pub mod assign;
 pub mod fleet;
 pub mod frontier;
+pub mod fsio;
 pub mod geom;
 pub mod grid;
 pub mod ig;

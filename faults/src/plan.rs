@@ -146,11 +146,35 @@ pub enum Attack {
     /// A real message with an out-of-range value (a tile outside the map, an unknown robot id,
     /// an epoch older than the one in force, …).
     OutOfRange,
+    /// A real message whose header claims the largest incarnation there is (`u64::MAX`): were
+    /// it believed, its sender's real messages would all look like an older run's.
+    MaxIncarnation,
+    /// A real assignment (`coord/assignment` only) with epoch `u64::MAX`, from a fresh
+    /// incarnation: were it believed, no real coordinator's assignment would count again.
+    MaxEpoch,
+    /// A real sensor message (`robot/N/odom`, `scan`, `localization` only) stamped 10⁶ s ahead,
+    /// from a fresh incarnation: were it believed, the agent's sensor clock would leave the
+    /// robot's behind and its control ticks stop.
+    FutureStamp,
+    /// A real bid (`robot/N/bid` only) re-sent as robot `robots + 7`, which does not exist, on
+    /// that robot's key: were it believed, a target would go to nobody.
+    PhantomRobot,
+    /// A real tile (`robot/N/map/tiles` only) moved to tile column 400 000 (1.3 million metres at
+    /// 0.05 m), from a fresh incarnation: were it believed, every agent's dense map windows would
+    /// grow to cover it.
+    FarTile,
+    /// A real `robot/N/pose` message re-sent as robot `robots + 7` on that robot's key, with
+    /// new sequence numbers: valid, and accepted, at the hostile entry's rate. The load must not
+    /// slow the agents' control loops. Not counted as rejected.
+    Flood,
+    /// One payload of 64 MiB: zenoh's reassembly limit (the contract's largest message) drops
+    /// it before any process copies it. Nobody counts it; the processes' peak memory shows it.
+    Oversize,
 }
 
 impl Attack {
     /// Every attack.
-    pub const ALL: [Attack; 7] = [
+    pub const ALL: [Attack; 14] = [
         Attack::Garbage,
         Attack::Oversized,
         Attack::NonFinite,
@@ -158,6 +182,13 @@ impl Attack {
         Attack::Spoofed,
         Attack::BadVersion,
         Attack::OutOfRange,
+        Attack::MaxIncarnation,
+        Attack::MaxEpoch,
+        Attack::FutureStamp,
+        Attack::PhantomRobot,
+        Attack::FarTile,
+        Attack::Flood,
+        Attack::Oversize,
     ];
 
     /// The snake_case name.
@@ -170,7 +201,20 @@ impl Attack {
             Attack::Spoofed => "spoofed",
             Attack::BadVersion => "bad_version",
             Attack::OutOfRange => "out_of_range",
+            Attack::MaxIncarnation => "max_incarnation",
+            Attack::MaxEpoch => "max_epoch",
+            Attack::FutureStamp => "future_stamp",
+            Attack::PhantomRobot => "phantom_robot",
+            Attack::FarTile => "far_tile",
+            Attack::Flood => "flood",
+            Attack::Oversize => "oversize",
         }
+    }
+
+    /// Whether the receivers should refuse and count it (the others are load: `flood`, or
+    /// dropped by zenoh before any process sees them: `oversize`).
+    pub fn counted(self) -> bool {
+        !matches!(self, Attack::Flood | Attack::Oversize)
     }
 }
 
@@ -217,6 +261,17 @@ pub struct Expectations {
     pub max_crashes: Option<u64>,
     /// Every hostile message was rejected and counted by every process subscribed to its key.
     pub hostile_counted: Option<bool>,
+    /// Every hostile message was rejected for its attack's reason by every process subscribed
+    /// to its key, and no other message of the attacked kinds was rejected there (no genuine
+    /// message refused): per process, kind and reason, counted = expected.
+    pub hostile_exact: Option<bool>,
+    /// Rounds that assigned a target to a robot outside the fleet, at most this.
+    pub max_phantom_assignments: Option<u64>,
+    /// Every agent sent at least this many velocity commands per second of sim time it ran
+    /// (its control rate, e.g. under a flood).
+    pub min_control_rate: Option<f64>,
+    /// No process's peak resident memory above this many MB.
+    pub max_peak_rss_mb: Option<f64>,
 }
 
 /// A whole plan; see the module docs.
@@ -362,6 +417,14 @@ impl FaultPlan {
                 return bad(format!("expect.{name} must be finite seconds >= 0"));
             }
         }
+        for (name, v) in [
+            ("min_control_rate", e.min_control_rate),
+            ("max_peak_rss_mb", e.max_peak_rss_mb),
+        ] {
+            if v.is_some_and(|x| !(x.is_finite() && x > 0.0)) {
+                return bad(format!("expect.{name} must be a positive number"));
+            }
+        }
         Ok(())
     }
 
@@ -372,8 +435,8 @@ impl FaultPlan {
     }
 
     /// The sim time up to which the run must go on for the expectations to be measurable: the
-    /// end of every partition plus `max_heal_sync`, and every kill (and restart) plus
-    /// `max_reassign_latency`; 0 without such events. Coverage must not end the run earlier
+    /// end of every partition plus `max_heal_sync`, every kill (and restart) plus
+    /// `max_reassign_latency`, and the end of every hostile publisher; 0 without such events. Coverage must not end the run earlier
     /// (a fleet that explores quickly ended the partition plan inside the partition, so the
     /// heal it tests never happened).
     pub fn observed_until(&self) -> f64 {
@@ -384,7 +447,9 @@ impl FaultPlan {
             .kill
             .iter()
             .map(|k| k.at + k.restart_after.unwrap_or(0.0) + reassign);
-        partitions.chain(kills).fold(0.0, f64::max)
+        // Hostile traffic is played to its end, also after the map is done.
+        let hostile = self.hostile.iter().map(|h| h.end);
+        partitions.chain(kills).chain(hostile).fold(0.0, f64::max)
     }
 }
 
@@ -417,6 +482,9 @@ mod tests {
         let mut p = plan.clone();
         p.network.partitions.clear();
         p.kill.clear();
+        // Hostile traffic is played to its end.
+        assert_eq!(p.observed_until(), plan.hostile[0].end);
+        p.hostile.clear();
         assert_eq!(p.observed_until(), 0.0);
         p.network.partitions = plan.network.partitions.clone();
         p.expect.max_heal_sync = Some(10.0);

@@ -124,6 +124,12 @@ fuzz_target!(|input: Input| {
         Some((r, t)) => MapLimits {
             max_robots: 1 + usize::from(r % 4),
             max_layer_tiles: 1 + usize::from(t % 12),
+            // A small extent too, so refusals at its edge are exercised.
+            max_tile: if t & 0x80 != 0 {
+                2
+            } else {
+                cairn_core::occupancy::MAX_TILE_COORD
+            },
         },
         None => MapLimits::default(),
     };

@@ -134,6 +134,12 @@ pub fn tile_limits(config: u8) -> MapLimits {
         MapLimits {
             max_robots: 1 + usize::from(config & 3),
             max_layer_tiles: 1 + usize::from((config >> 2) & 15),
+            // Bit 6: a small extent (±2 tiles), so refusals at the edge are exercised too.
+            max_tile: if config & 0x40 != 0 {
+                2
+            } else {
+                cairn_core::occupancy::MAX_TILE_COORD
+            },
         }
     }
 }

@@ -98,7 +98,7 @@ impl CheckedMap {
         if d.cells.len() != TILE_CELLS {
             return Expect::CellCount;
         }
-        if !d.tile.in_range() {
+        if !self.limits.contains(d.tile) {
             return Expect::TileOutOfRange;
         }
         if d.version == 0 {

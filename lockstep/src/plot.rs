@@ -259,10 +259,7 @@ fn write_png(
     (w, h): (u32, u32),
 ) -> Result<(), Box<dyn std::error::Error>> {
     let bytes = cairn_core::mapio::encode_png(rgb, w, h, 3)?;
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)?;
+    cairn_core::fsio::write_atomic(path, &bytes)?;
     Ok(())
 }
 

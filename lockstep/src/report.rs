@@ -118,9 +118,9 @@ pub struct RunRecord {
     pub trajectories: Vec<Vec<[f64; 2]>>,
 }
 
-/// Writes `text` to `path`.
+/// Writes `text` to `path` atomically ([`cairn_core::fsio::write_atomic`]).
 pub(crate) fn write_file(path: &Path, text: &str) -> Result<(), ReportError> {
-    std::fs::write(path, text).map_err(|source| ReportError::Io {
+    cairn_core::fsio::write_atomic(path, text.as_bytes()).map_err(|source| ReportError::Io {
         path: path.to_owned(),
         source,
     })

@@ -434,9 +434,9 @@ fn run_on_pool(
                 }
                 (Endpoint::Coordinator, Message::Bid(bid)) => {
                     if let Some(c) = coordinator.as_mut()
-                        && c.bid(t, &bid).is_err()
+                        && let Err(e) = c.bid(t, &bid)
                     {
-                        coordinator_counters.incr("rejected.bid.objective");
+                        coordinator_counters.incr(&format!("rejected.BidReport.{}", e.reason()));
                     }
                 }
                 (Endpoint::Coordinator, _) => {}

@@ -39,11 +39,18 @@ pub enum RejectReason {
     /// receiver's reordering window, or comes from an earlier incarnation of the sender: a
     /// replay or a duplicate. Found by the receiving transport, not by decoding.
     Replayed,
+    /// A time the receiver can check lies too far ahead of its own clock: an incarnation or an
+    /// epoch beyond the receiver's wall clock plus the allowed skew, or a sensor stamp that jumps
+    /// the sensor clock further than allowed without being confirmed. Found by the receiver.
+    Future,
+    /// The sender is not present: it holds no liveliness token (a robot that does not exist, or
+    /// a coordinator nobody can see). Found by the receiver.
+    Absent,
 }
 
 impl RejectReason {
     /// Every reason, in a fixed order.
-    pub const ALL: [RejectReason; 13] = [
+    pub const ALL: [RejectReason; 15] = [
         RejectReason::Oversized,
         RejectReason::Malformed,
         RejectReason::BadVersion,
@@ -57,6 +64,8 @@ impl RejectReason {
         RejectReason::WrongKey,
         RejectReason::Spoofed,
         RejectReason::Replayed,
+        RejectReason::Future,
+        RejectReason::Absent,
     ];
 
     /// The stable snake_case name (what logs, metrics and `RejectCount.reason` use).
@@ -75,6 +84,8 @@ impl RejectReason {
             RejectReason::WrongKey => "wrong_key",
             RejectReason::Spoofed => "spoofed",
             RejectReason::Replayed => "replayed",
+            RejectReason::Future => "future",
+            RejectReason::Absent => "absent",
         }
     }
 

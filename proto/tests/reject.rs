@@ -93,7 +93,9 @@ fn reason_names_are_stable() {
             "bad_key",
             "wrong_key",
             "spoofed",
-            "replayed"
+            "replayed",
+            "future",
+            "absent"
         ]
     );
     for r in RejectReason::ALL {

@@ -58,6 +58,10 @@ pub struct DemoConfig {
     /// Where the agents' poses come from (their config files' `localization`); with `Slam` the
     /// world publishes only the start poses.
     pub localization: cairn_agent::logic::Localization,
+    /// Run the fleet secured: `cairn-coordinator fleet-init` into `OUT/fleet`, every process
+    /// with its own identity, the router with users and access control; the demo watches as
+    /// the viewer.
+    pub secure: bool,
 }
 
 /// What a demo run produced.
@@ -135,13 +139,27 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     if cfg.strategy.is_coordinated() {
         launch.logic.strategy = cfg.strategy;
     }
+    let viewer = if cfg.secure {
+        let dir = cfg.out.join("fleet");
+        cairn_coordinator::fleet_init::run(&cairn_coordinator::fleet_init::FleetInit {
+            fleet: fleet_name.clone(),
+            robots,
+            out: dir.clone(),
+            endpoint: endpoint.clone(),
+        })
+        .context("--secure: fleet-init")?;
+        launch.secure = Some(dir.clone());
+        cairn_coordinator::fleet_init::IdentityFile::load(&dir.join("viewer.toml"))?.zenoh
+    } else {
+        ZenohSettings::client(endpoint.clone())
+    };
 
     let started = Instant::now();
     launch.start(&mut sup)?;
 
     // Watch the run from our own client session.
     let counters = Counters::default();
-    let session = cairn_transport::open(&ZenohSettings::client(endpoint.clone())).await?;
+    let session = cairn_transport::open(&viewer).await?;
     let link = Link::new(session, counters.clone(), SenderKind::Tool, 0, 1);
     let (truth_tx, mut truth_rx) = inbox::<(f64, f64)>(256, "truth", counters.clone());
     link.subscribe(

@@ -131,6 +131,10 @@ struct WorldArgs {
     /// zenoh router to connect to.
     #[arg(long, default_value = "tcp/127.0.0.1:7447")]
     connect: String,
+    /// Join zenoh as this identity file says (its `[zenoh]` table, with credentials: the
+    /// `sim.toml` of `cairn-coordinator fleet-init`) instead of --connect.
+    #[arg(long, value_name = "FILE", conflicts_with = "connect")]
+    zenoh_config: Option<PathBuf>,
     /// Fleet name.
     #[arg(long, default_value = "cairn")]
     fleet: String,
@@ -221,6 +225,11 @@ struct DemoArgs {
     /// (each agent's own SLAM; the world publishes only the start poses).
     #[arg(long, value_enum, default_value = "truth")]
     localization: LocalizationArg,
+    /// Run the fleet secured: identities and access control from `cairn-coordinator
+    /// fleet-init` (written to OUT/fleet); each process logs in as itself and may publish only
+    /// its own keys.
+    #[arg(long)]
+    secure: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -347,7 +356,16 @@ enum MapCommand {
     },
 }
 
+/// Creates `out` and proves it writable before a run starts: a bad `--out` fails at once,
+/// not after the simulation.
+fn probe_out(out: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    cairn_core::fsio::probe_dir(out)
+        .with_context(|| format!("--out {} is not a writable directory", out.display()))
+}
+
 fn slam(args: SlamArgs) -> anyhow::Result<()> {
+    probe_out(&args.out)?;
     let mut config = cairn_slam::SlamConfig {
         resolution: args.resolution,
         ..Default::default()
@@ -405,6 +423,9 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 
 fn world(args: WorldArgs) -> anyhow::Result<()> {
     cairn_transport::init_logging(false);
+    if let Some(out) = &args.out {
+        probe_out(out)?;
+    }
     let file =
         cairn_sim::world::WorldFile::from_flag(args.world_config.as_deref())?.unwrap_or_default();
     let (world, scan_rate) = (file.world(args.robots, args.seed), file.scan_rate);
@@ -414,7 +435,10 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
         robots: args.robots,
         seed: args.seed,
         fleet: args.fleet,
-        zenoh: cairn_transport::ZenohSettings::client(args.connect),
+        zenoh: match &args.zenoh_config {
+            Some(f) => cairn_coordinator::fleet_init::IdentityFile::load(f)?.zenoh,
+            None => cairn_transport::ZenohSettings::client(args.connect),
+        },
         rate: args.rate,
         max_time: args.max_time,
         end_coverage: args.end_coverage,
@@ -446,6 +470,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("{e}"))
         .context("--strategy")?;
     let out = args.out.clone();
+    probe_out(&out)?;
     let cfg = cairn_sim::demo::DemoConfig {
         map: args.map,
         resolution: args.resolution,
@@ -462,6 +487,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         progress: !args.quiet,
         world_config: args.world_config,
         localization: args.localization.into(),
+        secure: args.secure,
     };
     let o = runtime()?.block_on(cairn_sim::demo::run(cfg))?;
     let s = &o.summary;
@@ -488,6 +514,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
 
 fn faults(args: FaultsArgs) -> anyhow::Result<()> {
     cairn_transport::init_logging(false);
+    probe_out(&args.out)?;
     let cfg = cairn_sim::faults::FaultsConfig {
         plan: args.plan,
         out: args.out.clone(),
@@ -536,6 +563,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         .map_err(anyhow::Error::msg)
         .context("--seeds")?;
     anyhow::ensure!(args.robots >= 1, "--robots must be at least 1");
+    probe_out(&args.out)?;
     anyhow::ensure!(
         args.max_time.is_finite() && args.max_time > 0.0,
         "--max-time must be a positive number of seconds"

@@ -47,6 +47,38 @@ fn a_broken_map_is_named_and_nothing_starts() {
 }
 
 #[test]
+fn an_unwritable_out_fails_before_the_run() {
+    let map = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../maps/derived/maze-49-x4.yaml"
+    );
+    let out = sim()
+        .args([
+            "bench",
+            "--map",
+            map,
+            "--seeds",
+            "1..2",
+            "--max-time",
+            "3000",
+        ])
+        .args(["--out", "/proc/cairn-out"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/proc/cairn-out"), "{err}");
+    // The probe's words: refused before the run, not when the report was written.
+    assert!(err.contains("not a writable directory"), "{err}");
+    let out = sim()
+        .args(["world", "--map", map, "--out", "/proc/cairn-out"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a writable directory"));
+}
+
+#[test]
 fn a_bad_fault_plan_is_named_and_nothing_starts() {
     let dir = std::env::temp_dir().join(format!("cairn-sim-plan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

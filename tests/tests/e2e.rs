@@ -168,3 +168,39 @@ fn two_robots_on_their_own_slam_explore_a_small_map_over_zenoh() {
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn a_secured_fleet_explores_with_each_process_as_itself() {
+    let sim = bin("cairn-sim");
+    bin("cairn-agent");
+    bin("cairn-coordinator");
+    let bins = sim.parent().unwrap().to_path_buf();
+    let out = std::env::temp_dir().join(format!("cairn-e2e-secure-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let status = demo(&sim, &bins, &out, &["--robots", "2", "--secure"])
+        .status()
+        .unwrap();
+    let log_of = |name: &str| {
+        std::fs::read_to_string(out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
+    };
+    assert!(
+        status.success(),
+        "demo failed ({status}):\n{}",
+        log_of("world")
+    );
+    // Each agent logged in as its own robot, the router held the users and the rules.
+    for i in 0..2 {
+        let cfg = std::fs::read_to_string(out.join(format!("agent-{i}.toml"))).unwrap();
+        assert!(cfg.contains(&format!("user = \"robot-{i}\"")), "{cfg}");
+    }
+    let coordinator = std::fs::read_to_string(out.join("coordinator.toml")).unwrap();
+    assert!(coordinator.contains("access_control_file"), "{coordinator}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert!(
+        report[0]["coverage"].as_f64().unwrap() >= 0.95,
+        "{}",
+        report[0]
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}

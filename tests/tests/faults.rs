@@ -17,13 +17,15 @@ use cairn_tests::declarations::check_declarations;
 use cairn_tests::{bin, workspace};
 use cairn_transport::DECLARATIONS_ENV;
 
-const PLANS: [&str; 6] = [
+const PLANS: [&str; 8] = [
     "lossless",
     "loss30",
     "partition",
     "agent_restart",
     "coordinator_restart",
     "garbage",
+    "sensors",
+    "forged",
 ];
 
 fn run_plan(name: &str) -> Result<serde_json::Value, String> {
@@ -105,6 +107,26 @@ fn check_fault_layers(logs: &std::path::Path) {
     }
 }
 
+/// Whether the killed incarnation `killed` left its counters (a snapshot) and its restart
+/// `restarted` shut down cleanly; `None` if both hold.
+fn left_counters(v: &serde_json::Value, killed: &str, restarted: &str) -> Option<String> {
+    let has = |name: &str| {
+        v["rejected_inputs"]
+            .as_object()
+            .is_some_and(|o| o.contains_key(name))
+    };
+    let clean = v["clean_shutdowns"]
+        .as_array()
+        .is_some_and(|a| a.iter().any(|n| n == restarted));
+    if !has(killed) {
+        Some(format!("the killed {killed} left no counters"))
+    } else if !clean {
+        Some(format!("{restarted} did not shut down cleanly"))
+    } else {
+        None
+    }
+}
+
 #[test]
 fn fault_campaign() {
     let mut failures = Vec::new();
@@ -115,19 +137,32 @@ fn fault_campaign() {
                 let problem = match name {
                     "partition" => (v["heal_sync_s"].as_array().map_or(0, Vec::len) != 1)
                         .then(|| "the partition did not heal within the run".to_owned()),
-                    "agent_restart" => v["reassign_latency_s"]["robot2"]
-                        .as_f64()
-                        .is_none()
-                        .then(|| "robot 2's death was not followed by a round".to_owned()),
-                    "coordinator_restart" => (v["rejected_inputs"]
-                        .as_object()
-                        .is_none_or(|o| !o.contains_key("coordinator.r1")))
-                    .then(|| "the restarted coordinator did not shut down cleanly".to_owned()),
-                    "garbage" => (v["hostile"]["sent"]
+                    "agent_restart" => {
+                        if v["reassign_latency_s"]["robot2"].as_f64().is_none() {
+                            Some("robot 2's death was not followed by a round".to_owned())
+                        } else {
+                            left_counters(&v, "agent-2", "agent-2.r1")
+                        }
+                    }
+                    "coordinator_restart" => left_counters(&v, "coordinator", "coordinator.r1"),
+                    "garbage" | "sensors" => (v["hostile"]["sent"]
                         .as_object()
                         .map_or(0, |o| o.values().filter_map(|x| x.as_u64()).sum::<u64>())
                         < 100)
                         .then(|| "fewer than 100 hostile messages were sent".to_owned()),
+                    // Every kind of forgery was made (a plan that never played one would pass).
+                    "forged" => [
+                        "max_incarnation",
+                        "max_epoch",
+                        "future_stamp",
+                        "phantom_robot",
+                        "far_tile",
+                        "flood",
+                        "oversize",
+                    ]
+                    .into_iter()
+                    .find(|a| v["hostile"]["sent"][a].as_u64().unwrap_or(0) == 0)
+                    .map(|a| format!("no {a} message was sent")),
                     _ => None,
                 };
                 if let Some(p) = problem {

@@ -15,8 +15,7 @@ use cairn_proto::keys::{self, Fleet};
 use cairn_proto::v1::{self, SenderKind};
 use cairn_sim::supervise::{Binaries, FleetLaunch, Supervisor, WorldRun};
 use cairn_tests::{bin, workspace};
-use cairn_transport::{Counters, Link, Received, ZenohSettings, inbox};
-use tokio::sync::mpsc;
+use cairn_transport::{Counters, InboxReceiver, Link, Received, ZenohSettings, inbox};
 
 const FLEET: &str = "restart";
 /// How long a daemon has to exit after SIGINT.
@@ -116,7 +115,7 @@ async fn round_assigning(ep: &str, epoch: u64, robot: u32, limit: Duration) {
         .await
         .unwrap();
     let link = Link::new(session, counters.clone(), SenderKind::Tool, 0, 1);
-    let (tx, mut rx): (_, mpsc::Receiver<v1::Assignment>) = inbox(256, "rounds", counters);
+    let (tx, mut rx): (_, InboxReceiver<v1::Assignment>) = inbox(256, "rounds", counters);
     link.subscribe(
         &keys::assignment(&fleet),
         tx,

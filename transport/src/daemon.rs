@@ -1,6 +1,8 @@
 //! What every daemon does around its transport module: command-line flags for fault plans and
 //! metrics, opening the session, the run's incarnation, shutdown signals and logging.
 
+use std::time::Duration;
+
 use crate::faults::{self, FaultLayer};
 use crate::link::{Link, LinkError};
 use crate::metrics::Counters;
@@ -64,14 +66,59 @@ impl RunOptions {
         Ok(link)
     }
 
-    /// Writes the counters to `metrics_out`, if set (logged, never fatal).
+    /// Writes the counters to `metrics_out`, if set (logged, never fatal), at a clean shutdown:
+    /// with [`CLEAN_SHUTDOWN`] set to 1, which the periodic snapshots do not carry.
     pub fn write_metrics(&self, counters: &Counters) {
+        let _one_writer = METRICS_WRITE.lock().unwrap_or_else(|p| p.into_inner());
+        counters.add(CLEAN_SHUTDOWN, 1);
         if let Some(p) = &self.metrics_out {
             match faults::write_metrics(p, counters) {
                 Ok(()) => tracing::info!(path = %p.display(), "metrics written"),
                 Err(e) => tracing::warn!(path = %p.display(), "cannot write metrics: {e}"),
             }
         }
+    }
+}
+
+/// The counter a clean shutdown's metrics carry (1); a snapshot left by a killed process has
+/// none.
+pub const CLEAN_SHUTDOWN: &str = "process.clean_shutdown";
+
+/// Held while metrics are written, so a snapshot never lands after the final write.
+static METRICS_WRITE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Seconds between the periodic metrics snapshots.
+pub const METRICS_PERIOD: Duration = Duration::from_secs(1);
+
+impl RunOptions {
+    /// Writes the counters to `metrics_out` (if set) every [`METRICS_PERIOD`] until the process
+    /// ends, each time atomically: a process that is killed leaves its counters of at most a
+    /// second ago.
+    pub fn snapshot_metrics(&self, counters: &Counters) {
+        let Some(path) = self.metrics_out.clone() else {
+            return;
+        };
+        let counters = counters.clone();
+        tokio::spawn(async move {
+            let mut every = tokio::time::interval(METRICS_PERIOD);
+            let mut warned = false;
+            loop {
+                every.tick().await;
+                let written = {
+                    let _one_writer = METRICS_WRITE.lock().unwrap_or_else(|p| p.into_inner());
+                    if counters.get(CLEAN_SHUTDOWN) > 0 {
+                        break;
+                    }
+                    faults::write_metrics(&path, &counters)
+                };
+                if let Err(e) = written
+                    && !warned
+                {
+                    warned = true;
+                    tracing::warn!(path = %path.display(), "cannot write a metrics snapshot: {e}");
+                }
+            }
+        });
     }
 }
 
@@ -112,6 +159,13 @@ pub fn incarnation() -> u64 {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(1, |d| d.as_micros() as u64)
         .max(1)
+}
+
+/// The wall clock, UNIX seconds (0 if the system clock is before 1970).
+pub fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 /// Resolves on SIGINT (Ctrl-C) or SIGTERM: the daemons' clean-shutdown trigger.

@@ -19,7 +19,6 @@
 //! interpolates between its samples with the observed real-time factor. Before the first sample
 //! the clock stands at 0.
 
-use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
@@ -386,107 +385,12 @@ impl FaultLayer {
 /// daemons writes at a clean shutdown, for fault-injection verdicts.
 pub fn write_metrics(path: &std::path::Path, counters: &Counters) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(&counters.snapshot()).map_err(std::io::Error::other)?;
-    std::fs::write(path, text)
-}
-
-/// Per-sender replay window over header sequence numbers: accepts each (incarnation, seq) once,
-/// tolerates reordering within [`REPLAY_WINDOW`], and refuses older incarnations of a sender.
-#[derive(Debug, Default)]
-pub struct ReplayFilter {
-    senders: BTreeMap<(String, i32, u32), Window>,
-}
-
-/// How far back (in sequence numbers) a reordered message is still accepted.
-pub const REPLAY_WINDOW: u64 = 128;
-
-#[derive(Debug)]
-struct Window {
-    incarnation: u64,
-    top: u64,
-    /// Bit `i` set: `top - i` was seen.
-    seen: u128,
-}
-
-/// Why the replay filter refused a message.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Replay {
-    /// This (incarnation, seq) was accepted before.
-    Repeated,
-    /// Older than the window, or from an earlier incarnation of the sender.
-    Stale,
-}
-
-impl ReplayFilter {
-    /// Checks and records the header of a message that arrived on `key`.
-    pub fn check(&mut self, key: &str, h: &v1::Header) -> Result<(), Replay> {
-        let id = (key.to_owned(), h.sender_kind, h.sender_id);
-        let Some(w) = self.senders.get_mut(&id) else {
-            self.senders.insert(
-                id,
-                Window {
-                    incarnation: h.incarnation,
-                    top: h.seq,
-                    seen: 1,
-                },
-            );
-            return Ok(());
-        };
-        if h.incarnation < w.incarnation {
-            return Err(Replay::Stale);
-        }
-        if h.incarnation > w.incarnation {
-            *w = Window {
-                incarnation: h.incarnation,
-                top: h.seq,
-                seen: 1,
-            };
-            return Ok(());
-        }
-        if h.seq > w.top {
-            let shift = h.seq - w.top;
-            w.seen = if shift >= 128 { 0 } else { w.seen << shift } | 1;
-            w.top = h.seq;
-            return Ok(());
-        }
-        let back = w.top - h.seq;
-        if back >= REPLAY_WINDOW {
-            return Err(Replay::Stale);
-        }
-        let bit = 1u128 << back;
-        if w.seen & bit != 0 {
-            return Err(Replay::Repeated);
-        }
-        w.seen |= bit;
-        Ok(())
-    }
+    cairn_core::fsio::write_atomic(path, text.as_bytes())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cairn_proto::v1::SenderKind;
-
-    fn h(inc: u64, seq: u64) -> v1::Header {
-        v1::Header::new(SenderKind::Robot, 1, seq, 0.0).with_incarnation(inc)
-    }
-
-    #[test]
-    fn replays_and_stale_incarnations_are_refused_reordering_is_not() {
-        let mut f = ReplayFilter::default();
-        let k = "cairn/f/robot/1/bid";
-        assert_eq!(f.check(k, &h(5, 10)), Ok(()));
-        assert_eq!(f.check(k, &h(5, 12)), Ok(()));
-        assert_eq!(f.check(k, &h(5, 11)), Ok(())); // reordered
-        assert_eq!(f.check(k, &h(5, 11)), Err(Replay::Repeated));
-        assert_eq!(f.check(k, &h(5, 10)), Err(Replay::Repeated));
-        assert_eq!(f.check(k, &h(5, 500)), Ok(()));
-        assert_eq!(f.check(k, &h(5, 300)), Err(Replay::Stale));
-        assert_eq!(f.check(k, &h(4, 501)), Err(Replay::Stale)); // an older process
-        assert_eq!(f.check(k, &h(6, 1)), Ok(())); // a restart
-        assert_eq!(f.check(k, &h(5, 502)), Err(Replay::Stale));
-        // Other keys and senders have their own windows.
-        assert_eq!(f.check("cairn/f/robot/1/pose", &h(5, 10)), Ok(()));
-    }
 
     #[test]
     fn keys_name_the_radio_sender() {

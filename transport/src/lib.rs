@@ -18,22 +18,26 @@ mod daemon;
 #[cfg(feature = "zenoh")]
 pub mod faults;
 #[cfg(feature = "zenoh")]
+pub mod identity;
+#[cfg(feature = "zenoh")]
 pub mod inbox;
 #[cfg(feature = "zenoh")]
 pub mod link;
 pub mod metrics;
+pub mod replay;
 #[cfg(feature = "zenoh")]
 pub mod settings;
 pub mod wire;
 
 #[cfg(feature = "zenoh")]
 pub use daemon::{
-    AttachError, OpenError, RunFlags, RunOptions, incarnation, init_logging, open, shutdown_signal,
+    AttachError, CLEAN_SHUTDOWN, METRICS_PERIOD, OpenError, RunFlags, RunOptions, incarnation,
+    init_logging, open, shutdown_signal, unix_now,
 };
 #[cfg(feature = "zenoh")]
 pub use faults::FaultLayer;
 #[cfg(feature = "zenoh")]
-pub use inbox::{Inbox, inbox};
+pub use inbox::{Inbox, InboxReceiver, inbox, inbox_bytes};
 #[cfg(feature = "zenoh")]
 pub use link::{DECLARATIONS_ENV, DECLARED_PREFIX, Declared, Link, LinkError, Presence, Received};
 pub use metrics::Counters;

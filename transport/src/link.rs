@@ -7,8 +7,9 @@
 //! [`cairn_proto::decode_at`] (so a message on the wrong key, a spoofed robot id, NaN, an
 //! oversized or malformed payload never reaches the decision loop), count each rejection as
 //! `rejected.<reason>` and `rejected.<kind>.<reason>`, pass radio traffic through the fault
-//! layer when one is attached ([`crate::faults`]), refuse replays and duplicates (a window over
-//! each sender's header sequence numbers, [`crate::faults::ReplayFilter`]), and hand what passed
+//! layer when one is attached ([`crate::faults`]), refuse replays, duplicates and incarnations
+//! from the future (windows over each sender's header sequence numbers,
+//! [`crate::replay::ReplayFilter`]), and hand what passed
 //! to an [`Inbox`] without blocking zenoh.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -20,8 +21,9 @@ use cairn_proto::v1::{Header, SenderKind};
 use cairn_proto::{MessageKind, ProtoError, RejectReason, WireMessage};
 use zenoh::sample::SampleKind;
 
-use crate::faults::{Deliver, FaultLayer, Replay, ReplayFilter, radio_sender};
-use crate::{Counters, Inbox};
+use crate::faults::{Deliver, FaultLayer, radio_sender};
+use crate::replay::{Replay, ReplayFilter};
+use crate::{Counters, Inbox, unix_now};
 
 /// Why a publish or a declaration failed.
 #[derive(Debug, thiserror::Error)]
@@ -249,15 +251,24 @@ impl Link {
         let verdict = filter
             .lock()
             .unwrap_or_else(|p| p.into_inner())
-            .check(key, h);
+            .check(key, h, unix_now());
         match verdict {
             Ok(()) => true,
             Err(r) => {
-                let detail = match r {
-                    Replay::Repeated => "sequence number already accepted",
-                    Replay::Stale => "older than the reordering window or an earlier incarnation",
+                let (reason, detail) = match r {
+                    Replay::Repeated => {
+                        (RejectReason::Replayed, "sequence number already accepted")
+                    }
+                    Replay::Stale => (
+                        RejectReason::Replayed,
+                        "older than the reordering window or an earlier incarnation",
+                    ),
+                    Replay::Future => (
+                        RejectReason::Future,
+                        "incarnation ahead of our clock, or a second new one within a second",
+                    ),
                 };
-                self.reject(kind, key, RejectReason::Replayed, detail);
+                self.reject(kind, key, reason, detail);
                 false
             }
         }
@@ -335,10 +346,11 @@ impl Link {
         inbox: &Inbox<T>,
         wrap: fn(Received<M>) -> T,
         r: Received<M>,
+        n: usize,
     ) {
         if self.admit(replay, M::KIND, &r.key, r.msg.header()) {
             self.counters.incr(&format!("received.{}", M::KIND.name()));
-            inbox.push(wrap(r));
+            inbox.push_sized(wrap(r), n);
         }
     }
 
@@ -363,6 +375,17 @@ impl Link {
             .allowed_origin(zenoh::sample::Locality::Remote)
             .callback(move |sample| {
                 let key = sample.key_expr().as_str().to_owned();
+                // Refused before the payload is copied into one buffer.
+                let len = sample.payload().len();
+                if len > M::KIND.max_payload() {
+                    let e = ProtoError::Oversized {
+                        kind: M::KIND,
+                        len,
+                        max: M::KIND.max_payload(),
+                    };
+                    link.reject(M::KIND, &key, e.reason(), &e.to_string());
+                    return;
+                }
                 let bytes = sample.payload().to_bytes();
                 match cairn_proto::decode_at::<M>(&key, &bytes) {
                     Ok(msg) => {
@@ -381,12 +404,13 @@ impl Link {
                             Some((layer, from)) => {
                                 let (l, inbox, replay) =
                                     (link.clone(), inbox.clone(), replay.clone());
+                                let n = bytes.len();
                                 let deliver: Deliver = Arc::new(move || {
-                                    l.accept(&replay, &inbox, wrap, received.clone());
+                                    l.accept(&replay, &inbox, wrap, received.clone(), n);
                                 });
                                 layer.route(from, layer.me(), bytes.len(), deliver);
                             }
-                            None => link.accept(&replay, &inbox, wrap, received),
+                            None => link.accept(&replay, &inbox, wrap, received, bytes.len()),
                         }
                     }
                     Err(e) => link.reject(M::KIND, &key, e.reason(), &e.to_string()),

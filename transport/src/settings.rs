@@ -54,6 +54,10 @@ pub struct ZenohSettings {
     pub password: Option<String>,
     /// Router side: a `user:password` per line file of accepted credentials.
     pub dictionary_file: Option<PathBuf>,
+    /// Router side: a JSON5 file holding zenoh's `access_control` section (which identity may
+    /// publish what; `cairn-coordinator fleet-init` writes one from the key table). Needs
+    /// `dictionary_file`: the rules name users.
+    pub access_control_file: Option<PathBuf>,
     /// Refuse endpoints that are not on the loopback interface. On by default: a field
     /// deployment turns it off explicitly in its config file.
     pub loopback_only: bool,
@@ -70,6 +74,7 @@ impl Default for ZenohSettings {
             user: None,
             password: None,
             dictionary_file: None,
+            access_control_file: None,
             loopback_only: true,
         }
     }
@@ -107,6 +112,29 @@ pub enum SettingsError {
     /// User without password or the other way round.
     #[error("zenoh user and password must be given together")]
     Credentials,
+    /// A non-loopback endpoint without authentication: anyone on that network could join the
+    /// fleet and command it.
+    #[error(
+        "zenoh endpoint {endpoint} is not on loopback and {need}: anyone on that network could \
+         command the fleet (deploy/README.md, \"Topology\")"
+    )]
+    Unauthenticated {
+        /// The endpoint.
+        endpoint: String,
+        /// What is missing.
+        need: &'static str,
+    },
+    /// Access control without authentication: the rules name users nobody proves to be.
+    #[error("zenoh access_control_file needs a dictionary_file (the rules name users)")]
+    AclWithoutUsers,
+    /// The access-control file cannot be read.
+    #[error("cannot read zenoh access_control_file {path}: {message}")]
+    AclFile {
+        /// The file.
+        path: String,
+        /// Why.
+        message: String,
+    },
     /// zenoh refused a setting.
     #[error("zenoh rejected setting {key}: {message}")]
     Zenoh {
@@ -170,6 +198,26 @@ impl ZenohSettings {
         if self.user.is_some() != self.password.is_some() {
             return Err(SettingsError::Credentials);
         }
+        if self.access_control_file.is_some() && self.dictionary_file.is_none() {
+            return Err(SettingsError::AclWithoutUsers);
+        }
+        let off_loopback = |e: &String| endpoint_host(e).is_some_and(|h| !is_loopback_host(h));
+        if let Some(e) = self.listen.iter().find(|e| off_loopback(e))
+            && self.dictionary_file.is_none()
+        {
+            return Err(SettingsError::Unauthenticated {
+                endpoint: e.clone(),
+                need: "no dictionary_file says who may connect",
+            });
+        }
+        if let Some(e) = self.connect.iter().find(|e| off_loopback(e))
+            && self.user.is_none()
+        {
+            return Err(SettingsError::Unauthenticated {
+                endpoint: e.clone(),
+                need: "no user and password are given",
+            });
+        }
         Ok(())
     }
 
@@ -195,6 +243,13 @@ impl ZenohSettings {
             set("connect/timeout_ms", "-1".into())?;
             set("connect/exit_on_failure", "false".into())?;
         }
+        // zenoh reassembles messages of up to 1 GiB by default: one hostile put of that size is
+        // that much memory in every receiver before Cairn sees it. Nothing larger than the
+        // contract's largest message is worth reassembling.
+        set(
+            "transport/link/rx/max_message_size",
+            max_message_size().to_string(),
+        )?;
         // The admin space and timestamps are not needed; keeping the session lean.
         set("adminspace/enabled", "false".into())?;
         if let (Some(u), Some(p)) = (&self.user, &self.password) {
@@ -207,8 +262,27 @@ impl ZenohSettings {
                 json_str(&d.display().to_string()),
             )?;
         }
+        if let Some(f) = &self.access_control_file {
+            let text = std::fs::read_to_string(f).map_err(|e| SettingsError::AclFile {
+                path: f.display().to_string(),
+                message: e.to_string(),
+            })?;
+            set("access_control", text)?;
+        }
         Ok(c)
     }
+}
+
+/// Bytes allowed for zenoh's message reassembly: the contract's largest payload
+/// ([`cairn_proto::MessageKind::max_payload`]) and 64 KiB for zenoh's own framing, key and
+/// encoding.
+pub fn max_message_size() -> usize {
+    cairn_proto::MessageKind::ALL
+        .iter()
+        .map(|k| k.max_payload())
+        .max()
+        .unwrap_or(0)
+        + 64 * 1024
 }
 
 fn json_str(s: &str) -> String {
@@ -219,6 +293,11 @@ fn json_str(s: &str) -> String {
 fn json_list(items: &[String]) -> String {
     let inner: Vec<String> = items.iter().map(|s| json_str(s)).collect();
     format!("[{}]", inner.join(","))
+}
+
+/// Whether `endpoint` (`proto/host:port`) is on the loopback interface.
+pub fn on_loopback(endpoint: &str) -> bool {
+    endpoint_host(endpoint).is_some_and(is_loopback_host)
 }
 
 /// The host part of `proto/host:port[?…]`.
@@ -263,7 +342,30 @@ mod tests {
             Err(SettingsError::NotLoopback { .. })
         ));
         s.loopback_only = false;
+        // Off loopback, a client must authenticate and a router must say who may connect.
+        assert!(matches!(
+            s.validate(),
+            Err(SettingsError::Unauthenticated { .. })
+        ));
+        s.user = Some("robot-1".into());
+        s.password = Some("secret".into());
         s.validate().unwrap();
+        let mut r = ZenohSettings::router("tcp/0.0.0.0:7447");
+        r.loopback_only = false;
+        assert!(matches!(
+            r.validate(),
+            Err(SettingsError::Unauthenticated { .. })
+        ));
+        r.dictionary_file = Some("fleet/users.txt".into());
+        r.validate().unwrap();
+    }
+
+    #[test]
+    fn reassembly_is_bounded_by_the_largest_message() {
+        let c = ZenohSettings::default().to_config().unwrap();
+        let got = c.get_json("transport/link/rx/max_message_size").unwrap();
+        assert_eq!(got, max_message_size().to_string());
+        assert!(max_message_size() < 16 << 20, "{}", max_message_size());
     }
 
     #[test]

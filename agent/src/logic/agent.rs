@@ -369,7 +369,10 @@ impl Agent {
     /// the epoch) are ignored.
     pub fn on_assignment(&mut self, assignment: &Assignment) {
         let now = self.clock;
-        match self.coord.on_assignment(now, assignment, self.id) {
+        match self
+            .coord
+            .on_assignment(now, assignment, self.id, self.cfg.coordinator_timeout)
+        {
             AssignmentOutcome::Stale => self.status.stale_assignments += 1,
             AssignmentOutcome::Accepted(mine) => {
                 self.status.assignment = self.coord.last_seen();

@@ -47,6 +47,11 @@ pub struct AgentConfig {
     pub mode: DecisionMode,
     /// Map cell size, metres.
     pub resolution: f64,
+    /// Half-width, metres, of the square around the fleet frame's origin the map may cover:
+    /// scans and peers' tiles reaching beyond are refused before anything grows (counted as
+    /// `rejected.TileDelta.out_of_range`), so a forged far-away tile cannot make the agent's
+    /// dense map windows cover kilometres. Rounded out to whole tiles.
+    pub map_extent: f64,
     /// Robot footprint radius (a disc), metres.
     pub robot_radius: f64,
     /// Clearance the planner prefers beyond the robot radius from obstacle surfaces, metres:
@@ -210,6 +215,7 @@ impl Default for AgentConfig {
         Self {
             mode: DecisionMode::default(),
             resolution: 0.05,
+            map_extent: 1000.0,
             robot_radius: 0.2,
             inflation_margin: 0.05,
             tight_factor: 3.0,
@@ -404,6 +410,7 @@ impl AgentConfig {
     /// Checks every value; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("resolution", self.resolution)?;
+        positive("map_extent", self.map_extent)?;
         positive("rebuild_shift", self.rebuild_shift)?;
         non_negative("rebuild_period", self.rebuild_period)?;
         positive("robot_radius", self.robot_radius)?;

@@ -33,8 +33,9 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use cairn_core::frontier::{self, FrontierConfig, FrontierMap, Target};
 use cairn_core::occupancy::{
-    ApplyOutcome, CellRect, CellThresholds, FixedThresholds, Mirror, MirrorRefresh, OccupancyError,
-    OccupancyMap, OwnMerge, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey, TileMask,
+    ApplyOutcome, CellRect, CellThresholds, FixedThresholds, MapLimits, Mirror, MirrorRefresh,
+    OccupancyError, OccupancyMap, OwnMerge, Scan, SensorModel, TILE_SIZE, TileDelta, TileKey,
+    TileMask,
 };
 use cairn_core::{Cell, Grid, RobotId};
 
@@ -108,8 +109,8 @@ impl MapState {
         let mut model = SensorModel::from_probabilities(s.p_hit, s.p_miss, s.p_min, s.p_max);
         model.max_range = s.max_range;
         model.angular_sigma = s.heading_sigma;
-        let mut map =
-            OccupancyMap::with_model(cfg.resolution, [0.0, 0.0], model, Default::default())?;
+        let limits = MapLimits::default().with_extent(cfg.map_extent, cfg.resolution);
+        let mut map = OccupancyMap::with_model(cfg.resolution, [0.0, 0.0], model, limits)?;
         // This process may be a restart of `me`: its updates are tracked so that peers' copies of
         // what an earlier start shared merge back exactly (`apply_own`).
         map.track_restarts(me)?;

@@ -4,7 +4,9 @@
 //! messages to publish out, no zenoh, no clock. Time is the **sensor clock**: the stamps of the
 //! robot's odometry, scans and pose estimates (UNIX time from a real driver, simulated time under
 //! cairn-sim). The agent ticks every `1 / control_rate` seconds of that clock, so it runs at the
-//! robot's pace whatever the wall clock does, and stops commanding when the sensors stop.
+//! robot's pace whatever the wall clock does, and stops commanding when the sensors stop. The
+//! clock moves only by bounded steps unless a jump is confirmed ([`clock`]), so one forged stamp
+//! cannot stop the ticks.
 
 use cairn_core::fleet::RobotId;
 use cairn_core::occupancy::{DigestEntry, TileKey};
@@ -13,6 +15,9 @@ use cairn_proto::{MessageKind, RejectReason};
 use cairn_transport::{Counters, wire};
 
 use crate::logic::{ActiveMode, Agent, LaserScan, Outputs, PeerDelta, Phase, Pose2};
+
+pub mod clock;
+pub use clock::{Observed, SensorClock};
 
 /// A validated message for the agent.
 #[derive(Debug)]
@@ -72,17 +77,21 @@ pub struct NodeConfig {
     pub cmd_timeout: f64,
     /// Seconds between digests.
     pub digest_period: f64,
+    /// Largest step of the sensor clock a single stamp may make, seconds ([`clock`]).
+    pub max_clock_jump: f64,
 }
 
 impl Default for NodeConfig {
     /// 10 Hz control, status every second, commands valid for half a second, a digest every
-    /// 2 s (`deploy/agent.toml` documents each).
+    /// 2 s, sensor stamps at most 1 s from the clock unless confirmed (`deploy/agent.toml`
+    /// documents each).
     fn default() -> Self {
         Self {
             control_rate: 10.0,
             status_period: 1.0,
             cmd_timeout: 0.5,
             digest_period: 2.0,
+            max_clock_jump: 1.0,
         }
     }
 }
@@ -105,7 +114,7 @@ pub struct NodeStats {
 pub struct Node {
     agent: Agent,
     cfg: NodeConfig,
-    clock: Option<f64>,
+    clock: SensorClock,
     last_tick: Option<f64>,
     last_status: Option<f64>,
     last_digest: Option<f64>,
@@ -130,8 +139,8 @@ impl Node {
         Self {
             objective,
             agent,
+            clock: SensorClock::new(cfg.max_clock_jump),
             cfg,
-            clock: None,
             last_tick: None,
             last_status: None,
             last_digest: None,
@@ -162,16 +171,35 @@ impl Node {
 
     /// The sensor clock: the latest sensor stamp seen.
     pub fn clock(&self) -> Option<f64> {
-        self.clock
+        self.clock.now()
     }
 
     fn stamp(h: &Option<v1::Header>) -> f64 {
         h.as_ref().map_or(0.0, |h| h.stamp)
     }
 
-    fn sensor_time(&mut self, stamp: f64) {
-        if self.clock.is_none_or(|c| stamp > c) {
-            self.clock = Some(stamp);
+    /// Whether a sensor message stamped `stamp` is taken; a refused one is counted as
+    /// `rejected.<kind>.future`.
+    fn sensor_time(&mut self, kind: MessageKind, stamp: f64) -> bool {
+        match self.clock.observe(stamp) {
+            Observed::Taken => true,
+            Observed::Jumped { from } => {
+                tracing::warn!(
+                    from,
+                    to = stamp,
+                    "the sensor clock jumped (confirmed by {} stamps)",
+                    clock::CONFIRM
+                );
+                // The periods start again from the new time, whichever way it moved.
+                self.last_tick = None;
+                self.last_status = None;
+                self.last_digest = None;
+                true
+            }
+            Observed::Refused => {
+                self.reject(kind, RejectReason::Future);
+                false
+            }
         }
     }
 
@@ -187,18 +215,24 @@ impl Node {
         match input {
             Input::Odometry(o) => {
                 let t = Self::stamp(&o.header);
-                self.sensor_time(t);
+                if !self.sensor_time(MessageKind::Odometry, t) {
+                    return None;
+                }
                 let pose = wire::pose_from_wire(o.pose.as_ref());
                 self.agent.on_odometry(t, pose, o.v, o.w);
             }
             Input::Localization(p) => {
                 let t = Self::stamp(&p.header);
-                self.sensor_time(t);
+                if !self.sensor_time(MessageKind::PoseEstimate, t) {
+                    return None;
+                }
                 self.agent.on_pose(t, wire::pose_from_wire(p.pose.as_ref()));
             }
             Input::Scan(s) => {
                 let t = Self::stamp(&s.header);
-                self.sensor_time(t);
+                if !self.sensor_time(MessageKind::LaserScan, t) {
+                    return None;
+                }
                 if s.sensor_offset
                     .as_ref()
                     .is_some_and(|o| o.x != 0.0 || o.y != 0.0 || o.yaw != 0.0)
@@ -332,7 +366,7 @@ impl Node {
     /// Runs the agent if a control period of sensor clock has passed; returns what to publish
     /// and the stamp to put on it.
     pub fn maybe_tick(&mut self) -> Option<(f64, Vec<Output>)> {
-        let now = self.clock?;
+        let now = self.clock.now()?;
         let period = 1.0 / self.cfg.control_rate;
         // A small tolerance so 10 Hz ticks on 20 Hz sensor stamps do not slip a sample.
         if self.last_tick.is_some_and(|t| now - t < period * 0.999) {

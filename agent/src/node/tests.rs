@@ -15,6 +15,7 @@ fn node(id: u32) -> (Node, Counters) {
         status_period: 1.0,
         cmd_timeout: 0.5,
         digest_period: 2.0,
+        max_clock_jump: 1.0,
     };
     (Node::new(agent, cfg, counters.clone()), counters)
 }
@@ -69,6 +70,45 @@ fn ticks_follow_the_sensor_clock() {
     let (_, first) = feed(&mut node(0).0, 0.0).unwrap();
     assert!(first.iter().any(|o| matches!(o, Output::Status(_))));
     assert!(first.iter().any(|o| matches!(o, Output::Digest(_))));
+}
+
+#[test]
+fn a_forged_stamp_neither_stops_nor_skips_the_ticks() {
+    let (mut n, counters) = node(0);
+    let mut ticks = 0;
+    for k in 0..40 {
+        let t = 100.0 + k as f64 * 0.05;
+        if k % 4 == 1 {
+            // A hostile odometry message stamped far ahead, between the real ones.
+            n.handle(Input::Odometry(v1::Odometry {
+                header: header(1e10),
+                robot: 0,
+                pose: Some(v1::Pose2D::default()),
+                ..Default::default()
+            }));
+        }
+        if let Some((at, _)) = feed(&mut n, t) {
+            assert!(at < 102.0, "ticked at {at}");
+            ticks += 1;
+        }
+    }
+    assert_eq!(ticks, 20);
+    assert_eq!(counters.get("rejected.Odometry.future"), 10);
+    assert_eq!(n.clock(), Some(100.0 + 39.0 * 0.05));
+}
+
+#[test]
+fn a_confirmed_jump_back_restarts_the_periods() {
+    let (mut n, _) = node(0);
+    for k in 0..10 {
+        feed(&mut n, 500.0 + k as f64 * 0.05);
+    }
+    // The simulator restarted from 0: after 3 agreeing stamps the agent ticks on the new clock.
+    let ticks: Vec<f64> = (0..20)
+        .filter_map(|k| feed(&mut n, k as f64 * 0.05).map(|(t, _)| t))
+        .collect();
+    assert_eq!(ticks.first().copied(), Some(0.05), "{ticks:?}");
+    assert_eq!(ticks.len(), 10, "{ticks:?}");
 }
 
 #[test]
@@ -128,6 +168,44 @@ fn peer_tiles_merge_and_are_offered_and_pulled() {
     );
     a.handle(Input::Tile(foreign));
     assert_eq!(counters.get("rejected.inconsistent"), 1);
+}
+
+#[test]
+fn tiles_beyond_the_extent_are_refused_before_the_map_grows() {
+    let (mut a, counters) = node(0);
+    for k in 0..10 {
+        feed(&mut a, k as f64 * 0.1);
+    }
+    let before = a.agent().map().occupancy().digest();
+    // Two far corners (the default extent is ±1000 m: ±313 tiles of 3.2 m), valid on the wire.
+    for (x, y) in [(400_000, -400_000), (-314, 0)] {
+        let far = wire::tile_to_wire(
+            &TileDelta {
+                robot: RobotId(2),
+                tile: TileKey { x, y },
+                version: 1,
+                cells: vec![-100; TILE_CELLS].into_boxed_slice(),
+            },
+            v1::Header::default(),
+            0.05,
+        );
+        a.handle(Input::Tile(far));
+    }
+    assert_eq!(counters.get("rejected.TileDelta.out_of_range"), 2);
+    assert_eq!(a.agent().map().occupancy().digest(), before);
+    // One inside is taken.
+    let near = wire::tile_to_wire(
+        &TileDelta {
+            robot: RobotId(2),
+            tile: TileKey { x: 313, y: 0 },
+            version: 1,
+            cells: vec![-100; TILE_CELLS].into_boxed_slice(),
+        },
+        v1::Header::default(),
+        0.05,
+    );
+    a.handle(Input::Tile(near));
+    assert_eq!(a.stats().tiles_merged, 1);
 }
 
 fn tiles_of(out: Option<(f64, Vec<Output>)>) -> Vec<v1::TileDelta> {

@@ -321,8 +321,13 @@ impl Solver {
     /// over, robots × targets, to targets nobody has yet, one robot each. Only robots that
     /// cannot all be placed so share targets: each target takes at most `⌈robots / targets⌉`
     /// robots in all, and a shared slot costs more than any difference of path costs, so as
-    /// few robots as possible share. A robot left without a slot (it reaches only full
-    /// targets) shares the target it costs least.
+    /// few robots as possible share. A robot left without a slot (it reaches only taken
+    /// targets) first tries the cheapest swap: it takes a target whose robot can move to one
+    /// nobody has. Failing that, it shares the target it costs least while robots outnumber
+    /// targets; with at least as many targets as robots it is left unassigned, as the contract
+    /// promises distinct targets then (`Assignment.targets`). The fault campaign found two
+    /// robots sent to one frontier at the end of a run, the frontiers left being out of the
+    /// second one's reach.
     ///
     /// Not capacities on the groups, as when groups suffice: they send the spare robots to each
     /// group's best member as well, leaving other frontiers they could reach to nobody (see
@@ -388,8 +393,33 @@ impl Solver {
                 choice[i] = c.map(|k| slots[k].0);
             }
         }
+        let cost = |i: usize, j: usize| objective.entry(i, j, table.path(i, j), table.gains[j]);
         for (&i, row) in spare.iter().zip(costs.chunks_exact(m)) {
-            if choice[i].is_none() {
+            if choice[i].is_some() {
+                continue;
+            }
+            let mut taken = vec![false; m];
+            for &j in choice.iter().flatten() {
+                taken[j] = true;
+            }
+            // (extra cost, target for i, its robot, the free target that robot moves to)
+            let mut swap: Option<(f64, usize, usize, usize)> = None;
+            for (j, &cij) in row.iter().enumerate().filter(|(_, c)| c.is_finite()) {
+                for h in (0..n).filter(|&h| choice[h] == Some(j)) {
+                    for j2 in (0..m).filter(|&j2| !taken[j2]) {
+                        let extra = cij + cost(h, j2) - cost(h, j);
+                        if extra.is_finite() && swap.is_none_or(|s| extra < s.0) {
+                            swap = Some((extra, j, h, j2));
+                        }
+                    }
+                }
+            }
+            if let Some((_, j, h, j2)) = swap {
+                choice[h] = Some(j2);
+                choice[i] = Some(j);
+                continue;
+            }
+            if n > m {
                 choice[i] = row
                     .iter()
                     .enumerate()

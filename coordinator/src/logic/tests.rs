@@ -624,12 +624,14 @@ fn robots_outnumbering_targets_share_as_few_as_they_must() {
 }
 
 #[test]
-fn a_spare_robot_that_reaches_only_taken_targets_shares_its_cheapest() {
+fn a_spare_robot_that_reaches_only_taken_targets_swaps_for_it() {
     // Two robots, one group of two targets; robot 1 reports only t0 (t1 is unreachable for
     // it) and is cheaper there, so it is the group's robot; robot 0 reaches both and takes t1.
-    // Swap the costs and robot 0 takes t0: robot 1, reaching nothing else, shares it.
+    // Swap the costs and robot 0 takes t0 first: robot 1, reaching nothing else, takes t0 and
+    // robot 0 moves to t1, which nobody had. Distinct targets, as the contract says for a round
+    // with as many targets as robots.
     let t = [[0.0, 0.0], [2.0, 0.0]];
-    for (c0, c1, want) in [(5.0, 1.0, [t[1], t[0]]), (1.0, 5.0, [t[0], t[0]])] {
+    for (c0, c1, want) in [(5.0, 1.0, [t[1], t[0]]), (1.0, 5.0, [t[1], t[0]])] {
         let mut c = grouping(5.0);
         c.on_bid(
             0.0,
@@ -655,6 +657,33 @@ fn a_spare_robot_that_reaches_only_taken_targets_shares_its_cheapest() {
         let a = c.tick(0.0).unwrap();
         assert_eq!(sent(&a), vec![(0, want[0]), (1, want[1])], "{a:?}");
     }
+}
+
+#[test]
+fn a_spare_robot_with_no_free_target_in_reach_is_not_sent_to_a_taken_one() {
+    // Robots 0 and 1 reach only t0; robot 2 reaches t1 and t2. Three targets for three
+    // robots: one of robots 0 and 1 gets t0, the other nothing (not t0 as well).
+    let inf = f64::INFINITY;
+    let t = [[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]];
+    let mut c = grouping(5.0);
+    for (r, costs) in [
+        (0, [1.0, inf, inf]),
+        (1, [5.0, inf, inf]),
+        (2, [inf, 1.0, 2.0]),
+    ] {
+        let targets = (0..3)
+            .map(|j| target(j as u32, t[j], 100.0, costs[j]))
+            .collect();
+        c.on_bid(0.0, bid(r, 0.0, [0.0, -2.0], targets));
+    }
+    let a = c.tick(0.0).unwrap();
+    assert_eq!(c.stats().last_targets, 3);
+    let mut ids: Vec<u32> = a.entries.iter().map(|e| e.target_id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), a.entries.len(), "{a:?}");
+    assert_eq!(a.entries.len(), 2, "{a:?}");
+    assert_eq!(a.unassigned.len(), 1, "{a:?}");
 }
 
 #[test]

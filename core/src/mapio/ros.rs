@@ -302,7 +302,7 @@ pub fn save_png(grid: &Grid<Cell>, path: &Path) -> Result<(), MapError> {
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), MapError> {
-    std::fs::write(path, bytes).map_err(|source| MapError::Io {
+    crate::fsio::write_atomic(path, bytes).map_err(|source| MapError::Io {
         path: path.to_path_buf(),
         source,
     })

@@ -63,11 +63,8 @@ impl OccupancyMap {
                 got: delta.cells.len(),
             });
         }
-        if !delta.tile.in_range() {
-            return Err(OccupancyError::TileOutOfRange {
-                x: delta.tile.x.into(),
-                y: delta.tile.y.into(),
-            });
+        if !self.limits.contains(delta.tile) {
+            return Err(self.limits.outside(delta.tile));
         }
         if delta.version == 0 {
             return Err(OccupancyError::ZeroVersion);

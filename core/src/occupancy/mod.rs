@@ -227,13 +227,16 @@ pub enum OccupancyError {
     /// A scan whose header cannot be used.
     #[error("invalid scan: {0}")]
     InvalidScan(String),
-    /// A scan or delta would reach tiles beyond ±`MAX_TILE_COORD`.
-    #[error("tile ({x}, {y}) is beyond ±{MAX_TILE_COORD}")]
+    /// A scan or delta would reach tiles beyond the map's extent (±`limit` tiles, at most
+    /// ±[`MAX_TILE_COORD`]).
+    #[error("tile ({x}, {y}) is beyond the map's extent of ±{limit} tiles")]
     TileOutOfRange {
         /// Tile column.
         x: i64,
         /// Tile row.
         y: i64,
+        /// The extent, tiles.
+        limit: i32,
     },
     /// A delta's cell array does not have `TILE_CELLS` entries.
     #[error("delta has {got} cells, expected {expected}")]

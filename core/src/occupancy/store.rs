@@ -18,12 +18,16 @@ use crate::raycast::traverse;
 /// |---|---|---|
 /// | `max_robots` | 1024 | layers a map holds |
 /// | `max_layer_tiles` | 65 536 | tiles over all layers (8 KiB each: 512 MiB) |
+/// | `max_tile` | [`super::MAX_TILE_COORD`] | largest \|tile x\| or \|tile y\|: the map's extent |
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MapLimits {
     /// Most robot layers.
     pub max_robots: usize,
     /// Most tiles summed over all layers.
     pub max_layer_tiles: usize,
+    /// Largest |x| or |y| of a tile (at most [`super::MAX_TILE_COORD`]): scans and deltas that
+    /// reach beyond are refused before anything grows.
+    pub max_tile: i32,
 }
 
 impl Default for MapLimits {
@@ -31,6 +35,37 @@ impl Default for MapLimits {
         MapLimits {
             max_robots: 1024,
             max_layer_tiles: 1 << 16,
+            max_tile: super::MAX_TILE_COORD,
+        }
+    }
+}
+
+impl MapLimits {
+    /// Limits whose extent is the square of half-width `half_width` metres around the map
+    /// origin at `resolution` (rounded out to whole tiles, capped at
+    /// [`super::MAX_TILE_COORD`]).
+    pub fn with_extent(self, half_width: f64, resolution: f64) -> MapLimits {
+        let tiles = (half_width / (resolution * TILE_SIZE as f64)).ceil();
+        let max_tile = if tiles.is_finite() && tiles >= 0.0 {
+            tiles.min(f64::from(super::MAX_TILE_COORD)) as i32
+        } else {
+            super::MAX_TILE_COORD
+        };
+        MapLimits { max_tile, ..self }
+    }
+
+    /// Whether `tile` lies within the extent.
+    pub fn contains(&self, tile: TileKey) -> bool {
+        let max = self.max_tile.clamp(0, super::MAX_TILE_COORD).unsigned_abs();
+        tile.x.unsigned_abs() <= max && tile.y.unsigned_abs() <= max
+    }
+
+    /// The refusal of `tile`, outside the extent.
+    pub(crate) fn outside(&self, tile: TileKey) -> OccupancyError {
+        OccupancyError::TileOutOfRange {
+            x: tile.x.into(),
+            y: tile.y.into(),
+            limit: self.max_tile.clamp(0, super::MAX_TILE_COORD),
         }
     }
 }
@@ -297,7 +332,8 @@ impl OccupancyMap {
     ///   beams near the robot do not count the same free space hundreds of times.
     ///
     /// Errors (nothing changed): non-finite pose, bad scan header, a beam reaching beyond
-    /// ±[`super::MAX_TILE_COORD`], the robot/tile limits, or a layer clock at `u64::MAX`.
+    /// the extent ([`MapLimits::max_tile`]), the robot/tile limits, or a layer clock at
+    /// `u64::MAX`.
     pub fn insert_scan(
         &mut self,
         robot: RobotId,
@@ -326,11 +362,8 @@ impl OccupancyMap {
         let lo = TileKey::of_cell(dirty.x0, dirty.y0);
         let hi = TileKey::of_cell(dirty.x1 - 1, dirty.y1 - 1);
         for t in [lo, hi] {
-            if !t.in_range() {
-                return Err(OccupancyError::TileOutOfRange {
-                    x: t.x.into(),
-                    y: t.y.into(),
-                });
+            if !self.limits.contains(t) {
+                return Err(self.limits.outside(t));
             }
         }
         let window_tiles = (hi.x - lo.x + 1) as usize * (hi.y - lo.y + 1) as usize;

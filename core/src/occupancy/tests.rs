@@ -382,6 +382,33 @@ fn bad_input_is_refused_and_changes_nothing() {
         m.apply_delta(&far),
         Err(OccupancyError::TileOutOfRange { .. })
     ));
+    // A map with an extent of ±2 tiles refuses what lies beyond before anything grows.
+    let mut small = OccupancyMap::with_model(
+        0.1,
+        [0.0, 0.0],
+        model(),
+        MapLimits::default().with_extent(12.8, 0.1),
+    )
+    .unwrap();
+    assert_eq!(small.limits().max_tile, 2);
+    let mut near = good.clone();
+    near.tile = TileKey { x: -2, y: 2 };
+    assert!(small.apply_delta(&near).is_ok());
+    let mut outside = good.clone();
+    outside.tile = TileKey { x: 0, y: -3 };
+    assert_eq!(
+        small.apply_delta(&outside),
+        Err(OccupancyError::TileOutOfRange {
+            x: 0,
+            y: -3,
+            limit: 2
+        })
+    );
+    assert!(matches!(
+        small.insert_scan(A, [20.0, 0.0, 0.0], &scan(vec![1.0])),
+        Err(OccupancyError::TileOutOfRange { limit: 2, .. })
+    ));
+    assert_eq!(small.digest().len(), 1);
     let mut zero = good.clone();
     zero.robot = B;
     zero.version = 0;
@@ -405,6 +432,7 @@ fn limits_are_enforced() {
     let limits = MapLimits {
         max_robots: 1,
         max_layer_tiles: 200,
+        ..MapLimits::default()
     };
     let mut m = OccupancyMap::with_model(0.1, [0.0, 0.0], model(), limits).unwrap();
     m.insert_scan(A, [0.0; 3], &scan(vec![2.0; 8])).unwrap();

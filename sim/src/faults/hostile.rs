@@ -6,9 +6,9 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::bail;
 use cairn_faults::{Attack, FaultPlan};
-use cairn_proto::keys::{self, Access, Fleet, Key, Party};
-use cairn_proto::v1;
-use cairn_proto::{AnyMessage, HasHeader, MessageKind};
+use cairn_proto::keys::{self, Access, Fleet, Key, Party, RobotTopic};
+use cairn_proto::v1::{self, SenderKind};
+use cairn_proto::{AnyMessage, HasHeader, MessageKind, RejectReason};
 use rand::{Rng, SeedableRng};
 
 use super::verdict::HostileReport;
@@ -75,6 +75,8 @@ pub(super) struct Hostiles {
     pub(super) report: HostileReport,
     /// Hostile messages per (process, kind) it should reject.
     pub(super) expected: BTreeMap<(String, MessageKind), u64>,
+    /// The same by the reason each should be rejected for.
+    pub(super) expected_reasons: BTreeMap<(String, MessageKind, RejectReason), u64>,
 }
 
 struct HostileEntry {
@@ -84,6 +86,69 @@ struct HostileEntry {
     kind: MessageKind,
     subscribers: Vec<String>,
     sent: u64,
+    /// The incarnation and last sequence number of this entry's `flood`.
+    flood: Option<(u64, u64)>,
+}
+
+/// The robot id of `phantom_robot` and `flood`: outside a fleet of `robots`.
+pub(super) fn phantom(robots: u32) -> u32 {
+    robots + 7
+}
+
+/// A fresh incarnation, as a forger starting now would claim: the wall clock in microseconds.
+fn fresh_incarnation() -> u64 {
+    (cairn_transport::unix_now() * 1e6) as u64
+}
+
+/// Whether `attack` can be made on `key`, and if not why.
+fn suits(attack: Attack, key: &Key) -> Result<(), String> {
+    let topic = match key {
+        Key::Robot { topic, .. } => Some(*topic),
+        _ => None,
+    };
+    let ok = match attack {
+        Attack::MaxEpoch => matches!(key, Key::Assignment { .. }),
+        Attack::FutureStamp => matches!(
+            topic,
+            Some(RobotTopic::Odom | RobotTopic::Scan | RobotTopic::Localization)
+        ),
+        Attack::PhantomRobot => topic == Some(RobotTopic::Bid),
+        Attack::FarTile => topic == Some(RobotTopic::MapTiles),
+        Attack::Flood => topic == Some(RobotTopic::Pose),
+        _ => true,
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "attack {attack} does not apply to this key (see cairn_faults::Attack)"
+        ))
+    }
+}
+
+/// The reason subscriber `s` should reject `attack` for; `None`: it accepts it (`flood`) or
+/// never sees it (`oversize`). `claimed` is the sender the message's header names.
+fn reason_at(attack: Attack, s: &str, claimed: Option<(i32, u32)>) -> Option<RejectReason> {
+    // A message that decodes and names this very agent as its sender is refused as a forgery
+    // of its own messages before anything else is looked at.
+    let own =
+        claimed.is_some_and(|(k, id)| k == SenderKind::Robot as i32 && s == format!("agent-{id}"));
+    Some(match attack {
+        Attack::Garbage => RejectReason::Malformed,
+        Attack::Oversized => RejectReason::Oversized,
+        Attack::NonFinite => RejectReason::NonFinite,
+        Attack::BadVersion => RejectReason::BadVersion,
+        Attack::OutOfRange => RejectReason::OutOfRange,
+        Attack::Spoofed => RejectReason::Spoofed,
+        Attack::Replay | Attack::MaxIncarnation | Attack::FarTile | Attack::Flood if own => {
+            RejectReason::Spoofed
+        }
+        Attack::Replay => RejectReason::Replayed,
+        Attack::MaxIncarnation | Attack::MaxEpoch | Attack::FutureStamp => RejectReason::Future,
+        Attack::FarTile => RejectReason::OutOfRange,
+        Attack::PhantomRobot => RejectReason::Absent,
+        Attack::Flood | Attack::Oversize => return None,
+    })
 }
 
 impl Hostiles {
@@ -99,6 +164,10 @@ impl Hostiles {
             let kind = parsed.payloads()[0];
             let subscribers = subscribers(&parsed, plan.run.robots)
                 .map_err(|e| anyhow::anyhow!("hostile[{i}].key {:?}: {e}", h.key))?;
+            for a in &h.attacks {
+                suits(*a, &parsed)
+                    .map_err(|e| anyhow::anyhow!("hostile[{i}].key {:?}: {e}", h.key))?;
+            }
             entries.push(HostileEntry {
                 spec: h.clone(),
                 key,
@@ -106,6 +175,7 @@ impl Hostiles {
                 kind,
                 subscribers,
                 sent: 0,
+                flood: None,
             });
         }
         Ok(Self {
@@ -114,6 +184,7 @@ impl Hostiles {
             rng: rand_chacha::ChaCha8Rng::seed_from_u64(plan.run.seed ^ 0x4057_11e5),
             report: HostileReport::default(),
             expected: BTreeMap::new(),
+            expected_reasons: BTreeMap::new(),
         })
     }
 
@@ -135,6 +206,10 @@ impl Hostiles {
                         continue;
                     }
                 };
+                let kind = self.entries[ei].kind;
+                let claimed = AnyMessage::decode_unvalidated(kind, &bytes)
+                    .ok()
+                    .and_then(|m| m.header().map(|h| (h.sender_kind, h.sender_id)));
                 // Blocking congestion control: a hostile message the router dropped under load
                 // (the oversized ones are megabytes) would not be an attack that was made.
                 let put = session
@@ -149,7 +224,14 @@ impl Hostiles {
                 // A replay of robot k's own message on its own key reaches agent k too; it
                 // refuses it as a message claiming to come from itself, so it counts there as well.
                 for s in &e.subscribers {
+                    let Some(reason) = reason_at(attack, s, claimed) else {
+                        continue;
+                    };
                     *self.expected.entry((s.clone(), e.kind)).or_insert(0) += 1;
+                    *self
+                        .expected_reasons
+                        .entry((s.clone(), e.kind, reason))
+                        .or_insert(0) += 1;
                 }
             }
         }
@@ -174,6 +256,61 @@ impl Hostiles {
             Attack::NonFinite => mutate(e.kind, &captured?, &|h| h.stamp = f64::NAN)?,
             Attack::BadVersion => mutate(e.kind, &captured?, &|h| h.protocol_version = 9999)?,
             Attack::OutOfRange => mutate(e.kind, &captured?, &|h| h.stamp = -1.0)?,
+            Attack::MaxIncarnation => mutate(e.kind, &captured?, &|h| h.incarnation = u64::MAX)?,
+            Attack::FutureStamp => mutate(e.kind, &captured?, &|h| {
+                h.stamp += 1e6;
+                h.incarnation = fresh_incarnation();
+            })?,
+            Attack::MaxEpoch => {
+                let mut m = AnyMessage::decode_unvalidated(e.kind, &captured?).ok()?;
+                let AnyMessage::Assignment(a) = &mut m else {
+                    return None;
+                };
+                a.epoch = u64::MAX;
+                if let Some(h) = a.header.as_mut() {
+                    h.incarnation = fresh_incarnation();
+                }
+                m.encode()
+            }
+            Attack::FarTile => {
+                let mut m = AnyMessage::decode_unvalidated(e.kind, &captured?).ok()?;
+                let AnyMessage::TileDelta(t) = &mut m else {
+                    return None;
+                };
+                t.tile_x = 400_000;
+                if let Some(h) = t.header.as_mut() {
+                    h.incarnation = fresh_incarnation();
+                }
+                m.encode()
+            }
+            Attack::PhantomRobot => {
+                let Key::Robot { fleet, .. } = &e.parsed else {
+                    return None;
+                };
+                let ghost = phantom(robots);
+                let mut m = AnyMessage::decode_unvalidated(e.kind, &captured?).ok()?;
+                let AnyMessage::BidReport(b) = &mut m else {
+                    return None;
+                };
+                b.robot = ghost;
+                if let Some(h) = b.header.as_mut() {
+                    h.sender_id = ghost;
+                    h.incarnation = fresh_incarnation();
+                }
+                return Some((keys::robot(fleet, ghost, RobotTopic::Bid), m.encode()));
+            }
+            Attack::Flood => {
+                // One forged run with ever new sequence numbers: every message is new.
+                let (inc, seq) = self.entries[ei]
+                    .flood
+                    .map_or((fresh_incarnation(), 1), |(i, s)| (i, s + 1));
+                self.entries[ei].flood = Some((inc, seq));
+                mutate(self.entries[ei].kind, &captured?, &|h| {
+                    h.incarnation = inc;
+                    h.seq = seq;
+                })?
+            }
+            Attack::Oversize => vec![0u8; 64 << 20],
             Attack::Spoofed => {
                 // Another robot's real message on this robot's key.
                 let Key::Robot {

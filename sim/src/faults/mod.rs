@@ -18,7 +18,7 @@
 //! open the referee (router and observer), launch, play the plan until the world ends, pull the
 //! maps, stop, and judge (metrics, logs and observations into the verdict).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -27,6 +27,7 @@ use cairn_coordinator::logic::Strategy;
 use cairn_faults::FaultPlan;
 use cairn_faults::net::Endpoint;
 use cairn_proto::keys::Fleet;
+use cairn_proto::{MessageKind, RejectReason};
 
 use crate::demo::{STOP_GRACE, coverage_bar};
 use crate::supervise::{Binaries, FleetLaunch, Router, Supervisor, WorldRun, free_port};
@@ -76,6 +77,7 @@ pub async fn run(cfg: FaultsConfig) -> anyhow::Result<Verdict> {
         prep.resolution,
     )
     .await;
+    played.peak_rss_mb = peak_rss_mb(&sup, &prep.launch.daemon_names());
     for exit in sup.stop_all(STOP_GRACE).await {
         if !exit.stopped_cleanly() {
             played.crashes.push(exit.to_string());
@@ -94,7 +96,8 @@ pub async fn run(cfg: FaultsConfig) -> anyhow::Result<Verdict> {
     )?;
     verdict.wall_seconds = wall_seconds;
     let path = cfg.out.join("verdict.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&verdict)? + "\n")
+    let text = serde_json::to_string_pretty(&verdict)? + "\n";
+    cairn_core::fsio::write_atomic(&path, text.as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(verdict)
 }
@@ -187,9 +190,31 @@ fn agent_name(r: u32) -> String {
     format!("agent-{r}")
 }
 
+/// The peak resident memory (`VmHWM`), MB, of each of `names` still running (Linux; empty
+/// elsewhere).
+fn peak_rss_mb(sup: &Supervisor, names: &[String]) -> BTreeMap<String, f64> {
+    names
+        .iter()
+        .filter_map(|n| {
+            let status = std::fs::read_to_string(format!("/proc/{}/status", sup.pid(n)?)).ok()?;
+            let kb: f64 = status
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))?
+                .trim()
+                .trim_end_matches("kB")
+                .trim()
+                .parse()
+                .ok()?;
+            Some((n.clone(), kb / 1024.0))
+        })
+        .collect()
+}
+
 /// What playing the plan left for the verdict.
 #[derive(Default)]
 struct Played {
+    /// Peak resident memory of the daemons still running at the end, MB.
+    peak_rss_mb: BTreeMap<String, f64>,
     /// Abnormal exits, not counting the plan's kills.
     crashes: Vec<String>,
     /// Why the run did not complete, if it did not.
@@ -312,10 +337,11 @@ fn judge(
     let daemons = prep.launch.daemon_names();
     let mut rejected_inputs: BTreeMap<String, BTreeMap<String, u64>> = BTreeMap::new();
     let mut metrics: BTreeMap<String, BTreeMap<String, u64>> = BTreeMap::new();
+    let mut clean_shutdowns = Vec::new();
     for name in daemons.iter().flat_map(|d| sup.incarnations(d)) {
         let path = cfg.out.join("metrics").join(format!("{name}.json"));
         let Ok(text) = std::fs::read_to_string(&path) else {
-            continue; // killed: no clean shutdown, no metrics
+            continue; // killed before its first snapshot
         };
         let m: BTreeMap<String, u64> =
             serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
@@ -326,6 +352,11 @@ fn judge(
                 (!r.contains('.')).then(|| (r.to_owned(), *v))
             })
             .collect();
+        if m.get(cairn_transport::CLEAN_SHUTDOWN)
+            .is_some_and(|&v| v > 0)
+        {
+            clean_shutdowns.push(name.clone());
+        }
         rejected_inputs.insert(name.clone(), by_reason);
         metrics.insert(name.clone(), m);
     }
@@ -348,6 +379,53 @@ fn judge(
         c.expected += expected;
         c.counted += counted;
     }
+    // The same by reason, and every rejection of an attacked kind no attack explains.
+    let counted_as = |base: &str, name: &str| -> u64 {
+        sup.incarnations(base)
+            .iter()
+            .filter_map(|n| metrics.get(n))
+            .filter_map(|m| m.get(name))
+            .sum()
+    };
+    let attacked: BTreeSet<(String, MessageKind)> = hostiles.expected.keys().cloned().collect();
+    for (base, kind) in &attacked {
+        for reason in RejectReason::ALL {
+            let name = format!("rejected.{}.{}", kind.name(), reason.as_str());
+            let expected = hostiles
+                .expected_reasons
+                .get(&(base.clone(), *kind, reason))
+                .copied()
+                .unwrap_or(0);
+            let counted = counted_as(base, &name);
+            if expected > 0 || counted > 0 {
+                hostiles
+                    .report
+                    .per_reason
+                    .entry(base.clone())
+                    .or_default()
+                    .insert(
+                        format!("{}.{}", kind.name(), reason.as_str()),
+                        HostileCount { expected, counted },
+                    );
+            }
+        }
+    }
+    // The agents' control rates: commands sent per sim second, of the agents never killed.
+    let control_rate: BTreeMap<String, f64> = (0..plan.run.robots)
+        .filter(|r| !played.deaths.iter().any(|(d, _)| d == r))
+        .map(agent_name)
+        .filter_map(|a| {
+            let sent = counted_as(&a, "sent.VelocityCommand");
+            (referee.sim_time > 0.0).then(|| (a, sent as f64 / referee.sim_time))
+        })
+        .collect();
+    let fleet_size = plan.run.robots;
+    let phantom_assignments = referee
+        .obs
+        .rounds_log
+        .iter()
+        .filter(|(_, assigned)| assigned.iter().any(|&r| r >= fleet_size))
+        .count() as u64;
 
     let obs = &referee.obs;
     let reassign_latency_s: BTreeMap<String, Option<f64>> = played
@@ -397,6 +475,10 @@ fn judge(
         map_agreement,
         map_cells,
         rejected_inputs,
+        clean_shutdowns,
+        control_rate,
+        peak_rss_mb: played.peak_rss_mb.clone(),
+        phantom_assignments,
         crashes: played.crashes,
         reassign_latency_s,
         heal_sync_s,

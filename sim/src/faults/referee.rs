@@ -11,8 +11,9 @@ use cairn_faults::FaultPlan;
 use cairn_faults::net::Endpoint;
 use cairn_proto::keys::{self, Fleet, RobotTopic};
 use cairn_proto::v1::{self, SenderKind};
-use cairn_transport::{Counters, Declared, Link, Presence, Received, ZenohSettings, inbox, wire};
-use tokio::sync::mpsc;
+use cairn_transport::{
+    Counters, Declared, InboxReceiver, Link, Presence, Received, ZenohSettings, inbox, wire,
+};
 
 use super::hostile::Hostiles;
 
@@ -37,9 +38,9 @@ enum Event {
 /// The router and the observer's session, with what it has seen so far.
 pub(super) struct Referee {
     pub(super) link: Link,
-    truth: mpsc::Receiver<v1::GroundTruth>,
-    events: mpsc::Receiver<Event>,
-    presence: mpsc::Receiver<Presence>,
+    truth: InboxReceiver<v1::GroundTruth>,
+    events: InboxReceiver<Event>,
+    presence: InboxReceiver<Presence>,
     pub(super) obs: Observed,
     /// Liveliness keys of the robots alive.
     pub(super) alive: BTreeSet<String>,

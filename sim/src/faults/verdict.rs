@@ -30,6 +30,10 @@ pub struct HostileReport {
     /// For each process that subscribes to an attacked key: hostile messages it should have
     /// rejected, and the rejections of those message kinds it counted.
     pub per_process: BTreeMap<String, HostileCount>,
+    /// The same per process and `<Kind>.<reason>`: the hostile messages it should have rejected
+    /// for that reason, and its `rejected.<Kind>.<reason>` counter. Reasons no attack explains
+    /// appear with `expected` 0: genuine messages of an attacked kind that were refused.
+    pub per_reason: BTreeMap<String, BTreeMap<String, HostileCount>>,
 }
 
 /// See [`HostileReport::per_process`].
@@ -63,8 +67,17 @@ pub struct Verdict {
     /// Cells compared for `map_agreement`.
     pub map_cells: u64,
     /// Per process (`coordinator`, `agent-2`, `agent-2.r1` for its first restart, …): the
-    /// `rejected.<reason>` counters at its clean shutdown.
+    /// `rejected.<reason>` counters at its clean shutdown, or, for a killed process, in the last
+    /// snapshot it left (at most a second before its death).
     pub rejected_inputs: BTreeMap<String, BTreeMap<String, u64>>,
+    /// The processes whose metrics come from a clean shutdown (the others' are snapshots).
+    pub clean_shutdowns: Vec<String>,
+    /// Per agent never killed: velocity commands sent per sim second of the run.
+    pub control_rate: BTreeMap<String, f64>,
+    /// Per daemon still running at the end: its peak resident memory (`VmHWM`), MB.
+    pub peak_rss_mb: BTreeMap<String, f64>,
+    /// Rounds that assigned a target to a robot outside the fleet.
+    pub phantom_assignments: u64,
     /// Processes that exited abnormally or logged a panic, not counting the plan's kills.
     pub crashes: Vec<String>,
     /// For each killed robot: sim seconds from its death to the first round that no longer
@@ -154,6 +167,51 @@ pub(super) fn evaluate(plan: &FaultPlan, v: &Verdict) -> Vec<Expectation> {
             want.into(),
             serde_json::json!({ "sent": sent, "all_counted": all }),
             (sent > 0 && all) == want,
+        );
+    }
+    if let Some(want) = e.hostile_exact {
+        let wrong: Vec<String> = v
+            .hostile
+            .per_reason
+            .iter()
+            .flat_map(|(p, m)| {
+                m.iter()
+                    .filter(|(_, c)| c.counted != c.expected)
+                    .map(move |(r, c)| format!("{p} {r}: {} of {}", c.counted, c.expected))
+            })
+            .collect();
+        let sent: u64 = v.hostile.sent.values().sum();
+        push(
+            "hostile_exact",
+            want.into(),
+            serde_json::json!({ "sent": sent, "mismatches": wrong }),
+            (sent > 0 && !v.hostile.per_reason.is_empty() && wrong.is_empty()) == want,
+        );
+    }
+    if let Some(m) = e.max_phantom_assignments {
+        push(
+            "max_phantom_assignments",
+            m.into(),
+            v.phantom_assignments.into(),
+            v.phantom_assignments <= m,
+        );
+    }
+    if let Some(m) = e.min_control_rate {
+        let worst = v.control_rate.values().copied().reduce(f64::min);
+        push(
+            "min_control_rate",
+            m.into(),
+            worst.into(),
+            worst.is_some_and(|w| w >= m),
+        );
+    }
+    if let Some(m) = e.max_peak_rss_mb {
+        let worst = v.peak_rss_mb.values().copied().reduce(f64::max);
+        push(
+            "max_peak_rss_mb",
+            m.into(),
+            worst.into(),
+            worst.is_some_and(|w| w <= m),
         );
     }
     out

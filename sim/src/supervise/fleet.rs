@@ -12,6 +12,7 @@ use anyhow::{Context, bail};
 use cairn_agent::config::AgentFile;
 use cairn_agent::logic::AgentConfig;
 use cairn_coordinator::config::{Clock, CoordinatorFile};
+use cairn_coordinator::fleet_init::IdentityFile;
 use cairn_coordinator::logic::CoordinatorConfig;
 use cairn_transport::ZenohSettings;
 
@@ -144,6 +145,10 @@ pub struct FleetLaunch {
     pub metrics_dir: Option<PathBuf>,
     /// The world's run.
     pub world: WorldRun,
+    /// A secured fleet: the folder `cairn-coordinator fleet-init` wrote for this fleet and
+    /// endpoint. Each agent then has its own identity (`agent-N.toml`), the world the
+    /// simulator's (`sim.toml`), and the coordinator's router the users and access control.
+    pub secure: Option<PathBuf>,
 }
 
 impl FleetLaunch {
@@ -170,12 +175,31 @@ impl FleetLaunch {
             fault_plan: None,
             metrics_dir: None,
             world,
+            secure: None,
         }
     }
 
-    /// Where [`FleetLaunch::write_configs`] puts the agents' file.
+    /// The identity file `name` of the secured fleet, if the fleet is secured.
+    fn identity(&self, name: &str) -> anyhow::Result<Option<IdentityFile>> {
+        self.secure
+            .as_ref()
+            .map(|d| IdentityFile::load(&d.join(name)).with_context(|| format!("--secure: {name}")))
+            .transpose()
+    }
+
+    /// Where [`FleetLaunch::write_configs`] puts the agents' file (one per agent when secured:
+    /// each has its own credentials).
     pub fn agent_toml(&self) -> PathBuf {
         self.config_dir.join("agent.toml")
+    }
+
+    /// The config file of agent `i`.
+    pub fn agent_toml_of(&self, i: u32) -> PathBuf {
+        if self.secure.is_some() {
+            self.config_dir.join(format!("agent-{i}.toml"))
+        } else {
+            self.agent_toml()
+        }
     }
 
     /// Where [`FleetLaunch::write_configs`] puts the coordinator's file.
@@ -208,27 +232,58 @@ impl FleetLaunch {
             fleet: self.fleet.clone(),
             clock: Clock::Sim,
             zenoh,
+            // The run's own directory: a restarted coordinator continues this run's epochs.
+            epoch_file: Some(self.config_dir.join("coordinator.epoch")),
             logic: self.logic.clone(),
             ..CoordinatorFile::default()
         }
     }
 
-    /// Writes `agent.toml` and `coordinator.toml` into `config_dir` (created if missing).
+    /// Writes `agent.toml` (or, secured, `agent-N.toml` each) and `coordinator.toml` into
+    /// `config_dir` (created if missing).
     pub fn write_configs(&self) -> anyhow::Result<()> {
         std::fs::create_dir_all(&self.config_dir)
             .with_context(|| format!("creating {}", self.config_dir.display()))?;
-        let agent = toml::to_string(&self.agent_file()).context("serialising the agents' file")?;
-        let coordinator =
-            toml::to_string(&self.coordinator_file()).context("serialising the coordinator's")?;
-        for (path, whose, text) in [
-            (self.agent_toml(), "agents'", agent),
-            (self.coordinator_toml(), "coordinator's", coordinator),
-        ] {
+        let mut coordinator = self.coordinator_file();
+        let mut files = Vec::new();
+        if let Some(dir) = &self.secure {
+            anyhow::ensure!(
+                self.router == Router::Coordinator,
+                "a secured fleet's router is the coordinator's"
+            );
+            // fleet-init's router: its users and access control.
+            coordinator.zenoh = CoordinatorFile::load(&dir.join("coordinator.toml"))
+                .context("--secure: coordinator.toml")?
+                .zenoh;
+            for i in 0..self.robots {
+                let id = self
+                    .identity(&format!("agent-{i}.toml"))?
+                    .context("secured fleet")?;
+                let file = AgentFile {
+                    robot_id: Some(i),
+                    zenoh: id.zenoh,
+                    ..self.agent_file()
+                };
+                let text = toml::to_string(&file).context("serialising an agent's file")?;
+                files.push((self.agent_toml_of(i), format!("agent {i}'s"), text));
+            }
+        } else {
+            let agent =
+                toml::to_string(&self.agent_file()).context("serialising the agents' file")?;
+            files.push((self.agent_toml(), "agents'".to_owned(), agent));
+        }
+        let coordinator = toml::to_string(&coordinator).context("serialising the coordinator's")?;
+        files.push((
+            self.coordinator_toml(),
+            "coordinator's".to_owned(),
+            coordinator,
+        ));
+        for (path, whose, text) in files {
             let head = format!(
                 "# Written by {}: the {whose} settings for this run.\n",
                 self.written_by
             );
-            std::fs::write(&path, head + &text)
+            cairn_core::fsio::write_atomic(&path, (head + &text).as_bytes())
                 .with_context(|| format!("writing {}", path.display()))?;
         }
         Ok(())
@@ -267,7 +322,7 @@ impl FleetLaunch {
                 "--robot-id".into(),
                 i.to_string(),
                 "--config".into(),
-                self.agent_toml().display().to_string(),
+                self.agent_toml_of(i).display().to_string(),
             ];
             args.extend(self.plan_args());
             sup.spawn(
@@ -291,8 +346,6 @@ impl FleetLaunch {
             w.map.display().to_string(),
             "--robots".into(),
             self.robots.to_string(),
-            "--connect".into(),
-            self.endpoint.clone(),
             "--fleet".into(),
             self.fleet.clone(),
             "--rate".into(),
@@ -304,6 +357,13 @@ impl FleetLaunch {
             "--out".into(),
             w.out.display().to_string(),
         ];
+        match &self.secure {
+            Some(dir) => args.extend([
+                "--zenoh-config".to_owned(),
+                dir.join("sim.toml").display().to_string(),
+            ]),
+            None => args.extend(["--connect".to_owned(), self.endpoint.clone()]),
+        }
         let mut opt = |flag: &str, v: Option<String>| {
             if let Some(v) = v {
                 args.extend([flag.to_owned(), v]);
