@@ -10,7 +10,9 @@
 //! - `driver-N.toml`: robot N's driver and localisation identity, for the robot's bridge;
 //! - `sim.toml`: the simulator's (`cairn-sim world --zenoh-config`), standing in for every
 //!   driver;
-//! - `viewer.toml`: a read-only identity for observers (`cairn-sim demo`, tools).
+//! - `viewer.toml`: a read-only identity for observers (`cairn-sim demo`, tools);
+//! - `coordinator-client.toml`: the coordinator's identity, for a coordinator that is a client
+//!   of a separate router (`cairn-coordinator run --config` with this as its start).
 
 use std::path::{Path, PathBuf};
 
@@ -149,7 +151,7 @@ pub fn run(cfg: &FleetInit) -> anyhow::Result<Vec<PathBuf>> {
             Role::Driver(n) => (format!("driver-{n}.toml"), Some(*n)),
             Role::Simulator => ("sim.toml".to_owned(), None),
             Role::Viewer => ("viewer.toml".to_owned(), None),
-            Role::Coordinator => continue,
+            Role::Coordinator => ("coordinator-client.toml".to_owned(), None),
         };
         let mut zenoh = ZenohSettings::client(cfg.endpoint.clone());
         zenoh.loopback_only = coordinator.zenoh.loopback_only;

@@ -170,11 +170,18 @@ pub enum Attack {
     /// One payload of 64 MiB: zenoh's reassembly limit (the contract's largest message) drops
     /// it before any process copies it. Nobody counts it; the processes' peak memory shows it.
     Oversize,
+    /// `cairn-sim faults --secure` only: a session without credentials tries to join the router
+    /// and, if let in, publishes a real message on the key. It must be refused at connection.
+    RogueSession,
+    /// `cairn-sim faults --secure` only: another robot's valid identity (robot 0's for keys of
+    /// no robot) publishes a real message of the key, from a fresh incarnation. The router must
+    /// drop it: no subscriber may see it (the referee watches for it).
+    WrongIdentity,
 }
 
 impl Attack {
     /// Every attack.
-    pub const ALL: [Attack; 14] = [
+    pub const ALL: [Attack; 16] = [
         Attack::Garbage,
         Attack::Oversized,
         Attack::NonFinite,
@@ -189,6 +196,8 @@ impl Attack {
         Attack::FarTile,
         Attack::Flood,
         Attack::Oversize,
+        Attack::RogueSession,
+        Attack::WrongIdentity,
     ];
 
     /// The snake_case name.
@@ -208,13 +217,23 @@ impl Attack {
             Attack::FarTile => "far_tile",
             Attack::Flood => "flood",
             Attack::Oversize => "oversize",
+            Attack::RogueSession => "rogue_session",
+            Attack::WrongIdentity => "wrong_identity",
         }
     }
 
     /// Whether the receivers should refuse and count it (the others are load: `flood`, or
     /// dropped by zenoh before any process sees them: `oversize`).
     pub fn counted(self) -> bool {
-        !matches!(self, Attack::Flood | Attack::Oversize)
+        !matches!(
+            self,
+            Attack::Flood | Attack::Oversize | Attack::RogueSession | Attack::WrongIdentity
+        )
+    }
+
+    /// Whether the attack needs a secured fleet (`cairn-sim faults --secure`).
+    pub fn needs_identities(self) -> bool {
+        matches!(self, Attack::RogueSession | Attack::WrongIdentity)
     }
 }
 
@@ -272,6 +291,9 @@ pub struct Expectations {
     pub min_control_rate: Option<f64>,
     /// No process's peak resident memory above this many MB.
     pub max_peak_rss_mb: Option<f64>,
+    /// Under `--secure`: every `rogue_session` was refused at connection and no
+    /// `wrong_identity` message reached a subscriber.
+    pub identities_hold: Option<bool>,
 }
 
 /// A whole plan; see the module docs.

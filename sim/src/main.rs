@@ -105,6 +105,11 @@ struct FaultsArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Run the fleet secured: identities and access control from `cairn-coordinator
+    /// fleet-init` (in OUT/fleet); the plan's `rogue_session` and `wrong_identity` attacks need
+    /// it.
+    #[arg(long)]
+    secure: bool,
 }
 
 /// The map flags of `world` and `bench`.
@@ -516,6 +521,7 @@ fn faults(args: FaultsArgs) -> anyhow::Result<()> {
     cairn_transport::init_logging(false);
     probe_out(&args.out)?;
     let cfg = cairn_sim::faults::FaultsConfig {
+        secure: args.secure,
         plan: args.plan,
         out: args.out.clone(),
         bin_dir: args.bin_dir,

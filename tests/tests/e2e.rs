@@ -134,60 +134,45 @@ fn three_robots_explore_a_small_map_over_zenoh() {
 
 /// The same demo with the agents on their own SLAM: the world publishes only the start poses,
 /// and the fleet still maps the map.
-#[test]
-fn two_robots_on_their_own_slam_explore_a_small_map_over_zenoh() {
+/// Runs a short demo into a fresh temporary folder named after `name` with `extra` flags;
+/// asserts that it succeeded and returns the folder and its run's row of `report.json`.
+fn demo_run(name: &str, extra: &[&str]) -> (std::path::PathBuf, serde_json::Value) {
     let sim = bin("cairn-sim");
     bin("cairn-agent");
     bin("cairn-coordinator");
     let bins = sim.parent().unwrap().to_path_buf();
-    let out = std::env::temp_dir().join(format!("cairn-e2e-slam-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("cairn-e2e-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let status = demo(
-        &sim,
-        &bins,
-        &out,
-        &["--robots", "2", "--localization", "slam"],
-    )
-    .status()
-    .unwrap();
-    let log_of = |name: &str| {
-        std::fs::read_to_string(out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
-    };
+    let status = demo(&sim, &bins, &out, extra).status().unwrap();
     assert!(
         status.success(),
         "demo failed ({status}):\n{}",
-        log_of("world")
+        log_of(&out, "world")
     );
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    let run = &report[0];
+    (out, report[0].clone())
+}
+
+fn log_of(out: &std::path::Path, name: &str) -> String {
+    std::fs::read_to_string(out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
+}
+
+#[test]
+fn two_robots_on_their_own_slam_explore_a_small_map_over_zenoh() {
+    let (out, run) = demo_run("slam", &["--robots", "2", "--localization", "slam"]);
     assert_eq!(run["localization"], "slam");
     assert!(run["coverage"].as_f64().unwrap() >= 0.95, "{run}");
     for name in ["agent-0", "agent-1"] {
-        assert!(!log_of(name).contains("panicked"), "{name} panicked");
+        assert!(!log_of(&out, name).contains("panicked"), "{name} panicked");
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
 
 #[test]
 fn a_secured_fleet_explores_with_each_process_as_itself() {
-    let sim = bin("cairn-sim");
-    bin("cairn-agent");
-    bin("cairn-coordinator");
-    let bins = sim.parent().unwrap().to_path_buf();
-    let out = std::env::temp_dir().join(format!("cairn-e2e-secure-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let status = demo(&sim, &bins, &out, &["--robots", "2", "--secure"])
-        .status()
-        .unwrap();
-    let log_of = |name: &str| {
-        std::fs::read_to_string(out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
-    };
-    assert!(
-        status.success(),
-        "demo failed ({status}):\n{}",
-        log_of("world")
-    );
+    let (out, run) = demo_run("secure", &["--robots", "2", "--secure"]);
+    assert!(run["coverage"].as_f64().unwrap() >= 0.95, "{run}");
     // Each agent logged in as its own robot, the router held the users and the rules.
     for i in 0..2 {
         let cfg = std::fs::read_to_string(out.join(format!("agent-{i}.toml"))).unwrap();
@@ -195,12 +180,5 @@ fn a_secured_fleet_explores_with_each_process_as_itself() {
     }
     let coordinator = std::fs::read_to_string(out.join("coordinator.toml")).unwrap();
     assert!(coordinator.contains("access_control_file"), "{coordinator}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    assert!(
-        report[0]["coverage"].as_f64().unwrap() >= 0.95,
-        "{}",
-        report[0]
-    );
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -17,7 +17,7 @@ use cairn_tests::declarations::check_declarations;
 use cairn_tests::{bin, workspace};
 use cairn_transport::DECLARATIONS_ENV;
 
-const PLANS: [&str; 8] = [
+const PLANS: [&str; 9] = [
     "lossless",
     "loss30",
     "partition",
@@ -26,7 +26,11 @@ const PLANS: [&str; 8] = [
     "garbage",
     "sensors",
     "forged",
+    "identities",
 ];
+
+/// The plans run with `--secure` (identities and access control).
+const SECURE: [&str; 1] = ["identities"];
 
 fn run_plan(name: &str) -> Result<serde_json::Value, String> {
     let sim = bin("cairn-sim");
@@ -37,7 +41,9 @@ fn run_plan(name: &str) -> Result<serde_json::Value, String> {
     let mut child = Command::new(&sim)
         .current_dir(workspace())
         .env(DECLARATIONS_ENV, "1")
-        .args(["faults", "--quiet", "--wall-limit", "400", "--plan"])
+        .args(["faults", "--quiet", "--wall-limit", "400"])
+        .args(SECURE.contains(&name).then_some("--secure"))
+        .arg("--plan")
         .arg(format!("deploy/faults/{name}.toml"))
         .arg("--out")
         .arg(&out)
@@ -163,6 +169,10 @@ fn fault_campaign() {
                     .into_iter()
                     .find(|a| v["hostile"]["sent"][a].as_u64().unwrap_or(0) == 0)
                     .map(|a| format!("no {a} message was sent")),
+                    "identities" => ["rogue_session", "wrong_identity"]
+                        .into_iter()
+                        .find(|a| v["hostile"]["sent"][a].as_u64().unwrap_or(0) < 10)
+                        .map(|a| format!("fewer than 10 {a} attempts")),
                     _ => None,
                 };
                 if let Some(p) = problem {

@@ -77,6 +77,12 @@ pub(super) struct Hostiles {
     pub(super) expected: BTreeMap<(String, MessageKind), u64>,
     /// The same by the reason each should be rejected for.
     pub(super) expected_reasons: BTreeMap<(String, MessageKind, RejectReason), u64>,
+    /// A secured fleet: the router's endpoint and `fleet-init`'s folder.
+    pub(super) secure: Option<(String, std::path::PathBuf)>,
+    /// Incarnations of the `wrong_identity` messages sent; the referee's observer counts any
+    /// it sees in `leaked`.
+    pub(super) forged: Arc<Mutex<BTreeSet<u64>>>,
+    pub(super) leaked: Arc<std::sync::atomic::AtomicU64>,
 }
 
 struct HostileEntry {
@@ -88,6 +94,8 @@ struct HostileEntry {
     sent: u64,
     /// The incarnation and last sequence number of this entry's `flood`.
     flood: Option<(u64, u64)>,
+    /// The session of this entry's `wrong_identity`, once opened.
+    impostor: Option<zenoh::Session>,
 }
 
 /// The robot id of `phantom_robot` and `flood`: outside a fleet of `robots`.
@@ -147,7 +155,9 @@ fn reason_at(attack: Attack, s: &str, claimed: Option<(i32, u32)>) -> Option<Rej
         Attack::MaxIncarnation | Attack::MaxEpoch | Attack::FutureStamp => RejectReason::Future,
         Attack::FarTile => RejectReason::OutOfRange,
         Attack::PhantomRobot => RejectReason::Absent,
-        Attack::Flood | Attack::Oversize => return None,
+        Attack::Flood | Attack::Oversize | Attack::RogueSession | Attack::WrongIdentity => {
+            return None;
+        }
     })
 }
 
@@ -162,8 +172,13 @@ impl Hostiles {
                 bail!("hostile[{i}].key names a robot outside the fleet");
             }
             let kind = parsed.payloads()[0];
-            let subscribers = subscribers(&parsed, plan.run.robots)
-                .map_err(|e| anyhow::anyhow!("hostile[{i}].key {:?}: {e}", h.key))?;
+            // Attacks nobody counts (the router drops them, or they are load) need no counting
+            // subscriber on the key.
+            let subscribers = match subscribers(&parsed, plan.run.robots) {
+                Ok(s) => s,
+                Err(_) if h.attacks.iter().all(|a| !a.counted()) => Vec::new(),
+                Err(e) => bail!("hostile[{i}].key {:?}: {e}", h.key),
+            };
             for a in &h.attacks {
                 suits(*a, &parsed)
                     .map_err(|e| anyhow::anyhow!("hostile[{i}].key {:?}: {e}", h.key))?;
@@ -176,6 +191,7 @@ impl Hostiles {
                 subscribers,
                 sent: 0,
                 flood: None,
+                impostor: None,
             });
         }
         Ok(Self {
@@ -185,6 +201,9 @@ impl Hostiles {
             report: HostileReport::default(),
             expected: BTreeMap::new(),
             expected_reasons: BTreeMap::new(),
+            secure: None,
+            forged: Arc::default(),
+            leaked: Arc::default(),
         })
     }
 
@@ -199,6 +218,10 @@ impl Hostiles {
                 }
                 let attack = e.spec.attacks[(e.sent as usize) % e.spec.attacks.len()];
                 self.entries[ei].sent += 1;
+                if attack.needs_identities() {
+                    self.impersonate(ei, attack, robots).await;
+                    continue;
+                }
                 let (key, bytes) = match self.build(ei, attack, robots) {
                     Some(kb) => kb,
                     None => {
@@ -233,6 +256,76 @@ impl Hostiles {
                         .entry((s.clone(), e.kind, reason))
                         .or_insert(0) += 1;
                 }
+            }
+        }
+    }
+
+    /// A `rogue_session` or `wrong_identity` attempt: a session of its own, not the router's.
+    async fn impersonate(&mut self, ei: usize, attack: Attack, robots: u32) {
+        let Some((endpoint, dir)) = self.secure.clone() else {
+            return;
+        };
+        let s = &mut self.report.sessions;
+        match attack {
+            Attack::RogueSession => {
+                s.rogue_attempted += 1;
+                let mut z = cairn_transport::ZenohSettings::client(endpoint);
+                z.wait_for_router = false;
+                if let Ok(session) = cairn_transport::open(&z).await {
+                    s.rogue_admitted += 1;
+                    let _ = session.close().await;
+                }
+            }
+            Attack::WrongIdentity => {
+                if self.entries[ei].impostor.is_none() {
+                    // Another robot's identity: the next robot's for a robot's key, robot 0's
+                    // for the fleet's keys.
+                    let whose = self.entries[ei]
+                        .parsed
+                        .robot()
+                        .map_or(0, |r| (r + 1) % robots.max(1));
+                    let file = dir.join(format!("agent-{whose}.toml"));
+                    match cairn_coordinator::fleet_init::IdentityFile::load(&file) {
+                        Ok(id) => match cairn_transport::open(&id.zenoh).await {
+                            Ok(session) => self.entries[ei].impostor = Some(session),
+                            Err(e) => tracing::warn!("wrong_identity: {e}"),
+                        },
+                        Err(e) => tracing::warn!("wrong_identity: {e}"),
+                    }
+                }
+                let e = &self.entries[ei];
+                let captured = self
+                    .seen
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .get(&e.key)
+                    .cloned();
+                let (Some(session), Some(bytes)) = (&e.impostor, captured) else {
+                    *self.report.skipped.entry(attack.to_string()).or_insert(0) += 1;
+                    return;
+                };
+                let inc = fresh_incarnation();
+                let Some(bytes) = mutate(e.kind, &bytes, &|h| h.incarnation = inc) else {
+                    return;
+                };
+                self.forged
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .insert(inc);
+                if session.put(&e.key, bytes).await.is_ok() {
+                    self.report.sessions.wrong_identity_sent += 1;
+                }
+            }
+            _ => return,
+        }
+        *self.report.sent.entry(attack.to_string()).or_insert(0) += 1;
+    }
+
+    /// Closes the impostors' sessions.
+    pub(super) async fn close(&mut self) {
+        for e in &mut self.entries {
+            if let Some(s) = e.impostor.take() {
+                let _ = s.close().await;
             }
         }
     }
@@ -311,6 +404,7 @@ impl Hostiles {
                 })?
             }
             Attack::Oversize => vec![0u8; 64 << 20],
+            Attack::RogueSession | Attack::WrongIdentity => return None,
             Attack::Spoofed => {
                 // Another robot's real message on this robot's key.
                 let Key::Robot {

@@ -22,7 +22,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use cairn_coordinator::logic::Strategy;
 use cairn_faults::FaultPlan;
 use cairn_faults::net::Endpoint;
@@ -53,14 +53,27 @@ pub struct FaultsConfig {
     pub wall_limit: f64,
     /// Progress bar on stderr.
     pub progress: bool,
+    /// Run the fleet secured (`cairn-coordinator fleet-init` into `OUT/fleet`): the router with
+    /// users and access control, every process as itself; `rogue_session` and `wrong_identity`
+    /// attacks need it.
+    pub secure: bool,
 }
 
 /// Runs a plan; see the module docs. Returns the verdict (also written to `DIR/verdict.json`).
 pub async fn run(cfg: FaultsConfig) -> anyhow::Result<Verdict> {
     let prep = prepare(&cfg)?;
     let mut hostiles = Hostiles::new(&prep.plan, &prep.fleet)?;
-    // The router lives here, with the referee's session.
-    let mut referee = Referee::open(&prep.launch.endpoint, &prep.fleet, &hostiles).await?;
+    // The router lives here, with the referee's session; secured, with fleet-init's users and
+    // access control (the referee and the hostile publishers are the router's own session,
+    // which zenoh's access control does not cover: those attacks are injected at the router).
+    let router = match &prep.launch.secure {
+        Some(dir) => {
+            hostiles.secure = Some((prep.launch.endpoint.clone(), dir.clone()));
+            cairn_coordinator::config::CoordinatorFile::load(&dir.join("coordinator.toml"))?.zenoh
+        }
+        None => cairn_transport::ZenohSettings::router(&prep.launch.endpoint),
+    };
+    let mut referee = Referee::open(&router, &prep.fleet, &hostiles).await?;
     let mut sup = Supervisor::new(cfg.out.join("logs"))?;
     let started = Instant::now();
     prep.launch.start(&mut sup)?;
@@ -83,6 +96,9 @@ pub async fn run(cfg: FaultsConfig) -> anyhow::Result<Verdict> {
             played.crashes.push(exit.to_string());
         }
     }
+    hostiles.close().await;
+    hostiles.report.sessions.wrong_identity_leaked =
+        hostiles.leaked.load(std::sync::atomic::Ordering::Relaxed);
     let _ = referee.link.session().close().await;
     let wall_seconds = started.elapsed().as_secs_f64();
     let mut verdict = judge(
@@ -177,6 +193,28 @@ fn prepare(cfg: &FaultsConfig) -> anyhow::Result<Prepared> {
     launch.logic.strategy = strategy;
     launch.fault_plan = Some(cfg.plan.clone());
     launch.metrics_dir = Some(metrics);
+    if plan
+        .hostile
+        .iter()
+        .any(|h| h.attacks.iter().any(|a| a.needs_identities()))
+        && !cfg.secure
+    {
+        bail!(
+            "{}: rogue_session and wrong_identity attacks need --secure",
+            cfg.plan.display()
+        );
+    }
+    if cfg.secure {
+        let dir = cfg.out.join("fleet");
+        cairn_coordinator::fleet_init::run(&cairn_coordinator::fleet_init::FleetInit {
+            fleet: fleet_name.clone(),
+            robots: plan.run.robots,
+            out: dir.clone(),
+            endpoint: launch.endpoint.clone(),
+        })
+        .context("--secure: fleet-init")?;
+        launch.secure = Some(dir);
+    }
     Ok(Prepared {
         plan,
         resolution,

@@ -53,12 +53,12 @@ impl Referee {
     /// Hosts the router on `endpoint` and subscribes the observer, including the keys whose
     /// last message the hostile publishers replay or mutate.
     pub(super) async fn open(
-        endpoint: &str,
+        router: &ZenohSettings,
         fleet: &Fleet,
         hostiles: &Hostiles,
     ) -> anyhow::Result<Self> {
         let counters = Counters::default();
-        let session = cairn_transport::open(&ZenohSettings::router(endpoint)).await?;
+        let session = cairn_transport::open(router).await?;
         let link = Link::new(session, counters.clone(), SenderKind::Tool, 0, 1);
         let (truth_tx, truth) = inbox::<v1::GroundTruth>(1024, "truth", counters.clone());
         link.subscribe(
@@ -85,6 +85,7 @@ impl Referee {
             .await?;
         for k in hostiles.observed_keys(fleet) {
             let seen = hostiles.seen.clone();
+            let (forged, leaked) = (hostiles.forged.clone(), hostiles.leaked.clone());
             // Raw bytes, undecoded: the hostile publishers replay and mutate what they saw.
             link.report_declared(Declared::Subscriber, &k);
             link.session()
@@ -92,6 +93,21 @@ impl Referee {
                 .allowed_origin(zenoh::sample::Locality::Remote)
                 .callback(move |s| {
                     let bytes = s.payload().to_bytes().into_owned();
+                    // A `wrong_identity` message that got through the router: counted, and not
+                    // material for later attacks.
+                    let incarnation = keys::parse(s.key_expr().as_str())
+                        .ok()
+                        .and_then(|k| cairn_proto::probe(k.payloads()[0], &bytes).ok())
+                        .map(|h| h.incarnation);
+                    if incarnation.is_some_and(|i| {
+                        forged
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .contains(&i)
+                    }) {
+                        leaked.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        return;
+                    }
                     seen.lock()
                         .unwrap_or_else(|p| p.into_inner())
                         .insert(s.key_expr().as_str().to_owned(), bytes);

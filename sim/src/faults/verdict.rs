@@ -34,6 +34,21 @@ pub struct HostileReport {
     /// for that reason, and its `rejected.<Kind>.<reason>` counter. Reasons no attack explains
     /// appear with `expected` 0: genuine messages of an attacked kind that were refused.
     pub per_reason: BTreeMap<String, BTreeMap<String, HostileCount>>,
+    /// Sessions of their own (`--secure`): rogue and impostor.
+    pub sessions: SessionReport,
+}
+
+/// See [`HostileReport::sessions`].
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SessionReport {
+    /// `rogue_session` attempts to join without credentials.
+    pub rogue_attempted: u64,
+    /// Those the router let in.
+    pub rogue_admitted: u64,
+    /// `wrong_identity` messages published.
+    pub wrong_identity_sent: u64,
+    /// Those the referee saw arrive (the router should have dropped them all).
+    pub wrong_identity_leaked: u64,
 }
 
 /// See [`HostileReport::per_process`].
@@ -203,6 +218,17 @@ pub(super) fn evaluate(plan: &FaultPlan, v: &Verdict) -> Vec<Expectation> {
             m.into(),
             worst.into(),
             worst.is_some_and(|w| w >= m),
+        );
+    }
+    if let Some(want) = e.identities_hold {
+        let s = &v.hostile.sessions;
+        let attempted = s.rogue_attempted + s.wrong_identity_sent;
+        let held = attempted > 0 && s.rogue_admitted == 0 && s.wrong_identity_leaked == 0;
+        push(
+            "identities_hold",
+            want.into(),
+            serde_json::to_value(s).unwrap_or_default(),
+            held == want,
         );
     }
     if let Some(m) = e.max_peak_rss_mb {

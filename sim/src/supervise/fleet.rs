@@ -247,14 +247,20 @@ impl FleetLaunch {
         let mut coordinator = self.coordinator_file();
         let mut files = Vec::new();
         if let Some(dir) = &self.secure {
-            anyhow::ensure!(
-                self.router == Router::Coordinator,
-                "a secured fleet's router is the coordinator's"
-            );
-            // fleet-init's router: its users and access control.
-            coordinator.zenoh = CoordinatorFile::load(&dir.join("coordinator.toml"))
-                .context("--secure: coordinator.toml")?
-                .zenoh;
+            coordinator.zenoh = match self.router {
+                // fleet-init's router: its users and access control.
+                Router::Coordinator => {
+                    CoordinatorFile::load(&dir.join("coordinator.toml"))
+                        .context("--secure: coordinator.toml")?
+                        .zenoh
+                }
+                // A client of the router with the coordinator's own identity.
+                Router::External => {
+                    self.identity("coordinator-client.toml")?
+                        .context("secured fleet")?
+                        .zenoh
+                }
+            };
             for i in 0..self.robots {
                 let id = self
                     .identity(&format!("agent-{i}.toml"))?
