@@ -8,6 +8,10 @@
 //! clock jumps there, forward or back: a driver that paused, a simulator that restarted. One
 //! forged stamp, or a stream of them mixed with the robot's real ones, never moves the clock: the
 //! real stamps break every run of confirmations.
+//!
+//! A confirmed jump *back* restarts the node's periods (ticks, status, digests), but the agent's
+//! own timers (planning, bids) still wait until the new clock passes the old one: a simulator
+//! restarted from 0 under a running agent wants the agent restarted too.
 
 /// How many agreeing stamps in a row confirm a jump of the clock.
 pub const CONFIRM: u32 = 3;
