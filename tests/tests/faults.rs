@@ -17,10 +17,11 @@ use cairn_tests::declarations::check_declarations;
 use cairn_tests::{bin, workspace};
 use cairn_transport::DECLARATIONS_ENV;
 
-const PLANS: [&str; 9] = [
+const PLANS: [&str; 10] = [
     "lossless",
     "loss30",
     "partition",
+    "partition_loss40",
     "agent_restart",
     "coordinator_restart",
     "garbage",
@@ -141,8 +142,10 @@ fn fault_campaign() {
             Ok(v) => {
                 // The injected fault must have happened and been measured.
                 let problem = match name {
-                    "partition" => (v["heal_sync_s"].as_array().map_or(0, Vec::len) != 1)
-                        .then(|| "the partition did not heal within the run".to_owned()),
+                    "partition" | "partition_loss40" => {
+                        (v["heal_sync_s"].as_array().map_or(0, Vec::len) != 1)
+                            .then(|| "the partition did not heal within the run".to_owned())
+                    }
                     "agent_restart" => {
                         if v["reassign_latency_s"]["robot2"].as_f64().is_none() {
                             Some("robot 2's death was not followed by a round".to_owned())

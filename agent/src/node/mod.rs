@@ -66,6 +66,15 @@ pub enum Output {
     },
 }
 
+/// How many times faster digests go out for a while after a peer is heard again after a
+/// silence: each digest is a chance for peers to pull what they miss, and on a lossy link the
+/// exchange after a heal would otherwise wait on digests of which many are lost.
+pub const FAST_DIGESTS: f64 = 4.0;
+
+/// A silence of this many digest periods from a peer, ended, speeds the digests up for as many
+/// periods again.
+pub const SILENCE_PERIODS: f64 = 3.0;
+
 /// Settings of the driver (from the config file).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeConfig {
@@ -118,6 +127,11 @@ pub struct Node {
     last_tick: Option<f64>,
     last_status: Option<f64>,
     last_digest: Option<f64>,
+    /// When each peer's digest was last heard (sensor clock).
+    peer_digests: std::collections::BTreeMap<u32, f64>,
+    /// Until when digests go out at [`FAST_DIGESTS`] times the rate: a peer was heard again
+    /// after a silence (a healed partition, a robot back in range).
+    fast_until: Option<f64>,
     last_cmd: Option<f64>,
     last_position: Option<[f64; 2]>,
     distance: f64,
@@ -144,6 +158,8 @@ impl Node {
             last_tick: None,
             last_status: None,
             last_digest: None,
+            peer_digests: std::collections::BTreeMap::new(),
+            fast_until: None,
             last_cmd: None,
             last_position: None,
             distance: 0.0,
@@ -291,7 +307,23 @@ impl Node {
                     self.agent.on_peer_pose(t, RobotId(p.robot), [q.x, q.y]);
                 }
             }
-            Input::Digest(d) => return self.pull_for(&d),
+            Input::Digest(d) => {
+                if let Some(now) = self.clock.now()
+                    && d.holder != me
+                {
+                    let silence = SILENCE_PERIODS * self.cfg.digest_period;
+                    if self
+                        .peer_digests
+                        .insert(d.holder, now)
+                        .is_some_and(|t| now - t > silence)
+                    {
+                        // Heard again after a silence: trade digests at once and faster.
+                        self.fast_until = Some(now + silence);
+                        self.last_digest = None;
+                    }
+                }
+                return self.pull_for(&d);
+            }
         }
         None
     }
@@ -437,10 +469,12 @@ impl Node {
             self.last_status = Some(now);
             msgs.push(Output::Status(self.status_message(&out, pose)));
         }
-        if self
-            .last_digest
-            .is_none_or(|t| now - t >= self.cfg.digest_period)
-        {
+        let period = if self.fast_until.is_some_and(|t| now < t) {
+            self.cfg.digest_period / FAST_DIGESTS
+        } else {
+            self.cfg.digest_period
+        };
+        if self.last_digest.is_none_or(|t| now - t >= period) {
             self.last_digest = Some(now);
             msgs.push(Output::Digest(self.digest()));
         }

@@ -112,6 +112,52 @@ fn a_confirmed_jump_back_restarts_the_periods() {
 }
 
 #[test]
+fn digests_speed_up_when_a_silent_peer_is_heard_again() {
+    let (mut n, _) = node(0);
+    let peer = |holder| v1::MapDigest {
+        header: None,
+        holder,
+        tiles: vec![],
+    };
+    let mut digests = Vec::new();
+    for k in 0..300 {
+        let t = k as f64 * 0.1;
+        // Robot 1's digests every 2 s, except from 4 s to 16 s (a partition).
+        if k % 20 == 5 && !(40..160).contains(&k) {
+            n.handle(Input::Digest(peer(1)));
+        }
+        if let Some((at, out)) = feed(&mut n, t)
+            && out.iter().any(|o| matches!(o, Output::Digest(_)))
+        {
+            digests.push((at * 10.0).round() as i32);
+        }
+    }
+    // Every 2 s; on hearing robot 1 again at 16.5 s at once, then every 0.5 s for 6 s, then
+    // every 2 s again.
+    let heal: Vec<i32> = digests
+        .iter()
+        .copied()
+        .filter(|&d| (161..240).contains(&d))
+        .collect();
+    assert_eq!(
+        heal,
+        (165..=220).step_by(5).collect::<Vec<_>>(),
+        "{digests:?}"
+    );
+    let regular: Vec<i32> = digests
+        .iter()
+        .copied()
+        .filter(|&d| d <= 160 || d >= 240)
+        .collect();
+    assert!(
+        regular
+            .windows(2)
+            .all(|w| w[1] - w[0] == 20 || w == [160, 240]),
+        "{regular:?}"
+    );
+}
+
+#[test]
 fn peer_tiles_merge_and_are_offered_and_pulled() {
     let (mut a, counters) = node(0);
     let (mut b, _) = node(1);
