@@ -24,8 +24,6 @@ pub struct Driver {
     /// Robots whose liveliness token went away: named in every assignment until they return,
     /// so their peers know the targets they held are free.
     released: BTreeSet<RobotId>,
-    /// Robots holding a liveliness token: only their bids are taken.
-    present: BTreeSet<RobotId>,
     /// The fingerprint every bid must carry.
     objective: u64,
 }
@@ -80,7 +78,6 @@ impl Driver {
             coord,
             id,
             released: BTreeSet::new(),
-            present: BTreeSet::new(),
             objective,
         }
     }
@@ -94,7 +91,6 @@ impl Driver {
     pub fn robot_up(&mut self, now: f64, robot: RobotId) {
         tracing::info!(%robot, "robot up");
         self.released.remove(&robot);
-        self.present.insert(robot);
         self.coord.on_robot_up(now, robot);
     }
 
@@ -102,14 +98,14 @@ impl Driver {
     pub fn robot_down(&mut self, now: f64, robot: RobotId) {
         tracing::warn!(%robot, "robot lost (liveliness token gone): releasing its target");
         self.released.insert(robot);
-        self.present.remove(&robot);
         self.coord.on_robot_down(now, robot);
     }
 
-    /// A validated bid, taken if its robot is present (holds a liveliness token) and it was
-    /// scored under this coordinator's objective (its fingerprint says so).
+    /// A validated bid, taken if its robot is up (it holds a liveliness token: bids are refused
+    /// before the logic could mark a robot up by one) and it was scored under this
+    /// coordinator's objective (its fingerprint says so).
     pub fn bid(&mut self, now: f64, bid: &v1::BidReport) -> Result<(), BidRefused> {
-        if !self.present.contains(&RobotId(bid.robot)) {
+        if !self.coord.is_up(RobotId(bid.robot)) {
             return Err(BidRefused::Absent { robot: bid.robot });
         }
         if bid.objective != self.objective {

@@ -246,6 +246,11 @@ impl Coordinator {
         self.stats
     }
 
+    /// Whether `robot` is considered up (its liveliness token seen, or a bid since).
+    pub fn is_up(&self, robot: RobotId) -> bool {
+        self.robots.get(&robot).is_some_and(|s| s.up)
+    }
+
     /// Robots currently considered up, sorted.
     pub fn robots_up(&self) -> Vec<RobotId> {
         self.robots

@@ -103,11 +103,6 @@ pub(super) fn phantom(robots: u32) -> u32 {
     robots + 7
 }
 
-/// A fresh incarnation, as a forger starting now would claim: the wall clock in microseconds.
-fn fresh_incarnation() -> u64 {
-    (cairn_transport::unix_now() * 1e6) as u64
-}
-
 /// Whether `attack` can be made on `key`, and if not why.
 fn suits(attack: Attack, key: &Key) -> Result<(), String> {
     let topic = match key {
@@ -304,7 +299,7 @@ impl Hostiles {
                     *self.report.skipped.entry(attack.to_string()).or_insert(0) += 1;
                     return;
                 };
-                let inc = fresh_incarnation();
+                let inc = cairn_transport::incarnation();
                 let Some(bytes) = mutate(e.kind, &bytes, &|h| h.incarnation = inc) else {
                     return;
                 };
@@ -352,7 +347,7 @@ impl Hostiles {
             Attack::MaxIncarnation => mutate(e.kind, &captured?, &|h| h.incarnation = u64::MAX)?,
             Attack::FutureStamp => mutate(e.kind, &captured?, &|h| {
                 h.stamp += 1e6;
-                h.incarnation = fresh_incarnation();
+                h.incarnation = cairn_transport::incarnation();
             })?,
             Attack::MaxEpoch => {
                 let mut m = AnyMessage::decode_unvalidated(e.kind, &captured?).ok()?;
@@ -361,7 +356,7 @@ impl Hostiles {
                 };
                 a.epoch = u64::MAX;
                 if let Some(h) = a.header.as_mut() {
-                    h.incarnation = fresh_incarnation();
+                    h.incarnation = cairn_transport::incarnation();
                 }
                 m.encode()
             }
@@ -372,7 +367,7 @@ impl Hostiles {
                 };
                 t.tile_x = 400_000;
                 if let Some(h) = t.header.as_mut() {
-                    h.incarnation = fresh_incarnation();
+                    h.incarnation = cairn_transport::incarnation();
                 }
                 m.encode()
             }
@@ -388,7 +383,7 @@ impl Hostiles {
                 b.robot = ghost;
                 if let Some(h) = b.header.as_mut() {
                     h.sender_id = ghost;
-                    h.incarnation = fresh_incarnation();
+                    h.incarnation = cairn_transport::incarnation();
                 }
                 return Some((keys::robot(fleet, ghost, RobotTopic::Bid), m.encode()));
             }
@@ -396,7 +391,7 @@ impl Hostiles {
                 // One forged run with ever new sequence numbers: every message is new.
                 let (inc, seq) = self.entries[ei]
                     .flood
-                    .map_or((fresh_incarnation(), 1), |(i, s)| (i, s + 1));
+                    .map_or((cairn_transport::incarnation(), 1), |(i, s)| (i, s + 1));
                 self.entries[ei].flood = Some((inc, seq));
                 mutate(self.entries[ei].kind, &captured?, &|h| {
                     h.incarnation = inc;
