@@ -7,13 +7,18 @@
 //!
 //! **Progress.** Once per simulated second each robot that is trying (it has a goal: driving or
 //! yielding) while reachable unseen cells remain is asked two things: did it see a cell no robot
-//! had seen (discovery), and is it at least [`PROGRESS_M`] closer to its current goal than it was
-//! at its last progress, along the world's drivable centres (the geodesic the world's
-//! reachability uses)? Either is progress. A new goal does not reset the clock: the robot's
-//! position at its last progress is compared with its position now, both on the new goal's
-//! distances, so a robot whose goal flips without it ever getting anywhere stays stalled. A
-//! robot that is not trying (waiting for an assignment, done, no pose) is not stalled: its clock
-//! restarts when it starts trying again.
+//! had seen (discovery), and is it at least [`PROGRESS_M`] closer to its current goal than it
+//! has ever been to that place, along the world's drivable centres (the geodesic the world's
+//! reachability uses)? Either is progress. The meter remembers the last [`PLACES_KEPT`] goal
+//! places (goals within [`SAME_PLACE_M`] of each other are one place) with the robot's best
+//! distance to each. A place seen for the first time starts from the robot's distance to it at
+//! its last progress; a discovery forgets them all (a return to one later is a new trip). So a
+//! new goal does not reset the clock, a robot whose goal flips without
+//! it ever getting anywhere stays stalled, and so does one that shuttles between two places,
+//! getting closer to each in turn but never closer than it was before (traced on a city map: a
+//! robot driving back and forth along a 10 m street for 500 s, every leg "progress" towards the
+//! goal of the moment). A robot that is not trying (waiting for an assignment, done, no pose)
+//! is not stalled: its clock restarts when it starts trying again.
 
 use std::collections::VecDeque;
 
@@ -27,6 +32,16 @@ pub const PROGRESS_M: f64 = 1.0;
 /// A goal that moved less than this is the same goal (its distances are kept), metres: viewpoints
 /// shift a little as the frontier they look at is explored.
 const SAME_GOAL_M: f64 = 0.5;
+
+/// Goals within this of a remembered place are that place (its best distance holds), metres:
+/// a frontier's viewpoint creeps by a metre or two between cycles as its cells are seen, and a
+/// robot sent back and forth between two frontiers must not earn progress from every variant.
+/// Four body diameters of a 0.25 m robot, well under the 6 m sensing range that separates
+/// places a robot would see differently.
+pub const SAME_PLACE_M: f64 = 2.0;
+
+/// Goal places remembered per robot (the least recently sought forgotten first).
+pub const PLACES_KEPT: usize = 8;
 
 /// Coverage gain below which a stretch of the curve is flat: 0.1 % of the reachable cells.
 pub const FLAT_GAIN: f64 = 0.001;
@@ -55,10 +70,20 @@ struct Progress {
     /// Where it was at its last progress.
     anchor: [f64; 2],
     discovered: u64,
-    /// The goal the distances are to, and the distances (cells of steps; `u32::MAX` where the
-    /// goal cannot be reached).
-    goal: Option<([f64; 2], Vec<u32>)>,
+    /// The places sought lately, the most recently sought last.
+    places: Vec<Place>,
     longest: f64,
+}
+
+/// A goal place the robot sought, with its distances and the robot's best distance to it.
+#[derive(Debug, Clone)]
+struct Place {
+    /// The goal the distances are to (the place's latest goal).
+    goal: [f64; 2],
+    /// Steps along the drivable centres to `goal` (`u32::MAX` where it cannot be reached).
+    steps: Vec<u32>,
+    /// The robot's distance to the place at its last progress towards it, metres.
+    best: f64,
 }
 
 /// Measures `max_stall_s` over a run, one [`Sample`] per robot per simulated second.
@@ -76,7 +101,7 @@ impl StallMeter {
             since: None,
             anchor: [f64::NAN; 2],
             discovered: 0,
-            goal: None,
+            places: Vec::new(),
             longest: 0.0,
         };
         Self {
@@ -105,26 +130,43 @@ impl StallMeter {
             p.anchor = s.position;
             return;
         };
-        if p.goal
-            .as_ref()
-            .is_none_or(|(g, _)| (g[0] - goal[0]).hypot(g[1] - goal[1]) > SAME_GOAL_M)
-        {
-            p.goal = Some((goal, distances_to(centres, goal)));
-        }
-        let closer = p.goal.as_ref().is_some_and(|(g, d)| {
-            let now = geodesic(centres, d, s.position);
-            let then = geodesic(centres, d, p.anchor);
-            match (now, then) {
-                (Some(now), Some(then)) => now <= then - PROGRESS_M,
-                // A goal the world's geodesic does not reach (drawn off the drivable centres):
-                // straight-line distance instead.
-                _ => dist(s.position, *g) <= dist(p.anchor, *g) - PROGRESS_M,
-            }
-        });
-        if discovered || closer {
+        if discovered {
+            // Something new was seen: the places sought before are history, a return to one
+            // of them later is a new trip.
+            p.places.clear();
             p.since = Some(t);
             p.anchor = s.position;
-        } else {
+        }
+        let known = p
+            .places
+            .iter()
+            .position(|q| dist(q.goal, goal) <= SAME_PLACE_M);
+        let mut place = match known {
+            Some(i) => p.places.remove(i),
+            None => {
+                let steps = distances_to(centres, goal);
+                let best = distance(centres, &steps, goal, p.anchor);
+                Place { goal, steps, best }
+            }
+        };
+        if dist(place.goal, goal) > SAME_GOAL_M {
+            // The place's goal crept: distances to where it is now, the best distance kept.
+            place.goal = goal;
+            place.steps = distances_to(centres, goal);
+        }
+        let now = distance(centres, &place.steps, goal, s.position);
+        let closer = now <= place.best - PROGRESS_M;
+        if closer {
+            place.best = now;
+        }
+        p.places.push(place);
+        if p.places.len() > PLACES_KEPT {
+            p.places.remove(0);
+        }
+        if closer {
+            p.since = Some(t);
+            p.anchor = s.position;
+        } else if !discovered {
             p.longest = p.longest.max(t - since);
         }
     }
@@ -184,6 +226,12 @@ fn distances_to(centres: &Grid<bool>, goal: [f64; 2]) -> Vec<u32> {
         }
     }
     d
+}
+
+/// The distance from world `p` to `goal` along the drivable centres (`steps`), metres; the
+/// straight line where the geodesic does not reach (a goal drawn off the drivable centres).
+fn distance(centres: &Grid<bool>, steps: &[u32], goal: [f64; 2], p: [f64; 2]) -> f64 {
+    geodesic(centres, steps, p).unwrap_or_else(|| dist(p, goal))
 }
 
 /// The geodesic distance from world `p` to the goal of `d`, metres (`None`: unreachable).
@@ -260,6 +308,33 @@ mod tests {
         }
         assert_eq!(m.robots[0].longest, 0.0);
         assert_eq!(m.robots[1].longest, 29.0);
+    }
+
+    #[test]
+    fn shuttling_between_two_goals_is_no_progress() {
+        let mut m = StallMeter::new(corridor(), 2);
+        // Robot 0 drives back and forth between x = 5 and x = 15 at 0.5 m/s, its goal flipping
+        // to the far end at each turn (goals at 2 and 18: never reached); robot 1 drives the
+        // same legs but each to a new place further on, discovering on arrival.
+        let mut x = 5.0;
+        let mut east = true;
+        for k in 0..200u32 {
+            let t = f64::from(k);
+            x += if east { 0.5 } else { -0.5 };
+            if x >= 15.0 || x <= 5.0 {
+                east = !east;
+            }
+            let goal = if east { 18.0 } else { 2.0 };
+            m.sample(t, 0, trying(x, goal, 0));
+            m.sample(
+                t,
+                1,
+                trying(0.25 + (0.5 * t) % 19.0, 19.75, u64::from(k / 20)),
+            );
+        }
+        // Two legs of progress (each goal's first approach), then none.
+        assert!(m.robots[0].longest >= 150.0, "{}", m.robots[0].longest);
+        assert!(m.robots[1].longest <= 20.0, "{}", m.robots[1].longest);
     }
 
     #[test]
