@@ -1,5 +1,5 @@
-//! `visualization_msgs`: RViz markers (Jazzy/Kilted layout, with the texture and mesh fields
-//! added in Iron; Humble's `Marker` lacks them and has another type hash).
+//! `visualization_msgs`: RViz markers, with the texture and mesh fields (Humble's `Marker` has
+//! the same fields, so the same CDR, but not the `ARROW_STRIP` shape, and no type hashes).
 
 use serde::{Deserialize, Serialize};
 
