@@ -91,6 +91,33 @@ impl Attachment {
     }
 }
 
+/// One publisher's attachments, numbered as rmw_zenoh numbers them (`PublisherData`: the
+/// counter starts at 1 and goes up by one per publication).
+#[derive(Debug, Clone)]
+pub struct PublisherSequence {
+    gid: Gid,
+    next: i64,
+}
+
+impl PublisherSequence {
+    /// The sequence of the publisher whose GID is `gid` ([`crate::keys::Token::gid`]).
+    pub fn new(gid: Gid) -> Self {
+        Self { gid, next: 1 }
+    }
+
+    /// The attachment of the next publication, stamped `source_timestamp` (ns since the UNIX
+    /// epoch; the caller's clock).
+    pub fn next_attachment(&mut self, source_timestamp: i64) -> Attachment {
+        let a = Attachment {
+            sequence_number: self.next,
+            source_timestamp,
+            source_gid: self.gid,
+        };
+        self.next = self.next.saturating_add(1);
+        a
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,6 +157,15 @@ mod tests {
             Err(Error::BadAttachment("GID length is not 16"))
         );
         assert!(Attachment::decode(&[]).is_err());
+    }
+
+    #[test]
+    fn sequence_numbers_start_at_one() {
+        let mut seq = PublisherSequence::new(Gid([3; 16]));
+        let a = seq.next_attachment(10);
+        let b = seq.next_attachment(20);
+        assert_eq!((a.sequence_number, b.sequence_number), (1, 2));
+        assert_eq!((a.source_timestamp, b.source_gid), (10, Gid([3; 16])));
     }
 
     #[test]

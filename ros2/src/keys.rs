@@ -244,14 +244,16 @@ pub struct TopicInfo {
 
 impl TopicInfo {
     /// The topic info of a message type `M` on `topic` with the QoS requested by the
-    /// application; the QoS is adapted as rmw_zenoh adapts it.
-    pub fn of<M: Message>(topic: &str, requested: Qos) -> Self {
-        Self {
+    /// application; the QoS is adapted as rmw_zenoh adapts it ([`Qos::adapted`]).
+    pub fn of<M: Message>(topic: &str, requested: Qos) -> Result<Self, Error> {
+        let info = Self {
             topic: topic.to_string(),
             dds_type_name: M::DDS_TYPE_NAME.to_string(),
             type_hash: M::TYPE_HASH.to_string(),
-            qos: requested.adapted(),
-        }
+            qos: requested.adapted()?,
+        };
+        info.validate()?;
+        Ok(info)
     }
 
     /// The data key on `domain_id`.
@@ -462,7 +464,7 @@ mod tests {
                 topic: "/chatter".into(),
                 dds_type_name: "std_msgs::msg::dds_::String_".into(),
                 type_hash: STRING_HASH.into(),
-                qos: Qos::ros_default().adapted(),
+                qos: Qos::ros_default().adapted().unwrap(),
             },
         )
         .unwrap();
@@ -488,7 +490,7 @@ mod tests {
         let t = Token::publisher(
             node,
             3,
-            TopicInfo::of::<LaserScan>("/robot1/scan", Qos::sensor_data()),
+            TopicInfo::of::<LaserScan>("/robot1/scan", Qos::sensor_data()).unwrap(),
         )
         .unwrap();
         let key = t.key_expr();

@@ -171,10 +171,21 @@ impl Qos {
     }
 
     /// The profile an rmw_zenoh entity actually gets (`QoS::best_available_qos`): system
-    /// default and unknown policies replaced by rmw_zenoh's defaults, depth 0 by 42, and
-    /// unspecified durations by infinite ones. Best-available policies are kept as they are, as
-    /// rmw_zenoh keeps them. Tokens carry this adapted profile.
-    pub fn adapted(self) -> Self {
+    /// default policies replaced by rmw_zenoh's defaults, depth 0 by 42, and unspecified
+    /// durations by infinite ones. Best-available policies are kept as they are, as rmw_zenoh
+    /// keeps them. A profile with an unknown policy is refused, as rmw_zenoh refuses to create
+    /// the entity (`QoS::is_supported`). Tokens carry this adapted profile.
+    pub fn adapted(self) -> Result<Self, Error> {
+        if self.history == History::Unknown
+            || self.reliability == Reliability::Unknown
+            || self.durability == Durability::Unknown
+            || self.liveliness == Liveliness::Unknown
+        {
+            return Err(Error::BadQos {
+                value: format!("{self:?}"),
+                reason: "rmw_zenoh does not support UNKNOWN policies",
+            });
+        }
         let d = Self::RMW_ZENOH_DEFAULT;
         let mut q = self;
         if matches!(q.history, History::SystemDefault | History::Unknown) {
@@ -210,7 +221,7 @@ impl Qos {
         ) {
             q.liveliness = d.liveliness;
         }
-        q
+        Ok(q)
     }
 
     /// The token's QoS component, exactly as `qos_to_keyexpr`: every field that equals
@@ -365,19 +376,25 @@ mod tests {
     #[test]
     fn design_md_examples() {
         // docs/design.md: the listener's subscription (depth 10) and talker's publisher (7).
-        assert_eq!(Qos::ros_default().adapted().to_keyexpr(), "::,10:,:,:,,");
+        assert_eq!(
+            Qos::ros_default().adapted().unwrap().to_keyexpr(),
+            "::,10:,:,:,,"
+        );
         let talker = Qos {
             depth: 7,
             ..Qos::ros_default()
         };
-        assert_eq!(talker.adapted().to_keyexpr(), "::,7:,:,:,,");
+        assert_eq!(talker.adapted().unwrap().to_keyexpr(), "::,7:,:,:,,");
     }
 
     #[test]
     fn common_profiles() {
-        assert_eq!(Qos::sensor_data().adapted().to_keyexpr(), "2::,5:,:,:,,");
-        assert_eq!(Qos::map().adapted().to_keyexpr(), ":1:,1:,:,:,,");
-        assert_eq!(Qos::tf().adapted().to_keyexpr(), "::,100:,:,:,,");
+        assert_eq!(
+            Qos::sensor_data().adapted().unwrap().to_keyexpr(),
+            "2::,5:,:,:,,"
+        );
+        assert_eq!(Qos::map().adapted().unwrap().to_keyexpr(), ":1:,1:,:,:,,");
+        assert_eq!(Qos::tf().adapted().unwrap().to_keyexpr(), "::,100:,:,:,,");
         assert_eq!(Qos::RMW_ZENOH_DEFAULT.to_keyexpr(), "::,:,:,:,,");
         let odd = Qos {
             history: History::KeepAll,
@@ -386,7 +403,8 @@ mod tests {
             liveliness_lease_duration: RmwDuration { sec: 2, nsec: 0 },
             ..Qos::ros_default()
         }
-        .adapted();
+        .adapted()
+        .unwrap();
         assert_eq!(odd.to_keyexpr(), "::2,10:1,5:,:3,2,0");
     }
 
@@ -406,9 +424,23 @@ mod tests {
                 ..Qos::ros_default()
             },
         ] {
-            let q = q.adapted();
+            let q = q.adapted().unwrap();
             assert_eq!(Qos::from_keyexpr(&q.to_keyexpr()).unwrap(), q);
         }
+    }
+
+    #[test]
+    fn unknown_policies_are_refused_as_rmw_zenoh_does() {
+        let q = Qos {
+            durability: Durability::Unknown,
+            ..Qos::ros_default()
+        };
+        assert!(q.adapted().is_err());
+        let q = Qos {
+            liveliness: Liveliness::BestAvailable,
+            ..Qos::ros_default()
+        };
+        assert_eq!(q.adapted().unwrap().liveliness, Liveliness::BestAvailable);
     }
 
     #[test]

@@ -111,8 +111,14 @@ fn tokens_and_gids_match_the_fixtures() {
     }
     // The same profiles Cairn will use, built from the named constructors.
     let specs = json("tokens.json");
-    assert_eq!(specs[1]["qos"], Qos::sensor_data().adapted().to_keyexpr());
-    assert_eq!(specs[2]["qos"], Qos::map().adapted().to_keyexpr());
+    assert_eq!(
+        specs[1]["qos"],
+        Qos::sensor_data().adapted().expect("qos").to_keyexpr()
+    );
+    assert_eq!(
+        specs[2]["qos"],
+        Qos::map().adapted().expect("qos").to_keyexpr()
+    );
 }
 
 #[test]
