@@ -52,7 +52,11 @@ fuzz_target!(|data: &[u8]| {
     check::<visualization_msgs::UVCoordinate>(data, &limits);
 
     if let Ok(a) = Attachment::decode(data) {
-        assert_eq!(&a.encode()[..], data, "an accepted attachment is the exact layout");
+        assert_eq!(
+            &a.encode()[..],
+            data,
+            "an accepted attachment is the exact layout"
+        );
     }
     if let Ok(text) = std::str::from_utf8(data) {
         // A parsed token prints to a key that parses to the same token.
