@@ -3,10 +3,12 @@
 //! the committed fixtures identically (so they cannot go stale).
 //!
 //! It needs a Python with rosbags, xxhash and eclipse-zenoh, named by `CAIRN_ROSBAGS_PYTHON`,
-//! so it is `#[ignore]`d in a plain `cargo test` and CI runs it on purpose (`.ci/run` creates
-//! the venv): `CAIRN_ROSBAGS_PYTHON=venv/bin/python cargo test -p cairn-ros2 --test rosbags --
-//! --ignored`. Run, it fails when the variable is unset or the Python side fails; it never
-//! skips.
+//! so it is built only with the crate's `rosbags` feature, which CI turns on (`.ci/run` creates
+//! the venv): `CAIRN_ROSBAGS_PYTHON=venv/bin/python cargo test -p cairn-ros2 --features
+//! rosbags --test rosbags`. Built, it fails when the variable is unset or the Python side
+//! fails; it never skips.
+
+#![cfg(feature = "rosbags")]
 
 mod support;
 
@@ -53,7 +55,6 @@ fn write_json(path: &Path, v: &serde_json::Value) {
 }
 
 #[test]
-#[ignore = "needs CAIRN_ROSBAGS_PYTHON; CI runs it with --ignored"]
 fn rosbags_decodes_what_cairn_encodes() {
     let dir = scratch("check");
     for s in support::samples::all() {
@@ -104,7 +105,6 @@ fn rosbags_decodes_what_cairn_encodes() {
 }
 
 #[test]
-#[ignore = "needs CAIRN_ROSBAGS_PYTHON; CI runs it with --ignored"]
 fn committed_fixtures_are_what_gen_py_writes() {
     let dir = scratch("regen");
     run(&["write", dir.to_str().expect("utf-8 path")]);
