@@ -282,8 +282,8 @@ pub fn to_markdown(runs: &[RunSummary], ctx: &ReportContext) -> String {
         "\nEach cell: median (min–max) over seeds. tXX = sim seconds until XX % of the reachable \
          free cells were observed (\"never\" when the run ended first; a median is \"never\" when \
          half the runs or more did not get there). max stall = the longest a robot tried to reach \
-         its goal without getting 1 m closer or seeing anything new while unseen reachable cells \
-         remained; max flat = the longest stretch before 99 % over which coverage rose by less \
+         its goal without getting 1 m closer than it had been to that place, or seeing anything \
+         new, while unseen reachable cells remained; max flat = the longest stretch before 99 % over which coverage rose by less \
          than 0.1 %. speed = sim seconds per wall second.\n"
     );
     let _ = writeln!(

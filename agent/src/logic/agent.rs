@@ -16,7 +16,7 @@ use cairn_core::occupancy::{OccupancyError, TileDelta};
 use super::avoid;
 use super::config::{AgentConfig, ConfigError, DecisionMode, Localization};
 use super::coord::{Assigned, AssignmentOutcome, CoordState};
-use super::decline::GivenUp;
+use super::decline::{GivenUp, Vanished};
 use super::follow::{PathFollower, wrap_angle};
 use super::goal::Goal;
 use super::mapping::MapState;
@@ -87,6 +87,8 @@ pub struct Agent {
     pub(super) progress: Option<Progress>,
     pub(super) blocked: Vec<Mark>,
     pub(super) given_up: Vec<GivenUp>,
+    /// Where goals vanished in close view lately (viewpoints, with when the memory ends).
+    pub(super) vanished: Vec<Vanished>,
     pub(super) last_bid: Option<f64>,
     pub(super) bid_now: bool,
     pub(super) last_intent: Option<f64>,
@@ -120,6 +122,7 @@ impl Agent {
             plans: 0,
             cycles: 0,
             stalls: 0,
+            vanished_goals: 0,
             envelope_interventions: 0,
             localization_lost: false,
             map_rebuilds: 0,
@@ -153,6 +156,7 @@ impl Agent {
             progress: None,
             blocked: Vec::new(),
             given_up: Vec::new(),
+            vanished: Vec::new(),
             last_bid: None,
             bid_now: true,
             last_intent: None,
@@ -189,7 +193,7 @@ impl Agent {
 
     /// The pose in the fleet frame: none before the first estimate with the own SLAM (the
     /// odometry frame is not the fleet's), else the tracker's.
-    fn current_pose(&self) -> Option<Pose2> {
+    pub(super) fn current_pose(&self) -> Option<Pose2> {
         if self.slam.as_ref().is_some_and(|s| !s.started()) {
             return None;
         }
@@ -469,6 +473,7 @@ impl Agent {
         let deltas = self.map.take_deltas(now, self.cfg.delta_period);
         self.blocked.retain(|m| m.until > now);
         self.given_up.retain(|m| m.until > now);
+        self.vanished.retain(|v| v.until > now);
         let Some(pose) = self.current_pose() else {
             self.status.phase = Phase::NoPose;
             return Outputs {

@@ -6,7 +6,21 @@ use super::agent::{Agent, dist};
 
 /// Viewpoints nearer to each other than this many `goal_tolerance`s are taken as the same
 /// target's when declining it.
-const SAME_TARGET_TOLERANCES: f64 = 2.0;
+pub(super) const SAME_TARGET_TOLERANCES: f64 = 2.0;
+
+/// Vanishes in close view at one viewpoint after which targets there are declined.
+pub(super) const VANISHED_TIMES: u32 = 2;
+
+/// Where goals vanished in close view lately (`Agent::act_on_plan`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Vanished {
+    /// The goals' viewpoint, world metres.
+    pub(super) at: [f64; 2],
+    /// How often.
+    pub(super) times: u32,
+    /// When the memory ends, seconds.
+    pub(super) until: f64,
+}
 
 /// A goal given up on (unreachable, stalled on three times, or visited without gaining
 /// anything), declined until `until`.
@@ -36,10 +50,15 @@ impl Agent {
     }
 
     /// Whether a target at `viewpoint` was given up on lately (unreachable, stalled on three
-    /// times, or visited without gaining anything).
+    /// times, or visited without gaining anything), or is where goals vanished in close view
+    /// [`VANISHED_TIMES`] times lately.
     pub(super) fn declined(&self, viewpoint: [f64; 2]) -> bool {
         self.given_up
             .iter()
             .any(|m| self.same_viewpoint(m.viewpoint, viewpoint))
+            || self
+                .vanished
+                .iter()
+                .any(|v| v.times >= VANISHED_TIMES && self.same_viewpoint(v.at, viewpoint))
     }
 }

@@ -5,9 +5,18 @@
 use super::agent::{Agent, dist};
 use super::config::DecisionMode;
 use super::coord::Assigned;
+use super::decline::{SAME_TARGET_TOLERANCES, Vanished};
 use super::follow::PathFollower;
 use super::targets::{self, Scored};
 use super::{ActiveMode, Pose2};
+
+/// Within this share of the gain range of its viewpoint a goal is in close view: the laser
+/// has its frontier's cells at a few metres, where every beam of a sweep resolves them.
+const CLOSE_VIEW: f64 = 0.5;
+
+/// A target within this of a goal's viewpoint or centroid is still that goal, metres: a
+/// frontier's viewpoint creeps by a metre or two between cycles as its cells are seen.
+const SAME_PLACE_M: f64 = 2.0;
 
 /// Where the agent is going and why.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,6 +27,16 @@ pub(super) struct Goal {
     pub(super) assigned: Option<(u32, (u64, u64))>,
     /// Stalls on this goal so far (see [`Agent::check_stall`]).
     pub(super) stalls: u32,
+}
+
+/// Whether `goal` is gone from a cycle's `usable` targets while the robot at `position` has it
+/// in close view (within [`CLOSE_VIEW`] of `gain_range` of its viewpoint).
+fn vanished_in_view(goal: &Goal, position: [f64; 2], usable: &[&Scored], gain_range: f64) -> bool {
+    dist(position, goal.viewpoint) <= CLOSE_VIEW * gain_range
+        && !usable.iter().any(|s| {
+            dist(s.viewpoint, goal.viewpoint) <= SAME_PLACE_M
+                || dist(s.centroid, goal.centroid) <= SAME_PLACE_M
+        })
 }
 
 impl Agent {
@@ -137,6 +156,40 @@ impl Agent {
         let usable: Vec<&Scored> = owned.iter().collect();
         self.status.targets = usable.len();
 
+        // A goal whose frontier is gone from a fresh cycle's targets while the robot has it in
+        // close view was explored or cannot be observed. Should that happen twice at the same
+        // viewpoint within `visited_ttl`, a target there is declined (`declined`) for the rest
+        // of it: a frontier at the map's edge or behind a gap flickers, gone as its cells are
+        // seen from near, back with a large gain as the robot turns away (traced on a city map:
+        // a robot drove back and forth along a 10 m street for 500 s, sent to it and away
+        // again). Once is not enough: a thick wall's crumbs come back once and are worth a
+        // second look (declining at the first vanish made maze runs longer). The goal itself is
+        // kept: a frontier that recedes down a corridor as the robot nears it also leaves its
+        // viewpoint.
+        if fresh
+            && let (Some(g), Some(pose)) = (&self.goal, self.current_pose())
+            && vanished_in_view(g, pose.position(), &usable, self.cfg.objective.gain_range)
+        {
+            self.status.vanished_goals += 1;
+            let (viewpoint, until) = (g.viewpoint, now + self.cfg.objective.visited_ttl);
+            let tolerance = self.cfg.motion.goal_tolerance * SAME_TARGET_TOLERANCES;
+            match self
+                .vanished
+                .iter_mut()
+                .find(|v| dist(v.at, viewpoint) < tolerance)
+            {
+                Some(v) => {
+                    v.times += 1;
+                    v.until = until;
+                }
+                None => self.vanished.push(Vanished {
+                    at: viewpoint,
+                    times: 1,
+                    until,
+                }),
+            }
+        }
+
         if self.goal.is_none() {
             let mut usable = usable;
             // On an earlier cycle's targets a pick may be spent already: what the robot saw
@@ -237,5 +290,46 @@ impl Agent {
             self.bid_now = true;
         }
         let _ = now;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn target(viewpoint: [f64; 2], centroid: [f64; 2]) -> Scored {
+        Scored {
+            id: 0,
+            centroid,
+            viewpoint,
+            size: 20,
+            ig: 500.0,
+            cost: 3.0,
+            utility: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_goal_vanishes_only_when_gone_from_the_targets_and_in_close_view() {
+        let goal = Goal {
+            viewpoint: [10.0, 0.0],
+            centroid: [11.0, 0.0],
+            assigned: None,
+            stalls: 0,
+        };
+        let crept = target([11.5, 0.5], [12.0, 0.0]);
+        let elsewhere = target([20.0, 0.0], [21.0, 0.0]);
+        // Gain range 6 m: close view is 3 m.
+        assert!(vanished_in_view(&goal, [8.0, 0.0], &[&elsewhere], 6.0));
+        assert!(vanished_in_view(&goal, [8.0, 0.0], &[], 6.0));
+        // Still there, its viewpoint or centroid crept by under 2 m: not vanished.
+        assert!(!vanished_in_view(
+            &goal,
+            [8.0, 0.0],
+            &[&elsewhere, &crept],
+            6.0
+        ));
+        // Gone, but seen from 5 m: the robot has not had it in close view; not for it to say.
+        assert!(!vanished_in_view(&goal, [5.0, 0.0], &[&elsewhere], 6.0));
     }
 }

@@ -92,6 +92,9 @@ pub struct Status {
     pub cycles: u64,
     /// Times progress stalled and the agent replanned around blocked cells.
     pub stalls: u64,
+    /// Goals whose frontier vanished while the robot had them in close view (declined for
+    /// `visited_ttl` should they come back).
+    pub vanished_goals: u64,
     /// Ticks on which the safety envelope reduced or stopped the commanded motion.
     pub envelope_interventions: u64,
     /// With the own SLAM: whether it is lost (nothing goes into the map until it is found).
