@@ -1,5 +1,5 @@
 //! The workspace's layering, checked by cargo itself: the pure crates (the agent and the
-//! coordinator without their `live` shells, and the lockstep simulation) have neither an async
+//! coordinator without their `live` shells, the lockstep simulation, SLAM, the ROS 2 codec) have neither an async
 //! runtime nor zenoh anywhere in their dependency trees, so no code in them can reach the
 //! network or the wall clock through those crates.
 
@@ -35,10 +35,15 @@ fn normal_deps(package: &str, extra: &[&str]) -> Vec<String> {
 }
 
 fn assert_pure(package: &str, extra: &[&str]) {
+    assert_pure_holding(package, extra, "cairn-core");
+}
+
+/// [`assert_pure`] for a package whose tree must hold `marker` (so the check is not vacuous).
+fn assert_pure_holding(package: &str, extra: &[&str], marker: &str) {
     let deps = normal_deps(package, extra);
     assert!(
-        deps.iter().any(|d| d == "cairn-core"),
-        "the tree of {package} looks wrong: {deps:?}"
+        deps.iter().any(|d| d == marker),
+        "the tree of {package} looks wrong (no {marker}): {deps:?}"
     );
     let impure: Vec<&String> = deps
         .iter()
@@ -53,6 +58,12 @@ fn assert_pure(package: &str, extra: &[&str]) {
 #[test]
 fn the_lockstep_simulation_has_no_runtime_and_no_network() {
     assert_pure("cairn-lockstep", &[]);
+}
+
+#[test]
+fn the_ros2_crate_has_no_runtime_and_no_network() {
+    // A pure codec the transport wraps: the tree holds the CDR crate and no zenoh.
+    assert_pure_holding("cairn-ros2", &[], "cdr-encoding");
 }
 
 #[test]
