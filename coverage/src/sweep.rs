@@ -1,0 +1,384 @@
+//! The three single-robot planners, each in a [`Frame`] whose lanes run along grid columns.
+//!
+//! - [`boustrophedon`]: cells of the decomposition in the order of the Euler tour of their
+//!   Reeb graph, each swept by lanes at most `step` columns apart, the first and last lane on
+//!   the cell's own sides, consecutive lanes joined along the cell's boundary (so the
+//!   boundary's slopes are swept too); transits between cells by A*.
+//! - [`lawnmower`]: one lane every `step` columns over the whole region (and one on its last
+//!   column), each column's runs swept in boustrophedon order, A* between runs.
+//! - [`spanning_tree`]: spanning-tree coverage (Gabriely and Rimon, Annals of Mathematics and
+//!   Artificial Intelligence 31, 2001) on blocks of 2 × 2 sub-cells of `step` cells.
+
+use crate::CoverError;
+use crate::bcd::{BcdCell, Decomposition, decompose};
+use crate::euler::{GraphEdge, Tour, euler_tour};
+use crate::region::Frame;
+use crate::route::{CellPath, simplify, transit_to};
+
+/// A cell side facing obstacles over at least this fraction of its length gets its own lane.
+pub(crate) const EDGE_FACING: f64 = 0.5;
+
+/// A boustrophedon plan in its frame.
+#[derive(Debug, Clone)]
+pub(crate) struct BcdPlan {
+    pub path: CellPath,
+    pub decomposition: Decomposition,
+    pub tour: Tour,
+    /// Cells in the order they are swept.
+    pub order: Vec<usize>,
+}
+
+/// Fraction of the cell's side column `x` whose neighbour column `x + dx` is not reachable:
+/// how much of that side faces an obstacle rather than another cell.
+fn facing_obstacle(frame: &Frame, cell: &BcdCell, x: i64, dx: i64) -> f64 {
+    let (lo, hi) = cell.segs[(x - cell.x0) as usize];
+    let blocked = (lo..=hi).filter(|&y| !frame.is_legal(x + dx, y)).count();
+    blocked as f64 / (hi - lo + 1) as f64
+}
+
+/// Lane columns of a cell. Interior lanes lie on one lattice for the whole map (columns
+/// `≡ phase mod step`), so neighbouring cells' lanes continue each other's spacing instead of
+/// doubling up at every critical point (a noisy map has hundreds). A side mostly facing an
+/// obstacle (at least [`EDGE_FACING`] of it) gets a lane of its own, so the strip the tool can
+/// reach beyond it is swept; a cell no lattice column crosses gets its middle column. Lanes
+/// whose neighbours are within `step` of each other are then dropped.
+fn lane_columns(frame: &Frame, cell: &BcdCell, step: i64, phase: i64) -> Vec<i64> {
+    let (x0, x1) = (cell.x0, cell.x1() - 1);
+    let mut lanes: Vec<i64> = Vec::new();
+    if facing_obstacle(frame, cell, x0, -1) >= EDGE_FACING {
+        lanes.push(x0);
+    }
+    let first = x0 + (phase - x0).rem_euclid(step);
+    lanes.extend((first..=x1).step_by(step as usize));
+    if facing_obstacle(frame, cell, x1, 1) >= EDGE_FACING {
+        lanes.push(x1);
+    }
+    lanes.dedup();
+    if lanes.is_empty() {
+        lanes.push((x0 + x1) / 2);
+    }
+    // Drop a lane whose two neighbours are close enough to cover what it would.
+    let mut k = 1;
+    while k + 1 < lanes.len() {
+        if lanes[k + 1] - lanes[k - 1] <= step {
+            lanes.remove(k);
+        } else {
+            k += 1;
+        }
+    }
+    lanes
+}
+
+/// The staircase along the cell's top (`top`) or bottom boundary from column `a` to column
+/// `b`, starting at `(a, f(a))` and ending at `(b, f(b))`, 4-connected inside the cell.
+fn boundary_walk(cell: &BcdCell, a: i64, b: i64, top: bool) -> Vec<(i64, i64)> {
+    let seg = |c: i64| cell.segs[(c - cell.x0) as usize];
+    let f = |c: i64| if top { seg(c).1 } else { seg(c).0 };
+    let dir = if b >= a { 1 } else { -1 };
+    let mut out = vec![(a, f(a))];
+    let mut c = a;
+    while c != b {
+        let n = c + dir;
+        let (y, yn) = (f(c), f(n));
+        let (lo, hi) = seg(c);
+        if (lo..=hi).contains(&yn) {
+            out.push((c, yn));
+            out.push((n, yn));
+        } else {
+            out.push((n, y));
+            out.push((n, yn));
+        }
+        c = n;
+    }
+    out.dedup();
+    out
+}
+
+fn d2(a: (i64, i64), b: (i64, i64)) -> i64 {
+    (a.0 - b.0).pow(2) + (a.1 - b.1).pow(2)
+}
+
+/// Sweeps one cell lane by lane, lanes in `forward` (increasing `x`) order or the reverse,
+/// starting at whichever end of the first lane is nearer the path's end.
+fn sweep_cell(
+    frame: &Frame,
+    path: &mut CellPath,
+    cell: &BcdCell,
+    forward: bool,
+    step: i64,
+    phase: i64,
+    tol: f64,
+) -> Result<(), CoverError> {
+    let mut lanes = lane_columns(frame, cell, step, phase);
+    if !forward {
+        lanes.reverse();
+    }
+    let seg = |c: i64| cell.segs[(c - cell.x0) as usize];
+    let first = lanes[0];
+    let (lo, hi) = seg(first);
+    let here = path.end().unwrap_or((first, lo));
+    let mut up = d2(here, (first, lo)) <= d2(here, (first, hi));
+    transit_to(
+        &frame.trav,
+        path,
+        if up { (first, lo) } else { (first, hi) },
+    )?;
+    for (k, &c) in lanes.iter().enumerate() {
+        let (lo, hi) = seg(c);
+        path.push(if up { (c, hi) } else { (c, lo) }, true);
+        if let Some(&next) = lanes.get(k + 1) {
+            let walk = boundary_walk(cell, c, next, up);
+            for p in simplify(&frame.trav, &walk, tol).into_iter().skip(1) {
+                path.push(p, true);
+            }
+            up = !up;
+        }
+    }
+    Ok(())
+}
+
+/// The boustrophedon plan from `start` (frame cell, legal).
+pub(crate) fn boustrophedon(
+    frame: &Frame,
+    start: (i64, i64),
+    step: i64,
+    tol: f64,
+) -> Result<BcdPlan, CoverError> {
+    let d = decompose(frame);
+    let edges: Vec<GraphEdge> = (0..d.cells.len())
+        .map(|c| (d.cells[c].left, d.cells[c].right, d.transit_length(c)))
+        .collect();
+    // The tour starts at the critical point nearest the start.
+    let sp = [start.0 as f64 + 0.5, start.1 as f64 + 0.5];
+    let start_v = (0..d.vertices.len())
+        .min_by(|&a, &b| {
+            let da = (d.vertices[a][0] - sp[0]).hypot(d.vertices[a][1] - sp[1]);
+            let db = (d.vertices[b][0] - sp[0]).hypot(d.vertices[b][1] - sp[1]);
+            da.total_cmp(&db).then(a.cmp(&b))
+        })
+        .ok_or(CoverError::NothingToCover)?;
+    let tour = euler_tour(d.vertices.len(), &edges, start_v)?;
+    let phase = d
+        .cells
+        .iter()
+        .map(|c| c.x0)
+        .min()
+        .unwrap_or(0)
+        .rem_euclid(step);
+    let mut path = CellPath::default();
+    path.push(start, false);
+    let mut covered = vec![false; d.cells.len()];
+    let mut order = Vec::with_capacity(d.cells.len());
+    for &(e, fwd) in &tour.steps {
+        if covered[e] {
+            continue;
+        }
+        covered[e] = true;
+        order.push(e);
+        sweep_cell(frame, &mut path, &d.cells[e], fwd, step, phase, tol)?;
+    }
+    path.trim_trailing_transit();
+    path.merge_collinear();
+    Ok(BcdPlan {
+        path,
+        decomposition: d,
+        tour,
+        order,
+    })
+}
+
+/// The plain lawnmower from `start` (frame cell, legal).
+pub(crate) fn lawnmower(
+    frame: &Frame,
+    start: (i64, i64),
+    step: i64,
+) -> Result<CellPath, CoverError> {
+    let columns: Vec<i64> = (0..frame.width)
+        .filter(|&x| (0..frame.height).any(|y| frame.is_legal(x, y)))
+        .collect();
+    let mut path = CellPath::default();
+    path.push(start, false);
+    let (Some(&x0), Some(&x1)) = (columns.first(), columns.last()) else {
+        return Ok(path);
+    };
+    let mut lanes: Vec<i64> = (x0..=x1).step_by(step as usize).collect();
+    if lanes.last() != Some(&x1) {
+        lanes.push(x1);
+    }
+    for (k, &x) in lanes.iter().enumerate() {
+        let mut runs = Vec::new();
+        let mut y = 0;
+        while y < frame.height {
+            if frame.is_legal(x, y) {
+                let y0 = y;
+                while y + 1 < frame.height && frame.is_legal(x, y + 1) {
+                    y += 1;
+                }
+                runs.push((y0, y));
+            }
+            y += 1;
+        }
+        let up = k % 2 == 0;
+        if !up {
+            runs.reverse();
+        }
+        for (lo, hi) in runs {
+            let (a, b) = if up { (lo, hi) } else { (hi, lo) };
+            transit_to(&frame.trav, &mut path, (x, a))?;
+            path.push((x, b), true);
+        }
+    }
+    path.trim_trailing_transit();
+    path.merge_collinear();
+    Ok(path)
+}
+
+/// Spanning-tree coverage from `start` (frame cell, legal). Blocks of `2·step` cells whose
+/// four sub-cell centres and the square between them are legal are the tree's vertices;
+/// neighbouring blocks are joined when the two lines between their sub-cell centres are legal
+/// too. The path circumnavigates a breadth-first spanning tree from the block nearest the
+/// start, visiting every sub-cell centre of the tree's blocks once. Blocks that are partly
+/// blocked are not covered (the method's known limit).
+pub(crate) fn spanning_tree(
+    frame: &Frame,
+    start: (i64, i64),
+    step: i64,
+) -> Result<CellPath, CoverError> {
+    let s = step;
+    let mut path = CellPath::default();
+    path.push(start, false);
+    let (mut xmin, mut ymin) = (i64::MAX, i64::MAX);
+    for y in 0..frame.height {
+        for x in 0..frame.width {
+            if frame.is_legal(x, y) {
+                xmin = xmin.min(x);
+                ymin = ymin.min(y);
+            }
+        }
+    }
+    if xmin == i64::MAX {
+        return Ok(path);
+    }
+    let mi = ((frame.width - xmin) / (2 * s)).max(0) + 1;
+    let mj = ((frame.height - ymin) / (2 * s)).max(0) + 1;
+    let corner = |i: i64, j: i64| (xmin + 2 * i * s, ymin + 2 * j * s);
+    let rect_legal = |x0: i64, y0: i64, x1: i64, y1: i64| {
+        (y0..=y1).all(|y| (x0..=x1).all(|x| frame.is_legal(x, y)))
+    };
+    let usable: Vec<bool> = (0..mi * mj)
+        .map(|k| {
+            let (px, py) = corner(k % mi, k / mi);
+            rect_legal(px, py, px + s, py + s)
+        })
+        .collect();
+    // Whether block (i, j) joins its +x (`di == 1`) or +y neighbour.
+    let joined = |i: i64, j: i64, di: i64| {
+        let (px, py) = corner(i, j);
+        if di == 1 {
+            rect_legal(px + s, py, px + 2 * s, py) && rect_legal(px + s, py + s, px + 2 * s, py + s)
+        } else {
+            rect_legal(px, py + s, px, py + 2 * s) && rect_legal(px + s, py + s, px + s, py + 2 * s)
+        }
+    };
+    // Root: the usable block whose centre is nearest the start.
+    let root = (0..mi * mj)
+        .filter(|&k| usable[k as usize])
+        .min_by_key(|&k| {
+            let (px, py) = corner(k % mi, k / mi);
+            (d2((px + s / 2, py + s / 2), start), k)
+        });
+    let Some(root) = root else {
+        return Ok(path);
+    };
+    // Breadth-first tree; `side[k]` bit 0..4: a tree edge leaves block k towards +x, -x, +y, -y.
+    let mut side = vec![0u8; (mi * mj) as usize];
+    let mut seen = vec![false; (mi * mj) as usize];
+    seen[root as usize] = true;
+    let mut queue = std::collections::VecDeque::from([root]);
+    let mut blocks = 0usize;
+    while let Some(k) = queue.pop_front() {
+        blocks += 1;
+        let (i, j) = (k % mi, k / mi);
+        for (bit, di, dj) in [(0u8, 1i64, 0i64), (1, -1, 0), (2, 0, 1), (3, 0, -1)] {
+            let (ni, nj) = (i + di, j + dj);
+            if ni < 0 || nj < 0 || ni >= mi || nj >= mj {
+                continue;
+            }
+            let nk = nj * mi + ni;
+            if seen[nk as usize] || !usable[nk as usize] {
+                continue;
+            }
+            let ok = if di + dj > 0 {
+                joined(i, j, di)
+            } else {
+                joined(ni, nj, -di)
+            };
+            if !ok {
+                continue;
+            }
+            seen[nk as usize] = true;
+            side[k as usize] |= 1 << bit;
+            side[nk as usize] |= 1 << (bit ^ 1);
+            queue.push_back(nk);
+        }
+    }
+    // Sub-cell graph: lattice (2·mi) × (2·mj); each tree block's 4-cycle, minus the sides a
+    // tree edge crosses, plus the two links across each tree edge.
+    let sw = 2 * mi;
+    let sub = |a: i64, b: i64| (b * sw + a) as usize;
+    let mut nbr: Vec<Vec<usize>> = vec![Vec::new(); (sw * 2 * mj) as usize];
+    let link = |nbr: &mut Vec<Vec<usize>>, p: usize, q: usize| {
+        nbr[p].push(q);
+        nbr[q].push(p);
+    };
+    for k in 0..mi * mj {
+        if !seen[k as usize] {
+            continue;
+        }
+        let (i, j) = (k % mi, k / mi);
+        let (a, b) = (2 * i, 2 * j);
+        let sd = side[k as usize];
+        let (bl, br, tl, tr) = (sub(a, b), sub(a + 1, b), sub(a, b + 1), sub(a + 1, b + 1));
+        if sd & 1 == 0 {
+            link(&mut nbr, br, tr);
+        } else {
+            // Across to the right neighbour's left sub-cells.
+            link(&mut nbr, br, sub(a + 2, b));
+            link(&mut nbr, tr, sub(a + 2, b + 1));
+        }
+        if sd & 2 == 0 {
+            link(&mut nbr, bl, tl);
+        }
+        if sd & 4 == 0 {
+            link(&mut nbr, tl, tr);
+        } else {
+            link(&mut nbr, tl, sub(a, b + 2));
+            link(&mut nbr, tr, sub(a + 1, b + 2));
+        }
+        if sd & 8 == 0 {
+            link(&mut nbr, bl, br);
+        }
+    }
+    let pos = |q: usize| {
+        let (a, b) = (q as i64 % sw, q as i64 / sw);
+        (xmin + a * s, ymin + b * s)
+    };
+    let first = (0..nbr.len())
+        .filter(|&q| !nbr[q].is_empty())
+        .min_by_key(|&q| (d2(pos(q), start), q))
+        .ok_or(CoverError::Internal("empty spanning tree"))?;
+    transit_to(&frame.trav, &mut path, pos(first))?;
+    let (mut prev, mut at) = (usize::MAX, first);
+    for _ in 1..4 * blocks {
+        let next = nbr[at]
+            .iter()
+            .copied()
+            .find(|&q| q != prev)
+            .ok_or(CoverError::Internal("spanning-tree cycle broken"))?;
+        path.push(pos(next), true);
+        prev = at;
+        at = next;
+    }
+    path.merge_collinear();
+    Ok(path)
+}
