@@ -34,6 +34,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .filter(|(_, s)| **s)
             .map(|(w, _)| cairn_coverage::metrics::length(w))
             .sum();
+        let mut legs: Vec<f64> = Vec::new();
+        let mut cur = 0.0;
+        for (w, sw) in plan.single.points.windows(2).zip(&plan.single.sweep) {
+            if *sw {
+                if cur > 0.0 {
+                    legs.push(cur);
+                    cur = 0.0;
+                }
+            } else {
+                cur += cairn_coverage::metrics::length(w);
+            }
+        }
+        legs.sort_by(|a, b| b.total_cmp(a));
+        println!(
+            "  transit legs {} top {:?}",
+            legs.len(),
+            &legs[..legs.len().min(12)]
+                .iter()
+                .map(|x| (x * 10.0).round() / 10.0)
+                .collect::<Vec<_>>()
+        );
         println!(
             "  sweep {:.1} m transit {:.1} m cells {}",
             sweep_len,
@@ -63,6 +84,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         _ => [80, 80, 255],
                     };
                     px[o..o + 3].copy_from_slice(&c);
+                }
+            }
+            for (k, c) in plan.cells.iter().enumerate() {
+                let col = [
+                    (k * 97 % 200 + 55) as u8,
+                    (k * 57 % 200 + 55) as u8,
+                    (k * 31 % 200 + 55) as u8,
+                ];
+                for &[line, a, b] in &c.runs {
+                    for v in a..=b {
+                        let (x, y) = match plan.axis {
+                            cairn_coverage::Axis::X => (line, v),
+                            cairn_coverage::Axis::Y => (v, line),
+                        };
+                        if std::env::var("CELLS").is_ok() {
+                            let o = ((h - 1 - y as usize) * w + x as usize) * 3;
+                            px[o..o + 3].copy_from_slice(&col);
+                        }
+                    }
                 }
             }
             for p in &plan.single.points {

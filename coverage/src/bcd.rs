@@ -176,6 +176,206 @@ pub fn decompose(frame: &Frame) -> Decomposition {
     d
 }
 
+/// A cell as it is swept: per column from `x0`, its segments in increasing `y`. Decomposition
+/// cells have one per column; [`merge_islands`] joins cells around small obstacles, whose
+/// columns then have several (a lane crossing the obstacle goes around it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepCell {
+    /// First column.
+    pub x0: i64,
+    /// Per column, the segments `(y0, y1)` (both included), sorted.
+    pub cols: Vec<Vec<(i64, i64)>>,
+    /// Reeb-graph vertex at the left end.
+    pub left: usize,
+    /// Reeb-graph vertex at the right end.
+    pub right: usize,
+}
+
+impl SweepCell {
+    /// One past the last column.
+    pub fn x1(&self) -> i64 {
+        self.x0 + self.cols.len() as i64
+    }
+
+    /// The segments of column `x` (empty outside the cell).
+    pub fn col(&self, x: i64) -> &[(i64, i64)] {
+        usize::try_from(x - self.x0)
+            .ok()
+            .and_then(|i| self.cols.get(i))
+            .map_or(&[], Vec::as_slice)
+    }
+
+    /// Lowest and highest row of column `x` (clamped into the cell).
+    pub fn span(&self, x: i64) -> (i64, i64) {
+        let c = self.col(x.clamp(self.x0, self.x1() - 1));
+        (c.first().map_or(0, |s| s.0), c.last().map_or(-1, |s| s.1))
+    }
+
+    /// Length of a transit from one end to the other, cells: along the columns' mid-heights
+    /// from the left vertex to the right one.
+    pub fn transit_length(&self, vertices: &[[f64; 2]]) -> f64 {
+        let mid = |i: usize| {
+            let (lo, hi) = self.span(self.x0 + i as i64);
+            [
+                self.x0 as f64 + i as f64 + 0.5,
+                (lo + hi) as f64 / 2.0 + 0.5,
+            ]
+        };
+        let d = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let n = self.cols.len();
+        let mut len = d(vertices[self.left], mid(0));
+        for i in 1..n {
+            len += d(mid(i - 1), mid(i));
+        }
+        len + d(mid(n - 1), vertices[self.right])
+    }
+}
+
+/// Joins the cells around small obstacles: parallel cells between the same two critical points
+/// (the cells above and below an island, as a chair leg makes) at most `max_cols` columns wide
+/// become one cell with two segments per column; then a vertex left with one cell ending and
+/// one starting there is no longer critical and the two cells are concatenated. Repeated until
+/// nothing changes. On a cluttered map this removes most of the decomposition's cells, each of
+/// which would cost a visit of its own; the price is a detour around the island on each lane
+/// that crosses it.
+pub fn merge_islands(d: &Decomposition, max_cols: i64) -> Vec<SweepCell> {
+    let mut cells: Vec<Option<SweepCell>> = d
+        .cells
+        .iter()
+        .map(|c| {
+            Some(SweepCell {
+                x0: c.x0,
+                cols: c.segs.iter().map(|&s| vec![s]).collect(),
+                left: c.left,
+                right: c.right,
+            })
+        })
+        .collect();
+    loop {
+        let mut changed = false;
+        // Parallel narrow cells.
+        let mut by_ends: std::collections::BTreeMap<(usize, usize), Vec<usize>> =
+            Default::default();
+        for (k, c) in cells.iter().enumerate() {
+            if let Some(c) = c
+                && (c.cols.len() as i64) <= max_cols
+            {
+                by_ends.entry((c.left, c.right)).or_default().push(k);
+            }
+        }
+        for ks in by_ends.values().filter(|ks| ks.len() >= 2) {
+            let first = ks[0];
+            for &k in &ks[1..] {
+                let Some(other) = cells[k].take() else {
+                    continue;
+                };
+                if let Some(c) = cells[first].as_mut() {
+                    for (col, extra) in c.cols.iter_mut().zip(other.cols) {
+                        col.extend(extra);
+                        col.sort_unstable();
+                    }
+                }
+            }
+            changed = true;
+        }
+        // Vertices with one cell ending and one starting.
+        let mut ending = vec![Vec::new(); d.vertices.len()];
+        let mut starting = vec![Vec::new(); d.vertices.len()];
+        for (k, c) in cells.iter().enumerate() {
+            if let Some(c) = c {
+                ending[c.right].push(k);
+                starting[c.left].push(k);
+            }
+        }
+        for v in 0..d.vertices.len() {
+            let (a, b) = match (ending[v].as_slice(), starting[v].as_slice()) {
+                (&[a], &[b]) => (a, b),
+                _ => continue,
+            };
+            if a == b || cells[a].is_none() {
+                continue;
+            }
+            let Some(next) = cells[b].take() else {
+                continue;
+            };
+            if let Some(c) = cells[a].as_mut() {
+                c.cols.extend(next.cols);
+                c.right = next.right;
+                // The merged cell now ends where `next` did.
+                ending[next.right].retain(|&k| k != b);
+                ending[next.right].push(a);
+            }
+            changed = true;
+        }
+        if !changed {
+            break;
+        }
+    }
+    cells.into_iter().flatten().collect()
+}
+
+/// Groups cells into chains to sweep in one go: at every critical point, the cell ending
+/// there and the cell starting there whose boundary spans overlap most (ties to the lower
+/// index) are joined. A split or merge then costs only the side branch a visit of its own, not
+/// a break of the main run of columns; the Reeb graph (and its tour) stays as it is and only
+/// orders the chains. Each chain lists its cells left to right; every cell is in one chain.
+pub fn chains(cells: &[SweepCell], vertices: usize) -> Vec<Vec<usize>> {
+    let mut ending = vec![Vec::new(); vertices];
+    let mut starting = vec![Vec::new(); vertices];
+    for (k, c) in cells.iter().enumerate() {
+        ending[c.right].push(k);
+        starting[c.left].push(k);
+    }
+    let mut next = vec![usize::MAX; cells.len()];
+    let mut has_prev = vec![false; cells.len()];
+    for v in 0..vertices {
+        let mut best: Option<(i64, usize, usize)> = None;
+        for &a in &ending[v] {
+            let (alo, ahi) = cells[a].span(cells[a].x1() - 1);
+            for &b in &starting[v] {
+                let (blo, bhi) = cells[b].span(cells[b].x0);
+                let overlap = ahi.min(bhi) - alo.max(blo);
+                if best.is_none_or(|(o, _, _)| overlap > o) {
+                    best = Some((overlap, a, b));
+                }
+            }
+        }
+        if let Some((_, a, b)) = best {
+            next[a] = b;
+            has_prev[b] = true;
+        }
+    }
+    let mut out = Vec::new();
+    for (k, &prev) in has_prev.iter().enumerate() {
+        if prev {
+            continue;
+        }
+        let mut chain = vec![k];
+        let mut at = k;
+        while next[at] != usize::MAX {
+            at = next[at];
+            chain.push(at);
+        }
+        out.push(chain);
+    }
+    out
+}
+
+/// The cells of a chain as one cell (their columns in order).
+pub fn join(cells: &[SweepCell], chain: &[usize]) -> SweepCell {
+    let first = &cells[chain[0]];
+    let mut cols = Vec::new();
+    for &k in chain {
+        cols.extend(cells[k].cols.iter().cloned());
+    }
+    SweepCell {
+        x0: first.x0,
+        cols,
+        left: first.left,
+        right: cells[chain[chain.len() - 1]].right,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,6 +405,7 @@ mod tests {
         Frame {
             axis: Axis::X,
             trav: Traversability::from_passages(&passages, 1.0).unwrap(),
+            tool: legal.clone(),
             legal,
             width: w as i64,
             height: h as i64,

@@ -23,6 +23,7 @@
 //! ```
 
 pub mod bcd;
+pub mod cellsweep;
 pub mod euler;
 pub mod matching;
 pub mod metrics;
@@ -299,32 +300,39 @@ impl Planner {
         let tol = (step as f64 / 4.0).max(0.5);
         let mut best: Option<(f64, CoveragePlan, CellPath)> = None;
         for &axis in axes {
-            let frame = region::Frame::new(axis, &self.region.trav, &self.region.reachable)?;
+            let frame = region::Frame::new(
+                axis,
+                &self.region.trav,
+                &self.region.reachable,
+                &self.region.tool_area,
+            )?;
             let start = frame.from_map(self.region.starts[0]);
             let (path, cells, order, graph) = match method {
                 Method::Boustrophedon => {
-                    let p = sweep::boustrophedon(&frame, start, step, tol)?;
+                    let radius = self.config.tool_width / 2.0 / g.resolution;
+                    let p = cellsweep::boustrophedon(&frame, start, step, radius, tol)?;
                     let cells = p
-                        .decomposition
                         .cells
                         .iter()
                         .map(|c| CellRuns {
                             runs: c
-                                .segs
+                                .cols
                                 .iter()
                                 .enumerate()
-                                .map(|(i, s)| [c.x0 + i as i64, s.0, s.1])
+                                .flat_map(|(i, col)| {
+                                    col.iter().map(move |s| [c.x0 + i as i64, s.0, s.1])
+                                })
                                 .collect(),
                         })
                         .collect();
-                    let d = &p.decomposition;
-                    let mut degree = vec![0usize; d.vertices.len()];
-                    for c in &d.cells {
+                    let mut degree = vec![0usize; p.decomposition.vertices.len()];
+                    for c in &p.cells {
                         degree[c.left] += 1;
                         degree[c.right] += 1;
                     }
                     let odd = degree.iter().filter(|&&k| k % 2 == 1).count();
-                    let graph = [d.vertices.len(), odd, p.tour.duplicated.len()];
+                    let vertices = degree.iter().filter(|&&k| k > 0).count();
+                    let graph = [vertices, odd, p.tour.duplicated.len()];
                     (p.path, cells, p.order, graph)
                 }
                 Method::Lawnmower => (

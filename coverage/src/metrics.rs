@@ -67,13 +67,46 @@ pub fn turns(points: &[[f64; 2]]) -> usize {
     n
 }
 
+/// Calls `f(x, y, t)` for every cell of a `w × h` grid whose sample point lies within `r`
+/// cells of the segment `a → b` (grid coordinates), `t` in `[0, 1]` where along the segment
+/// the nearest point is.
+pub(crate) fn capsule(
+    a: [f64; 2],
+    b: [f64; 2],
+    r: f64,
+    w: i64,
+    h: i64,
+    mut f: impl FnMut(i64, i64, f64),
+) {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let r2 = r * r;
+    let x0 = ((a[0].min(b[0]) - r - 1.0).floor() as i64).max(0);
+    let x1 = ((a[0].max(b[0]) + r + 1.0).ceil() as i64).min(w - 1);
+    let y0 = ((a[1].min(b[1]) - r - 1.0).floor() as i64).max(0);
+    let y1 = ((a[1].max(b[1]) + r + 1.0).ceil() as i64).min(h - 1);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (px, py) = (x as f64 + SAMPLE[0] - a[0], y as f64 + SAMPLE[1] - a[1]);
+            let t = if len2 > 0.0 {
+                ((px * dx + py * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (ex, ey) = (px - t * dx, py - t * dy);
+            if ex * ex + ey * ey <= r2 {
+                f(x, y, t);
+            }
+        }
+    }
+}
+
 /// Per cell, the number of separate passes of a tool `width` metres wide along `paths` (world
 /// metres); passes of different paths add up.
 pub fn passes(geometry: &GridGeometry, paths: &[&[[f64; 2]]], width: f64) -> Vec<u16> {
     let g = geometry;
     let (w, h) = (i64::from(g.width), i64::from(g.height));
     let r = width / 2.0 / g.resolution;
-    let r2 = r * r;
     let gap = NEW_PASS_WIDTHS * width / g.resolution;
     let mut count = vec![0u16; g.len()];
     let mut last = vec![f64::NEG_INFINITY; g.len()];
@@ -86,34 +119,16 @@ pub fn passes(geometry: &GridGeometry, paths: &[&[[f64; 2]]], width: f64) -> Vec
             _ => pts.windows(2).map(|w| (w[0], w[1])).collect(),
         };
         for (a, b) in segs {
-            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-            let len2 = dx * dx + dy * dy;
-            let seg = len2.sqrt();
-            let x0 = ((a[0].min(b[0]) - r - 1.0).floor() as i64).max(0);
-            let x1 = ((a[0].max(b[0]) + r + 1.0).ceil() as i64).min(w - 1);
-            let y0 = ((a[1].min(b[1]) - r - 1.0).floor() as i64).max(0);
-            let y1 = ((a[1].max(b[1]) + r + 1.0).ceil() as i64).min(h - 1);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let (px, py) = (x as f64 + SAMPLE[0] - a[0], y as f64 + SAMPLE[1] - a[1]);
-                    let t = if len2 > 0.0 {
-                        ((px * dx + py * dy) / len2).clamp(0.0, 1.0)
-                    } else {
-                        0.0
-                    };
-                    let (ex, ey) = (px - t * dx, py - t * dy);
-                    if ex * ex + ey * ey > r2 {
-                        continue;
-                    }
-                    let i = (y * w + x) as usize;
-                    // Where along the path the tool passed nearest the cell.
-                    let at = s + t * seg;
-                    if at - last[i] > gap {
-                        count[i] = count[i].saturating_add(1);
-                    }
-                    last[i] = at;
+            let seg = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            capsule(a, b, r, w, h, |x, y, t| {
+                let i = (y * w + x) as usize;
+                // Where along the path the tool passed nearest the cell.
+                let at = s + t * seg;
+                if at - last[i] > gap {
+                    count[i] = count[i].saturating_add(1);
                 }
-            }
+                last[i] = at;
+            });
             s += seg;
         }
     }

@@ -32,6 +32,8 @@ pub struct Frame {
     pub trav: Traversability,
     /// Cells of this frame whose centre a robot can drive to from the start, row-major.
     pub legal: Vec<bool>,
+    /// The tool-reachable area in this frame, row-major.
+    pub tool: Vec<bool>,
     /// Columns.
     pub width: i64,
     /// Rows.
@@ -41,7 +43,12 @@ pub struct Frame {
 impl Frame {
     /// Builds the frame for `axis` from the map's inflated traversability and reachable mask
     /// (both in the map's own frame).
-    pub fn new(axis: Axis, trav: &Traversability, legal: &Grid<bool>) -> Result<Self, CoverError> {
+    pub fn new(
+        axis: Axis,
+        trav: &Traversability,
+        legal: &Grid<bool>,
+        tool: &Grid<bool>,
+    ) -> Result<Self, CoverError> {
         let g = *legal.geometry();
         let (w, h) = (i64::from(g.width), i64::from(g.height));
         match axis {
@@ -49,6 +56,7 @@ impl Frame {
                 axis,
                 trav: trav.clone(),
                 legal: legal.data().to_vec(),
+                tool: tool.data().to_vec(),
                 width: w,
                 height: h,
             }),
@@ -56,10 +64,12 @@ impl Frame {
                 let tg = GridGeometry::new(g.height, g.width, g.resolution, [0.0, 0.0]);
                 let mut passages = Vec::with_capacity(g.len());
                 let mut mask = Vec::with_capacity(g.len());
+                let mut tmask = Vec::with_capacity(g.len());
                 for ty in 0..w {
                     for tx in 0..h {
                         passages.push(trav.passage(ty, tx));
                         mask.push(legal.data()[(tx * w + ty) as usize]);
+                        tmask.push(tool.data()[(tx * w + ty) as usize]);
                     }
                 }
                 let grid = Grid::from_vec(tg, passages).ok_or(CoverError::Internal("transpose"))?;
@@ -67,6 +77,7 @@ impl Frame {
                     axis,
                     trav: Traversability::from_passages(&grid, 1.0)?,
                     legal: mask,
+                    tool: tmask,
                     width: h,
                     height: w,
                 })
@@ -82,6 +93,16 @@ impl Frame {
             && x < self.width
             && y < self.height
             && self.legal[(y * self.width + x) as usize]
+    }
+
+    /// Whether `(x, y)` is in the tool-reachable area.
+    #[inline]
+    pub fn is_tool(&self, x: i64, y: i64) -> bool {
+        x >= 0
+            && y >= 0
+            && x < self.width
+            && y < self.height
+            && self.tool[(y * self.width + x) as usize]
     }
 
     /// A cell of this frame in the map's frame.

@@ -8,6 +8,7 @@
 //!   velocity commands they obey.
 //! - [`bench`]: strategies × seeds, in parallel, with a report; [`judge`]: how long robots
 //!   stalled and the coverage curve stayed flat.
+//! - [`cover`]: a fleet driven along coverage plans by the agents' follower and envelope.
 //! - [`report`] and [`plot`]: `report.json`, `report.md` and the PNGs.
 //!
 //! No async runtime, no network, no wall clock in any result: the compiler keeps it so (this
@@ -15,6 +16,7 @@
 //! fault runner) lives in the `cairn-sim` crate and steps the same [`world::World`].
 
 pub mod bench;
+pub mod cover;
 pub mod drivers;
 pub mod judge;
 pub mod localization;
