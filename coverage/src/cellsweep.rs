@@ -341,21 +341,21 @@ fn sweep_cell(
     for s in after {
         spur(frame, path, s)?;
     }
-    // Faces of obstacles inside the cell (a chain's joints, islands, notches): nearest first,
-    // each only while it still adds enough.
-    let mut faces = inner_faces(frame, cell);
-    loop {
+    // Faces of obstacles inside the cell (a chain's joints, islands, notches), in order of
+    // distance from where the lanes ended (sorted once: re-choosing the nearest after every
+    // spur was quadratic in the faces of a large cell), each only if it still adds enough.
+    swept.update(path);
+    let here = path.end().unwrap_or((cell.x0, 0));
+    let mut faces: Vec<(i64, (i64, i64), i64)> = inner_faces(frame, cell)
+        .into_iter()
+        .filter(|f| worth(frame, swept, f))
+        .collect();
+    faces.sort_by_key(|f| (d2(here, (f.0, f.1.0)).min(d2(here, (f.0, f.1.1))), f.0, f.1));
+    for f in faces {
         swept.update(path);
-        let here = path.end().unwrap_or((cell.x0, 0));
-        let best = faces
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| worth(frame, swept, f))
-            .min_by_key(|(k, f)| (d2(here, (f.0, f.1.0)).min(d2(here, (f.0, f.1.1))), *k))
-            .map(|(k, _)| k);
-        let Some(k) = best else { break };
-        let (x, run, _) = faces.swap_remove(k);
-        spur(frame, path, (x, run))?;
+        if worth(frame, swept, &f) {
+            spur(frame, path, (f.0, f.1))?;
+        }
     }
     Ok(())
 }

@@ -61,12 +61,6 @@ pub enum CoverError {
         /// Index of the robot.
         robot: usize,
     },
-    /// A robot cannot reach the region the first robot starts in.
-    #[error("robot {robot} cannot reach the first robot's region")]
-    Unreachable {
-        /// Index of the robot.
-        robot: usize,
-    },
     /// Nothing on the map can be driven.
     #[error("the map has no traversable cell")]
     NothingToCover,
@@ -133,7 +127,8 @@ pub struct CoverConfig {
     /// Robot footprint radius, metres. Default 0.2 (the simulator's vehicle).
     pub robot_radius: f64,
     /// Gap kept between footprint and obstacles, metres; the map is inflated by radius plus
-    /// clearance. Default 0.035 (the agents' safety margin).
+    /// clearance (to the obstacle cells' nearest points, [`CoverConfig::inflation`]). Default
+    /// 0.035 (the agents' safety margin).
     pub clearance: f64,
     /// Lane direction. Default `auto`.
     pub axis: AxisChoice,
@@ -143,7 +138,16 @@ pub struct CoverConfig {
     /// A start on a blocked cell moves to the nearest traversable cell within this, metres.
     /// Default 0.5.
     pub start_snap_m: f64,
+    /// Lanes lie on cell centres, a whole number of cells apart, so on a map whose cells are
+    /// coarse against the tool (Moving AI maps at 0.2 m, a 0.3 m tool: lanes 0.2 m apart) the
+    /// planner splits each cell into up to this many per side, the fewest that bring the lane
+    /// spacing within 5 % of the tool width, as long as the grid stays within
+    /// [`MAX_REFINED_CELLS`]. 1 plans on the map's own cells. Default 4.
+    pub refine_max: u32,
 }
+
+/// The largest grid refinement makes, cells.
+pub const MAX_REFINED_CELLS: usize = 1 << 22;
 
 impl Default for CoverConfig {
     fn default() -> Self {
@@ -154,6 +158,7 @@ impl Default for CoverConfig {
             axis: AxisChoice::Auto,
             turn_cost_m: 0.5,
             start_snap_m: 0.5,
+            refine_max: 4,
         }
     }
 }
@@ -175,8 +180,66 @@ impl CoverConfig {
                 return Err(bad(&format!("{k} must be finite and >= 0, got"), v));
             }
         }
+        if !(1..=16).contains(&self.refine_max) {
+            return Err(CoverError::InvalidConfig(format!(
+                "refine_max must be in 1..=16, got {}",
+                self.refine_max
+            )));
+        }
         Ok(())
     }
+
+    /// The inflation radius on a grid of `resolution` metres, between cell centres: radius plus
+    /// clearance plus a cell's diagonal. Plans run through free cells, and a point anywhere in
+    /// a free cell then keeps radius plus clearance from the nearest *point* of every occupied
+    /// cell (what the agents' safety envelope measures): half a diagonal from the point to its
+    /// cell's centre, half from the obstacle's centre to its edge.
+    pub fn inflation(&self, resolution: f64) -> f64 {
+        self.robot_radius + self.clearance + resolution * std::f64::consts::SQRT_2
+    }
+
+    /// How many planning cells per map cell side for a map of `cells` cells of `resolution`
+    /// metres (see [`CoverConfig::refine_max`]).
+    pub fn refinement(&self, resolution: f64, cells: usize) -> u32 {
+        let spacing = |k: u32| {
+            let r = resolution / f64::from(k);
+            (self.tool_width / r + 1e-9).floor().max(1.0) * r
+        };
+        let mut best = 1;
+        for k in 1..=self.refine_max {
+            if cells.saturating_mul((k * k) as usize) > MAX_REFINED_CELLS && k > 1 {
+                break;
+            }
+            if spacing(k) > spacing(best) + 1e-12 {
+                best = k;
+            }
+            if spacing(k) >= 0.95 * self.tool_width {
+                break;
+            }
+        }
+        best
+    }
+}
+
+/// `grid` with every cell split into `k × k` cells of the same class.
+pub fn refine(grid: &Grid<Cell>, k: u32) -> Grid<Cell> {
+    if k <= 1 {
+        return grid.clone();
+    }
+    let g = grid.geometry();
+    let geo = GridGeometry::new(
+        g.width * k,
+        g.height * k,
+        g.resolution / f64::from(k),
+        g.origin,
+    );
+    let (w, k) = (geo.width as usize, k as usize);
+    let mut data = Vec::with_capacity(geo.len());
+    for y in 0..geo.height as usize {
+        let row = &grid.data()[(y / k) * g.width as usize..][..g.width as usize];
+        data.extend((0..w).map(|x| row[x / k]));
+    }
+    Grid::from_vec(geo, data).unwrap_or_else(|| grid.clone())
 }
 
 /// One robot's plan in world metres.
@@ -247,7 +310,8 @@ fn to_world(g: &GridGeometry, path: &CellPath) -> RobotPlan {
 
 impl Planner {
     /// Prepares `grid` (occupied and unknown cells are obstacles) for robots starting at
-    /// `starts` (world metres, at least one; all must reach the first one's region).
+    /// `starts` (world metres, at least one). The region covered is the first robot's; a robot
+    /// that cannot reach it gets an empty plan.
     pub fn new(
         grid: &Grid<Cell>,
         config: CoverConfig,
@@ -257,9 +321,17 @@ impl Planner {
         if starts.is_empty() {
             return Err(CoverError::NoRobots);
         }
+        let k = config.refinement(grid.resolution(), grid.data().len());
+        let fine;
+        let grid = if k > 1 {
+            fine = refine(grid, k);
+            &fine
+        } else {
+            grid
+        };
         let region = Region::new(
             grid,
-            config.robot_radius + config.clearance,
+            config.inflation(grid.resolution()),
             config.tool_width,
             starts,
             config.start_snap_m,

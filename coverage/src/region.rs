@@ -124,6 +124,8 @@ impl Frame {
 /// The map prepared for coverage: inflated, the reachable region and the tool-reachable area.
 #[derive(Debug, Clone)]
 pub struct Region {
+    /// The planning grid: the map, or the map refined (see `CoverConfig::refine_max`).
+    pub map: Grid<Cell>,
     /// The map inflated by the robot radius plus clearance (unknown cells are obstacles).
     pub trav: Traversability,
     /// Cells whose centre the robots can drive to: the 4-connected traversable component
@@ -132,7 +134,9 @@ pub struct Region {
     /// Free cells whose centre lies within half a tool width of a reachable centre: what the
     /// tool can sweep at all, the denominator of the coverage metric.
     pub tool_area: Grid<bool>,
-    /// The robots' start cells (after snapping onto the reachable region), map frame.
+    /// The robots' start cells (after snapping onto a free cell), map frame. A robot whose
+    /// start is not in the first robot's region gets an empty plan (nothing it can reach is
+    /// to be covered).
     pub starts: Vec<(i64, i64)>,
 }
 
@@ -175,15 +179,11 @@ impl Region {
         };
         label.fill(u32::MAX);
         flood(&free, seed, w, h, &mut label, 0);
-        for (robot, &(x, y)) in start_cells.iter().enumerate() {
-            if label[(y * w + x) as usize] != 0 {
-                return Err(CoverError::Unreachable { robot });
-            }
-        }
         let reachable: Vec<bool> = label.iter().map(|&l| l == 0).collect();
         let tool_area = dilate(grid, &reachable, tool_width / 2.0);
         let reachable = Grid::from_vec(g, reachable).ok_or(CoverError::Internal("mask size"))?;
         Ok(Self {
+            map: grid.clone(),
             trav,
             reachable,
             tool_area,

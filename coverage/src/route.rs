@@ -3,6 +3,7 @@
 //! line-of-sight smoothing, staircases simplified within a tolerance.
 
 use cairn_core::planning::{Traversability, astar, segment_clear, smooth_path};
+use cairn_core::{Grid, GridGeometry};
 
 use crate::CoverError;
 
@@ -83,6 +84,13 @@ impl CellPath {
 
 /// The transit from `a` to `b` on the inflated map: A*, then line-of-sight smoothing.
 /// `None` when `b` cannot be reached.
+///
+/// The core's A* sets up arrays the size of the whole map for every search, which on a
+/// 2000 × 2000 map costs more than the search itself when the two ends are a few metres
+/// apart, as nearly all transits are. So the search runs on a window around both ends (a
+/// margin of 16 cells, then 4 times wider each time no path is found inside) and only falls
+/// back to the whole map when the window has grown to it. A path found in a window is a valid
+/// path on the map, though not always the shortest the whole map allows.
 pub fn transit(
     trav: &Traversability,
     a: (i64, i64),
@@ -94,7 +102,37 @@ pub fn transit(
     if segment_clear(trav, a, b) {
         return Ok(Some(vec![a, b]));
     }
-    Ok(astar(trav, a, b)?.map(|p| smooth_path(trav, &p.cells)))
+    let g = *trav.geometry();
+    let (w, h) = (i64::from(g.width), i64::from(g.height));
+    let mut margin = 16i64;
+    loop {
+        let x0 = (a.0.min(b.0) - margin).max(0);
+        let y0 = (a.1.min(b.1) - margin).max(0);
+        let x1 = (a.0.max(b.0) + margin).min(w - 1);
+        let y1 = (a.1.max(b.1) + margin).min(h - 1);
+        if x0 == 0 && y0 == 0 && x1 == w - 1 && y1 == h - 1 {
+            return Ok(astar(trav, a, b)?.map(|p| smooth_path(trav, &p.cells)));
+        }
+        let geo = GridGeometry::new(
+            (x1 - x0 + 1) as u32,
+            (y1 - y0 + 1) as u32,
+            g.resolution,
+            g.origin,
+        );
+        let mut cells = Vec::with_capacity(geo.len());
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                cells.push(trav.passage(x, y));
+            }
+        }
+        let window = Grid::from_vec(geo, cells).ok_or(CoverError::Internal("window"))?;
+        let sub = Traversability::from_passages(&window, trav.unknown_factor())?;
+        if let Some(p) = astar(&sub, (a.0 - x0, a.1 - y0), (b.0 - x0, b.1 - y0))? {
+            let cells: Vec<(i64, i64)> = p.cells.iter().map(|&(x, y)| (x + x0, y + y0)).collect();
+            return Ok(Some(smooth_path(trav, &cells)));
+        }
+        margin *= 4;
+    }
 }
 
 /// Appends a transit from the path's end to `b` (or starts the path at `b`).

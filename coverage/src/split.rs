@@ -218,8 +218,9 @@ pub fn split(
         let mut p = CellPath::default();
         p.push(starts[r], false);
         if to > from {
-            let approach = transit(trav, starts[r], path.cells[from])?
-                .ok_or(CoverError::Unreachable { robot: r })?;
+            let approach = transit(trav, starts[r], path.cells[from])?.ok_or(
+                CoverError::Internal("a piece given to a robot that cannot reach it"),
+            )?;
             for c in approach.into_iter().skip(1) {
                 p.push(c, false);
             }

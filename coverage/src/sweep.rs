@@ -107,9 +107,50 @@ pub(crate) fn spanning_tree(
             rect_legal(px, py + s, px, py + 2 * s) && rect_legal(px + s, py + s, px + s, py + 2 * s)
         }
     };
-    // Root: the usable block whose centre is nearest the start.
+    // Root: in the largest group of joined usable blocks (ties: the group first in row-major
+    // order), the block whose centre is nearest the start; the tour reaches it by A*.
+    let nbrs = |k: i64| {
+        let (i, j) = (k % mi, k / mi);
+        [(1i64, 0i64), (-1, 0), (0, 1), (0, -1)]
+            .into_iter()
+            .filter_map(move |(di, dj)| {
+                let (ni, nj) = (i + di, j + dj);
+                (ni >= 0 && nj >= 0 && ni < mi && nj < mj).then_some((ni, nj, di, dj))
+            })
+    };
+    let mut group = vec![usize::MAX; (mi * mj) as usize];
+    let mut sizes: Vec<usize> = Vec::new();
+    for k0 in 0..mi * mj {
+        if !usable[k0 as usize] || group[k0 as usize] != usize::MAX {
+            continue;
+        }
+        let g = sizes.len();
+        sizes.push(0);
+        group[k0 as usize] = g;
+        let mut queue = std::collections::VecDeque::from([k0]);
+        while let Some(k) = queue.pop_front() {
+            sizes[g] += 1;
+            let (i, j) = (k % mi, k / mi);
+            for (ni, nj, di, dj) in nbrs(k) {
+                let nk = nj * mi + ni;
+                if !usable[nk as usize] || group[nk as usize] != usize::MAX {
+                    continue;
+                }
+                let ok = if di + dj > 0 {
+                    joined(i, j, di)
+                } else {
+                    joined(ni, nj, -di)
+                };
+                if ok {
+                    group[nk as usize] = g;
+                    queue.push_back(nk);
+                }
+            }
+        }
+    }
+    let biggest = (0..sizes.len()).max_by_key(|&g| (sizes[g], std::cmp::Reverse(g)));
     let root = (0..mi * mj)
-        .filter(|&k| usable[k as usize])
+        .filter(|&k| biggest.is_some() && Some(group[k as usize]) == biggest)
         .min_by_key(|&k| {
             let (px, py) = corner(k % mi, k / mi);
             (d2((px + s / 2, py + s / 2), start), k)

@@ -47,7 +47,7 @@ fn rects() -> impl Strategy<Value = Vec<(u32, u32, u32, u32)>> {
 
 /// Some free start cell of the planner's region, world metres.
 fn start_of(grid: &Grid<Cell>) -> Option<[f64; 2]> {
-    cairn_coverage::region::largest_region_start(grid, 0.07).ok()
+    cairn_coverage::region::largest_region_start(grid, config().inflation(0.05)).ok()
 }
 
 proptest! {
@@ -59,7 +59,7 @@ proptest! {
     #[test]
     fn the_cells_partition_the_reachable_space(rs in rects()) {
         let grid = map(50, 40, &rs);
-        let Some(start) = start_of(&grid) else { return Ok(()) };
+        let start = start_of(&grid).expect("seven small obstacles leave room to drive");
         let planner = Planner::new(&grid, config(), &[start]).unwrap();
         let r = planner.region();
         for axis in [Axis::X, Axis::Y] {
@@ -100,7 +100,7 @@ proptest! {
     #[test]
     fn plans_never_cross_blocked_cells(rs in rects(), robots in 1usize..4) {
         let grid = map(50, 40, &rs);
-        let Some(start) = start_of(&grid) else { return Ok(()) };
+        let start = start_of(&grid).expect("seven small obstacles leave room to drive");
         let starts = vec![start; robots];
         let planner = Planner::new(&grid, config(), &starts).unwrap();
         let trav = &planner.region().trav;
@@ -123,7 +123,7 @@ proptest! {
     #[test]
     fn the_pieces_cover_the_single_plan_and_runs_repeat(rs in rects(), robots in 2usize..5) {
         let grid = map(50, 40, &rs);
-        let Some(start) = start_of(&grid) else { return Ok(()) };
+        let start = start_of(&grid).expect("seven small obstacles leave room to drive");
         let starts = vec![start; robots];
         let planner = Planner::new(&grid, config(), &starts).unwrap();
         let plan = planner.plan(Method::Boustrophedon).unwrap();

@@ -13,7 +13,8 @@
 //! the leg passes within twice that tolerance of its end (a lane pair's U-turn would otherwise
 //! end the leg at its start). A robot that makes no progress for [`STALL_S`] seconds (two
 //! robots blocking each other) gives up its current leg and goes on with the next; the count is
-//! reported.
+//! reported. A robot the envelope stops gives way by backing off slowly (the agents'
+//! `back_off_speed`) when a lower-id robot is near or after a second of standing still.
 
 use cairn_agent::logic::avoid::{Envelope, Obstacles, Verdict, safe_command};
 use cairn_agent::logic::follow::{Follow, PathFollower};
@@ -23,6 +24,10 @@ use cairn_core::{Cell, Grid};
 use serde::Serialize;
 
 use crate::world::{World, WorldError};
+
+/// The lookahead of the retry when the envelope stops the robot, as a fraction of
+/// `MotionConfig::lookahead` (the agent's own value).
+const TIGHT_LOOKAHEAD: f64 = 0.25;
 
 /// A robot that has not moved 5 cm for this long gives up its leg, seconds.
 pub const STALL_S: f64 = 20.0;
@@ -116,6 +121,8 @@ struct Robot {
     skipped: usize,
     interventions: u64,
     progress_at: (f64, [f64; 2]),
+    /// Consecutive ticks the envelope stopped the robot.
+    stopped_ticks: u64,
 }
 
 /// Drives every robot of `world` along its plan (`plans[i]` for robot `i`, world metres) on
@@ -139,6 +146,11 @@ pub fn drive(
         horizon: cfg.avoid.horizon,
         step: cfg.avoid.check_step,
     };
+    // The world stops bodies at unknown cells too; the envelope sees only occupied ones.
+    let walls = map.map(|c| match c {
+        Cell::Free => Cell::Free,
+        _ => Cell::Occupied,
+    });
     let mut robots: Vec<Robot> = Vec::with_capacity(n);
     for (i, plan) in plans.iter().enumerate() {
         let p = world.true_pose(i)?.position();
@@ -152,11 +164,14 @@ pub fn drive(
             skipped: 0,
             interventions: 0,
             progress_at: (0.0, p),
+            stopped_ticks: 0,
         });
     }
     while world.time() < cfg.max_time && robots.iter().any(|r| r.finish.is_none()) {
         let now = world.time();
-        let poses: Vec<Pose2> = (0..n).map(|i| world.true_pose(i)).collect::<Result<_, _>>()?;
+        let poses: Vec<Pose2> = (0..n)
+            .map(|i| world.true_pose(i))
+            .collect::<Result<_, _>>()?;
         let mut cmds = vec![VelocityCommand::STOP; n];
         for (i, r) in robots.iter_mut().enumerate() {
             if r.finish.is_some() {
@@ -197,11 +212,53 @@ pub fn drive(
                 .collect();
             let obs = Obstacles {
                 points: &[],
-                map: Some(map),
+                map: Some(&walls),
                 peers: &peers,
                 peer_radius: cfg.avoid.peer_radius,
             };
             let (cmd, verdict) = safe_command(pose, desired, &env, &obs);
+            let (mut cmd, verdict) = (cmd, verdict);
+            if verdict == Verdict::Stopped {
+                // As the agent's motion does: where the pursuit arc would graze a corner, steer
+                // for a point a quarter as far along the path, so the robot turns onto the path
+                // itself (which keeps the planner's clearance) instead of standing still.
+                let tight = MotionConfig {
+                    lookahead: TIGHT_LOOKAHEAD * cfg.motion.lookahead,
+                    ..cfg.motion.clone()
+                };
+                if let Some(Follow::Drive(c)) = r.follower.as_mut().map(|f| f.command(pose, &tight))
+                {
+                    let (c, v) = safe_command(pose, c, &env, &obs);
+                    if v != Verdict::Stopped {
+                        cmd = c;
+                    }
+                }
+            }
+            if cmd.v == 0.0 && verdict == Verdict::Stopped {
+                // Two robots head on stop each other for good. The higher id gives way, as the
+                // agents' yield rule has it: it backs off at the agents' back-off speed while a
+                // lower-id robot is near, if backing is clear.
+                let near_lower = (0..i).any(|j| {
+                    dist(poses[j].position(), pose.position())
+                        < 2.0 * (cfg.robot_radius + cfg.avoid.safety_margin) + 0.5
+                });
+                // A robot stopped beside a wall with its heading on the path (pure pursuit asks
+                // for no turn, the envelope for no advance) backs off too, after a second.
+                r.stopped_ticks += 1;
+                if near_lower || r.stopped_ticks as f64 * cfg.dt >= 1.0 {
+                    let back = VelocityCommand {
+                        v: -cfg.avoid.back_off_speed,
+                        w: 0.0,
+                    };
+                    let (c, v) = safe_command(pose, back, &env, &obs);
+                    if v == Verdict::Clear {
+                        cmd = c;
+                    }
+                }
+            }
+            if verdict != Verdict::Stopped {
+                r.stopped_ticks = 0;
+            }
             if verdict != Verdict::Clear {
                 r.interventions += 1;
             }
@@ -216,7 +273,9 @@ pub fn drive(
         }
     }
     Ok(Driven {
-        collisions: (0..n).map(|i| world.collisions(i)).collect::<Result<_, _>>()?,
+        collisions: (0..n)
+            .map(|i| world.collisions(i))
+            .collect::<Result<_, _>>()?,
         sim_s: world.time(),
         finish_s: robots.iter().map(|r| r.finish).collect(),
         skipped_legs: robots.iter().map(|r| r.skipped).collect(),
@@ -228,6 +287,100 @@ pub fn drive(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::world::{StartConfig, WorldConfig};
+    use cairn_core::GridGeometry;
+
+    /// A walled `w × h` m room at 0.05 m.
+    fn room(w: f64, h: f64) -> Grid<Cell> {
+        let (cw, ch) = ((w / 0.05) as u32, (h / 0.05) as u32);
+        let g = GridGeometry::new(cw, ch, 0.05, [0.0, 0.0]);
+        let mut grid = Grid::filled(g, Cell::Free);
+        for (i, c) in grid.data_mut().iter_mut().enumerate() {
+            let (x, y) = (i as u32 % cw, i as u32 / cw);
+            if x == 0 || y == 0 || x == cw - 1 || y == ch - 1 {
+                *c = Cell::Occupied;
+            }
+        }
+        grid
+    }
+
+    #[test]
+    fn two_robots_drive_their_lanes_to_the_end_without_touching() {
+        let map = room(4.0, 3.0);
+        let config = WorldConfig {
+            robots: 2,
+            start: StartConfig::Fixed {
+                poses: vec![[0.5, 0.5, 0.0], [3.5, 2.5, std::f64::consts::PI]],
+            },
+            ..Default::default()
+        };
+        let mut world = World::new(map.clone(), config).unwrap();
+        // Lanes with U-turns; the two robots meet in the middle of the room.
+        let plans = vec![
+            vec![
+                [0.5, 0.5],
+                [3.5, 0.5],
+                [3.5, 0.8],
+                [0.5, 0.8],
+                [0.5, 1.1],
+                [3.5, 1.1],
+            ],
+            vec![
+                [3.5, 2.5],
+                [0.5, 2.5],
+                [0.5, 2.2],
+                [3.5, 2.2],
+                [3.5, 1.9],
+                [0.5, 1.9],
+            ],
+        ];
+        let cfg = DriveConfig {
+            max_time: 200.0,
+            ..Default::default()
+        };
+        let d = drive(&mut world, &map, &plans, &cfg).unwrap();
+        assert!(d.finish_s.iter().all(Option::is_some), "{:?}", d.finish_s);
+        assert_eq!(d.collisions, vec![0, 0]);
+        assert_eq!(d.skipped_legs, vec![0, 0]);
+        // Each ends near its plan's end, having driven about its plan's length.
+        for (p, path) in plans.iter().zip(&d.paths) {
+            let end = *path.last().unwrap();
+            assert!(dist(end, *p.last().unwrap()) < 0.3, "{end:?}");
+            let planned: f64 = p.windows(2).map(|w| dist(w[0], w[1])).sum();
+            let driven: f64 = path.windows(2).map(|w| dist(w[0], w[1])).sum();
+            assert!(
+                driven > 0.8 * planned && driven < 1.2 * planned,
+                "{driven} vs {planned}"
+            );
+        }
+        // The same run again: the same bytes.
+        let mut again = World::new(
+            map.clone(),
+            WorldConfig {
+                robots: 2,
+                start: StartConfig::Fixed {
+                    poses: vec![[0.5, 0.5, 0.0], [3.5, 2.5, std::f64::consts::PI]],
+                },
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(drive(&mut again, &map, &plans, &cfg).unwrap(), d);
+    }
+
+    #[test]
+    fn follower_turns_round_for_a_leg_behind() {
+        let mut f = PathFollower::new(vec![[3.875, 0.825], [2.725, 0.875]]);
+        let m = MotionConfig {
+            lookahead: 0.3,
+            ..Default::default()
+        };
+        let c = f.command(Pose2::new(3.875, 0.825, 0.0), &m);
+        assert!(
+            matches!(c, Follow::Drive(VelocityCommand { v, .. }) if v == 0.0),
+            "{c:?}"
+        );
+    }
 
     #[test]
     fn legs_never_end_near_an_earlier_part_of_themselves() {

@@ -3,6 +3,7 @@
 //! share with the multi-process tests. The deterministic parts (world, lockstep runner, bench,
 //! reports) are the `cairn-lockstep` crate, re-exported here.
 
+pub mod cover;
 pub mod demo;
 pub mod faults;
 pub mod live;

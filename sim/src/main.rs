@@ -60,6 +60,48 @@ enum Command {
     /// Example: cairn-sim slam --log datasets/csail/csail.clf
     /// --reference datasets/csail/csail.reference.tum --out out/slam
     Slam(SlamArgs),
+    /// Plan coverage of a map for a tool of width W and N robots, drive the fleet along the
+    /// plans in the lockstep world (the agents' follower and safety envelope), and write
+    /// DIR/cover.json (per robot the planned and driven path as [x, y] lists in the map frame,
+    /// tool width, times, metrics), DIR/cover.md and PNGs (cells, tour, paths, passes).
+    ///
+    /// With --bench: plan every shipped map (under --maps-dir) for W = 0.3 and 0.6 m with
+    /// every planner, print the table and write DIR/bench.md and DIR/bench.json.
+    Cover(CoverArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct CoverArgs {
+    /// The map: a ROS map_server `.yaml`, a bare `.pgm`/`.png`, or a Moving AI `.map` file.
+    #[arg(long, required_unless_present = "bench")]
+    map: Option<PathBuf>,
+    /// Cell size in metres, for files that carry none (bare images, `.map`).
+    #[arg(long)]
+    resolution: Option<f64>,
+    /// Width of the strip the tool sweeps, metres.
+    #[arg(long, default_value_t = 0.3, value_name = "M")]
+    tool_width: f64,
+    /// Robots (placed by the world's seeded start placement).
+    #[arg(long, default_value_t = 4)]
+    robots: usize,
+    /// Root seed of the world.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Planner: boustrophedon, lawnmower or stc.
+    #[arg(long, default_value = "boustrophedon")]
+    method: String,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "cairn-cover")]
+    out: PathBuf,
+    /// Plan every shipped map with every planner and print a table instead.
+    #[arg(long)]
+    bench: bool,
+    /// With --bench: the folder of the shipped maps.
+    #[arg(long, default_value = "maps")]
+    maps_dir: PathBuf,
+    /// With --bench: only maps whose id contains this.
+    #[arg(long)]
+    only: Option<String>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -416,6 +458,7 @@ fn main() -> anyhow::Result<()> {
         Command::Demo(args) => demo(args),
         Command::Faults(args) => faults(args),
         Command::Slam(args) => slam(args),
+        Command::Cover(args) => cover(args),
     }
 }
 
@@ -626,5 +669,41 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
     for f in &outcome.files {
         eprintln!("wrote {}", f.display());
     }
+    Ok(())
+}
+
+fn cover(args: CoverArgs) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    if args.bench {
+        let table = cairn_sim::cover::bench::run(&args.maps_dir, &args.out, args.only.as_deref())?;
+        println!("{table}");
+        return Ok(());
+    }
+    let method = match args.method.as_str() {
+        "boustrophedon" => cairn_coverage::Method::Boustrophedon,
+        "lawnmower" => cairn_coverage::Method::Lawnmower,
+        "stc" => cairn_coverage::Method::SpanningTree,
+        other => anyhow::bail!("--method {other}: expected boustrophedon, lawnmower or stc"),
+    };
+    let map = args.map.context("--map is required")?;
+    let o = cairn_sim::cover::run(&cairn_sim::cover::CoverRun {
+        map,
+        resolution: args.resolution,
+        tool_width: args.tool_width,
+        robots: args.robots,
+        seed: args.seed,
+        method,
+        out: args.out.clone(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+    })?;
+    eprintln!(
+        "cover: planned swept {:.1} %, length {:.3} x area/W, makespan {:.3} x single/N; driven swept {:.1} %, last robot done after {:.0} s; report {}/cover.md",
+        100.0 * o.planned.swept_fraction,
+        o.planned.length_ratio,
+        o.makespan_ratio,
+        100.0 * o.driven.swept_fraction,
+        o.makespan_s,
+        args.out.display()
+    );
     Ok(())
 }

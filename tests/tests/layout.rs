@@ -61,6 +61,11 @@ fn the_slam_crate_has_no_runtime_and_no_network() {
 }
 
 #[test]
+fn the_coverage_planner_has_no_runtime_and_no_network() {
+    assert_pure("cairn-coverage", &[]);
+}
+
+#[test]
 fn the_agent_and_coordinator_cores_have_no_runtime_and_no_network() {
     assert_pure("cairn-agent", &["--no-default-features"]);
     assert_pure("cairn-coordinator", &["--no-default-features"]);
