@@ -300,3 +300,49 @@ fn markdown(r: &Report, bcd: bool) -> String {
     s.push_str("\n## Driven passes (red: missed, green: once, blue: twice or more)\n\n![passes](passes.png)\n");
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_map_is_planned_driven_and_reported() {
+        let dir = std::env::temp_dir().join(format!("cairn-cover-{}", std::process::id()));
+        let map = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../maps/navigation_tutorials/roomba_stage/maps/lse_arena.yaml");
+        let o = run(&CoverRun {
+            map,
+            resolution: None,
+            tool_width: 0.3,
+            robots: 2,
+            seed: 1,
+            method: Method::Boustrophedon,
+            out: dir.clone(),
+            command: "test".into(),
+        })
+        .unwrap();
+        assert!(o.planned.swept_fraction > 0.95, "{o:?}");
+        // The follower rounds the U-turns, so the driven sweep is somewhat below the plan's.
+        assert!(o.driven.swept_fraction > 0.8, "{o:?}");
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("cover.json")).unwrap()).unwrap();
+        assert_eq!(v["tool_width_m"], 0.3);
+        let robots = v["per_robot"].as_array().unwrap();
+        assert_eq!(robots.len(), 2);
+        for r in robots {
+            assert!(r["planned"].as_array().unwrap().len() >= 2);
+            assert!(r["driven"].as_array().unwrap().len() >= 2);
+            assert!(r["finish_s"].as_f64().is_some(), "{r}");
+        }
+        for f in [
+            "cover.md",
+            "cells.png",
+            "tour.png",
+            "paths.png",
+            "passes.png",
+        ] {
+            assert!(dir.join(f).is_file(), "{f}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
