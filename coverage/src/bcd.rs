@@ -69,8 +69,8 @@ impl Decomposition {
     }
 }
 
-/// The runs of legal cells of column `x`.
-fn column_segments(frame: &Frame, x: i64) -> Vec<(i64, i64)> {
+/// The runs of legal cells of column `x`, as `(first, last)` rows.
+pub(crate) fn column_segments(frame: &Frame, x: i64) -> Vec<(i64, i64)> {
     let mut out = Vec::new();
     let mut y = 0;
     while y < frame.height {

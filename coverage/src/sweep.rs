@@ -7,6 +7,7 @@
 //!   Artificial Intelligence 31, 2001) on blocks of 2 × 2 sub-cells of `step` cells.
 
 use crate::CoverError;
+use crate::bcd::column_segments;
 use crate::region::Frame;
 use crate::route::{CellPath, transit_to};
 
@@ -33,18 +34,7 @@ pub(crate) fn lawnmower(
         lanes.push(x1);
     }
     for (k, &x) in lanes.iter().enumerate() {
-        let mut runs = Vec::new();
-        let mut y = 0;
-        while y < frame.height {
-            if frame.is_legal(x, y) {
-                let y0 = y;
-                while y + 1 < frame.height && frame.is_legal(x, y + 1) {
-                    y += 1;
-                }
-                runs.push((y0, y));
-            }
-            y += 1;
-        }
+        let mut runs = column_segments(frame, x);
         let up = k % 2 == 0;
         if !up {
             runs.reverse();
