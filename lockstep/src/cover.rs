@@ -25,10 +25,6 @@ use serde::Serialize;
 
 use crate::world::{World, WorldError};
 
-/// The lookahead of the retry when the envelope stops the robot, as a fraction of
-/// `MotionConfig::lookahead` (the agent's own value).
-const TIGHT_LOOKAHEAD: f64 = 0.25;
-
 /// A robot that has not moved 5 cm for this long gives up its leg, seconds.
 pub const STALL_S: f64 = 20.0;
 
@@ -216,17 +212,15 @@ pub fn drive(
                 peers: &peers,
                 peer_radius: cfg.avoid.peer_radius,
             };
-            let (cmd, verdict) = safe_command(pose, desired, &env, &obs);
-            let (mut cmd, verdict) = (cmd, verdict);
+            let (mut cmd, verdict) = safe_command(pose, desired, &env, &obs);
             if verdict == Verdict::Stopped {
                 // As the agent's motion does: where the pursuit arc would graze a corner, steer
                 // for a point a quarter as far along the path, so the robot turns onto the path
                 // itself (which keeps the planner's clearance) instead of standing still.
-                let tight = MotionConfig {
-                    lookahead: TIGHT_LOOKAHEAD * cfg.motion.lookahead,
-                    ..cfg.motion.clone()
-                };
-                if let Some(Follow::Drive(c)) = r.follower.as_mut().map(|f| f.command(pose, &tight))
+                if let Some(Follow::Drive(c)) = r
+                    .follower
+                    .as_mut()
+                    .map(|f| f.tight_command(pose, &cfg.motion))
                 {
                     let (c, v) = safe_command(pose, c, &env, &obs);
                     if v != Verdict::Stopped {

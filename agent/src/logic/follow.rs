@@ -11,6 +11,10 @@
 use super::{Pose2, VelocityCommand};
 use crate::logic::config::MotionConfig;
 
+/// The lookahead of [`PathFollower::tight_command`], as a fraction of
+/// `MotionConfig::lookahead`: a point a quarter as far along the path.
+pub const TIGHT_LOOKAHEAD: f64 = 0.25;
+
 /// What the follower asks for this tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Follow {
@@ -129,6 +133,18 @@ impl PathFollower {
             from = to;
         }
         self.path[n - 1]
+    }
+
+    /// [`PathFollower::command`] for a point [`TIGHT_LOOKAHEAD`] as far along the path: the
+    /// retry where the safety envelope stops the full pursuit arc (it cuts a corner by up to
+    /// its lookahead), so the robot turns onto the path itself, whose cells keep the planner's
+    /// clearance, instead of standing before the corner.
+    pub fn tight_command(&mut self, pose: Pose2, cfg: &MotionConfig) -> Follow {
+        let tight = MotionConfig {
+            lookahead: TIGHT_LOOKAHEAD * cfg.lookahead,
+            ..cfg.clone()
+        };
+        self.command(pose, &tight)
     }
 
     /// The command for this tick from the current pose.

@@ -3,13 +3,8 @@
 
 use super::agent::{Agent, dist};
 use super::avoid::{self, Envelope, Obstacles, Verdict};
-use super::config::MotionConfig;
 use super::follow::Follow;
 use super::{ActiveMode, Phase, Pose2, VelocityCommand};
-
-/// The lookahead of the retry when the envelope stops the robot, as a fraction of
-/// `MotionConfig::lookahead`: a point a quarter as far along the path.
-const TIGHT_LOOKAHEAD: f64 = 0.25;
 
 impl Agent {
     /// [`Agent::envelope_check`], counting an intervention in the status.
@@ -104,11 +99,11 @@ impl Agent {
             // corner, steer for a point a quarter as far along the path instead: the robot
             // turns to follow the path itself (whose cells keep the planner's clearance)
             // rather than standing before the corner until the stall watchdog fires.
-            let tight = MotionConfig {
-                lookahead: TIGHT_LOOKAHEAD * self.cfg.motion.lookahead,
-                ..self.cfg.motion.clone()
-            };
-            let closer = self.follower.as_mut().map(|f| f.command(pose, &tight));
+            let motion = &self.cfg.motion;
+            let closer = self
+                .follower
+                .as_mut()
+                .map(|f| f.tight_command(pose, motion));
             if let Some(Follow::Drive(c)) = closer {
                 let (c, v) = self.envelope_check(now, pose, c);
                 if v != Verdict::Stopped {
