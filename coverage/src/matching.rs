@@ -289,6 +289,18 @@ impl Blossom {
         0
     }
 
+    /// Pushes the blossom path from `from` up to (not including) `lca` into blossom `b`'s
+    /// flower, queueing the outer vertices met on the way.
+    fn push_path(&mut self, b: usize, from: usize, lca: usize) {
+        let mut x = from;
+        while x != lca {
+            self.flower[b].push(x);
+            let y = self.st[self.mate[x]];
+            self.flower[b].push(y);
+            self.q_push(y);
+            x = self.st[self.pa[y]];
+        }
+    }
     fn add_blossom(&mut self, u: usize, lca: usize, v: usize) {
         let mut b = self.n + 1;
         while b <= self.n_x && self.st[b] != 0 {
@@ -302,23 +314,9 @@ impl Blossom {
         self.mate[b] = self.mate[lca];
         self.flower[b].clear();
         self.flower[b].push(lca);
-        let mut x = u;
-        while x != lca {
-            self.flower[b].push(x);
-            let y = self.st[self.mate[x]];
-            self.flower[b].push(y);
-            self.q_push(y);
-            x = self.st[self.pa[y]];
-        }
+        self.push_path(b, u, lca);
         self.flower[b][1..].reverse();
-        let mut x = v;
-        while x != lca {
-            self.flower[b].push(x);
-            let y = self.st[self.mate[x]];
-            self.flower[b].push(y);
-            self.q_push(y);
-            x = self.st[self.pa[y]];
-        }
+        self.push_path(b, v, lca);
         self.set_st(b, b);
         for x in 1..=self.n_x {
             self.g[b][x].w = 0;
