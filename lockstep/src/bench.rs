@@ -396,6 +396,7 @@ fn trace_line(snap: &runner::Snapshot<'_>) -> String {
                 "targets": s.targets,
                 "assignment": s.assignment,
                 "stalls": s.stalls,
+                "vanished": s.vanished_goals,
                 "plans": s.plans,
                 "cycles": s.cycles,
             })
