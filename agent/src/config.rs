@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use cairn_transport::ZenohSettings;
+use cairn_transport::ros::Ros2Settings;
 use serde::Deserialize;
 
 use crate::logic::AgentConfig;
@@ -34,6 +35,10 @@ pub struct AgentFile {
     pub max_clock_jump: f64,
     /// zenoh session: by default a client of the router on 127.0.0.1:7447, waiting for it.
     pub zenoh: ZenohSettings,
+    /// The robot's streams over ROS 2 (rmw_zenoh) instead of Cairn's keys: `/scan`, `/odom`,
+    /// `/tf`, `/tf_static` in, `/cmd_vel`, `/map`, goal and frontier markers out
+    /// (`deploy/README.md`, "A ROS 2 robot").
+    pub ros2: Ros2Settings,
     /// The decision logic's tunables (the same struct the lockstep simulator uses).
     pub agent: AgentConfig,
 }
@@ -50,6 +55,7 @@ impl Default for AgentFile {
             digest_period: node.digest_period,
             max_clock_jump: node.max_clock_jump,
             zenoh: ZenohSettings::default(),
+            ros2: Ros2Settings::default(),
             agent: AgentConfig::default(),
         }
     }
@@ -112,6 +118,9 @@ impl AgentFile {
         self.zenoh
             .validate()
             .map_err(|e| ConfigError::Invalid(format!("zenoh: {e}")))?;
+        self.ros2
+            .validate()
+            .map_err(|e| ConfigError::Invalid(e.to_string()))?;
         self.agent
             .validate()
             .map_err(|e| ConfigError::Invalid(e.to_string()))?;

@@ -12,7 +12,8 @@ use cairn_agent::config::AgentFile;
 ///
 /// Topics (under cairn/<fleet>/robot/<id>/): subscribes odom, scan, localization; publishes
 /// cmd_vel, pose, status, bid, intent, map/tiles, map/digest; answers map/pull. See
-/// proto/README.md for the messages, frames and units.
+/// proto/README.md for the messages, frames and units. With --ros2 the robot's own streams
+/// (scan, odom, tf, cmd_vel) are ROS 2 topics over rmw_zenoh instead (deploy/README.md).
 #[derive(Debug, Parser)]
 #[command(name = "cairn-agent", version)]
 struct Cli {
@@ -28,6 +29,17 @@ struct Cli {
     /// zenoh endpoint of the router, e.g. tcp/127.0.0.1:7447 (overrides the config file).
     #[arg(long)]
     connect: Option<String>,
+    /// Speak ROS 2 (rmw_zenoh) for the robot's own streams: subscribe to the robot's `scan`,
+    /// `odom`, `/tf` and `/tf_static`, publish `cmd_vel`, the merged `map`, `cairn/goal` and
+    /// `cairn/frontiers` (the `[ros2]` table of the config file has the rest).
+    #[arg(long)]
+    ros2: bool,
+    /// The robot's ROS namespace, e.g. /robot1 ("/" for none; default /robot<id>).
+    #[arg(long, requires = "ros2")]
+    ros_namespace: Option<String>,
+    /// ROS_DOMAIN_ID (default: the environment variable, else 0).
+    #[arg(long, requires = "ros2")]
+    ros_domain_id: Option<u32>,
     /// Log JSON lines instead of text.
     #[arg(long)]
     log_json: bool,
@@ -58,6 +70,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
     if let Some(c) = cli.connect {
         file.zenoh.connect = vec![c];
+    }
+    if cli.ros2 {
+        file.ros2.enabled = true;
+    }
+    if let Some(ns) = cli.ros_namespace {
+        file.ros2.namespace = Some(ns);
+    }
+    if let Some(d) = cli.ros_domain_id {
+        file.ros2.domain_id = Some(d);
     }
     if let Some(id) = cli.robot_id {
         file.robot_id = Some(id);

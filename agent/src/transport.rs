@@ -75,24 +75,40 @@ pub async fn run(
         inbox_bytes::<Input>(FLEET_QUEUE, FLEET_QUEUE_BYTES, "fleet", counters.clone());
     let own = |t| keys::robot(&fleet, id, t);
     let all = |t| keys::all_robots(&fleet, t);
-    link.subscribe(
-        &own(RobotTopic::Odom),
-        sensors_tx.clone(),
-        |r: Received<v1::Odometry>| Input::Odometry(r.msg),
-    )
-    .await?;
-    link.subscribe(
-        &own(RobotTopic::Scan),
-        sensors_tx.clone(),
-        |r: Received<v1::LaserScan>| Input::Scan(r.msg),
-    )
-    .await?;
-    link.subscribe(
-        &own(RobotTopic::Localization),
-        sensors_tx,
-        |r: Received<v1::PoseEstimate>| Input::Localization(r.msg),
-    )
-    .await?;
+    // The robot's own streams: Cairn's keys, or the robot's ROS 2 topics.
+    let ros = if file.ros2.enabled {
+        let side = crate::ros2::attach(
+            link.session().clone(),
+            &file.ros2,
+            file.agent.localization,
+            id,
+            counters.clone(),
+            sensors_tx.clone(),
+        )
+        .await
+        .context("ROS 2 interface")?;
+        Some(Arc::new(side))
+    } else {
+        link.subscribe(
+            &own(RobotTopic::Odom),
+            sensors_tx.clone(),
+            |r: Received<v1::Odometry>| Input::Odometry(r.msg),
+        )
+        .await?;
+        link.subscribe(
+            &own(RobotTopic::Scan),
+            sensors_tx.clone(),
+            |r: Received<v1::LaserScan>| Input::Scan(r.msg),
+        )
+        .await?;
+        link.subscribe(
+            &own(RobotTopic::Localization),
+            sensors_tx,
+            |r: Received<v1::PoseEstimate>| Input::Localization(r.msg),
+        )
+        .await?;
+        None
+    };
     link.subscribe(
         &all(RobotTopic::MapTiles),
         fleet_tx.clone(),
@@ -155,17 +171,18 @@ pub async fn run(
     );
     println!("CAIRN_READY {{\"role\":\"agent\",\"robot\":{id}}}");
 
-    let (out_tx, out_rx) = mpsc::channel::<(f64, Output)>(OUT_QUEUE);
+    let (out_tx, out_rx) = mpsc::channel::<(f64, Out)>(OUT_QUEUE);
     let publisher = tokio::spawn(publish_loop(
         link.clone(),
         fleet.clone(),
         id,
         out_rx,
         fleet_tx.clone(),
+        ros.clone(),
     ));
     let send = |stamp: f64, msgs: Vec<Output>| {
         for m in msgs {
-            if out_tx.try_send((stamp, m)).is_err() {
+            if out_tx.try_send((stamp, Out::Node(m))).is_err() {
                 counters.incr("dropped.out.queue_full");
             }
         }
@@ -174,6 +191,11 @@ pub async fn run(
     tokio::pin!(shutdown);
     opts.snapshot_metrics(&counters);
     let mut report = tokio::time::interval(Duration::from_secs(10));
+    // ROS 2: the merged map every `map_period` when it changed; the goal when it moves.
+    let map_period = ros.as_ref().map_or(3600.0, |r| r.map_period());
+    let mut map_timer = tokio::time::interval(Duration::from_secs_f64(map_period));
+    let mut map_published: Option<u64> = None;
+    let mut goal_published: Option<[f64; 2]> = None;
     loop {
         tokio::select! {
             biased;
@@ -184,6 +206,24 @@ pub async fn run(
                 node.handle(input);
                 if let Some((stamp, msgs)) = node.maybe_tick() {
                     send(stamp, msgs);
+                    let goal = node.agent().status().goal;
+                    if ros.is_some() && goal.is_some() && goal != goal_published {
+                        goal_published = goal;
+                        send_ros(&out_tx, &counters, stamp, goal.map(crate::ros2::RosOutput::Goal));
+                    }
+                }
+            }
+            _ = map_timer.tick(), if ros.is_some() => {
+                let map = node.agent().map();
+                let generation = map.generation();
+                if map_published != Some(generation)
+                    && let Some(cells) = map.export_all()
+                {
+                    map_published = Some(generation);
+                    let stamp = node.clock().unwrap_or(0.0);
+                    let frame = ros.as_ref().map_or("map", |r| r.map_frame());
+                    let grid = cairn_transport::ros::occupancy_grid(&cells, frame, stamp);
+                    send_ros(&out_tx, &counters, stamp, Some(crate::ros2::RosOutput::Map(grid)));
                 }
             }
             Some(input) = fleet_rx.recv() => {
@@ -230,7 +270,7 @@ pub async fn run(
         timeout: file.cmd_timeout,
     };
     let _ = out_tx
-        .send((node.clock().unwrap_or(0.0), Output::Cmd(stop)))
+        .send((node.clock().unwrap_or(0.0), Out::Node(Output::Cmd(stop))))
         .await;
     drop(out_tx);
     let _ = tokio::time::timeout(Duration::from_secs(2), publisher).await;
@@ -241,6 +281,27 @@ pub async fn run(
     opts.write_metrics(&counters);
     tracing::info!(robot = id, counters = ?counters.snapshot(), "agent stopped");
     Ok(())
+}
+
+/// What the publisher task sends: the node's outputs, and with `--ros2` the ROS-only ones.
+#[derive(Debug)]
+enum Out {
+    Node(Output),
+    Ros(crate::ros2::RosOutput),
+}
+
+/// Queues a ROS 2 publication behind the agent's other outputs.
+fn send_ros(
+    out_tx: &mpsc::Sender<(f64, Out)>,
+    counters: &Counters,
+    stamp: f64,
+    out: Option<crate::ros2::RosOutput>,
+) {
+    if let Some(out) = out
+        && out_tx.try_send((stamp, Out::Ros(out))).is_err()
+    {
+        counters.incr("dropped.out.queue_full");
+    }
 }
 
 fn reply(link: &Link, key: &str, query: &Query, tiles: Vec<v1::TileDelta>, stamp: f64) {
@@ -269,9 +330,11 @@ async fn publish_loop(
     link: Link,
     fleet: Fleet,
     id: u32,
-    mut rx: mpsc::Receiver<(f64, Output)>,
+    mut rx: mpsc::Receiver<(f64, Out)>,
     fleet_tx: Inbox<Input>,
+    ros: Option<Arc<crate::ros2::RosSide>>,
 ) {
+    use crate::ros2::RosOutput;
     let key = |t| keys::robot(&fleet, id, t);
     let (cmd, tiles, bid, intent, pose, status, digest) = (
         key(RobotTopic::CmdVel),
@@ -283,6 +346,21 @@ async fn publish_loop(
         key(RobotTopic::MapDigest),
     );
     while let Some((stamp, out)) = rx.recv().await {
+        // With ROS 2 the robot obeys its cmd_vel topic, and RViz shows the bids' frontiers.
+        let (ros_out, out) = match out {
+            Out::Ros(r) => (Some(r), None),
+            Out::Node(Output::Cmd(c)) if ros.is_some() => (Some(RosOutput::Cmd(c)), None),
+            Out::Node(Output::Bid(b)) if ros.is_some() => {
+                (Some(RosOutput::Bid(b.clone())), Some(Output::Bid(b)))
+            }
+            Out::Node(o) => (None, Some(o)),
+        };
+        if let (Some(side), Some(r)) = (&ros, ros_out)
+            && let Err(e) = side.publish(stamp, r).await
+        {
+            tracing::warn!("ROS 2 publish failed: {e}");
+        }
+        let Some(out) = out else { continue };
         let r = match out {
             Output::Cmd(mut m) => put(&link, &cmd, stamp, &mut m).await,
             Output::Tile(mut m) => put(&link, &tiles, stamp, &mut m).await,

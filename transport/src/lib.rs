@@ -25,6 +25,9 @@ pub mod inbox;
 pub mod link;
 pub mod metrics;
 pub mod replay;
+pub mod ros;
+#[cfg(feature = "zenoh")]
+pub mod rosnode;
 #[cfg(feature = "zenoh")]
 pub mod settings;
 pub mod wire;

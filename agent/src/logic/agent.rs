@@ -200,6 +200,11 @@ impl Agent {
         self.pose.current()
     }
 
+    /// Whether a laser mounting off the body origin is ignored (the own SLAM's limitation).
+    pub fn mount_ignored(&self) -> bool {
+        self.slam.is_some()
+    }
+
     /// The own SLAM (`localization = slam`), once started.
     pub fn slam(&self) -> Option<&cairn_slam::Slam> {
         self.slam.as_ref().and_then(SlamState::slam)
@@ -262,8 +267,22 @@ impl Agent {
     /// queued for sending (see [`AgentConfig::delta_period`]) and the scan points are kept for
     /// the safety envelope. Ignored before the first pose.
     pub fn on_scan(&mut self, now: f64, scan: &LaserScan) {
-        let Some(pose) = self.current_pose() else {
+        self.on_scan_mounted(now, scan, Pose2::new(0.0, 0.0, 0.0));
+    }
+
+    /// [`Agent::on_scan`] for a laser mounted at `mount` in the body frame (a TurtleBot's
+    /// `base_scan` sits a few centimetres behind the body origin): its beams start at the
+    /// sensor. With the own SLAM the mounting is not applied yet (the SLAM matches scans as
+    /// taken at the body origin); [`Agent::mount_ignored`] says so.
+    pub fn on_scan_mounted(&mut self, now: f64, scan: &LaserScan, mount: Pose2) {
+        let Some(body) = self.current_pose() else {
             return;
+        };
+        let at_origin = mount.x == 0.0 && mount.y == 0.0 && mount.yaw == 0.0;
+        let pose = if self.slam.is_some() || at_origin {
+            body
+        } else {
+            body.compose(mount)
         };
         if !now.is_finite()
             || !scan.angle_min.is_finite()

@@ -249,16 +249,16 @@ impl Node {
                 if !self.sensor_time(MessageKind::LaserScan, t) {
                     return None;
                 }
-                if s.sensor_offset
-                    .as_ref()
-                    .is_some_and(|o| o.x != 0.0 || o.y != 0.0 || o.yaw != 0.0)
+                let mount = wire::pose_from_wire(s.sensor_offset.as_ref());
+                if (mount.x != 0.0 || mount.y != 0.0 || mount.yaw != 0.0)
+                    && self.agent.mount_ignored()
                     && !self.offset_warned
                 {
-                    // The mapping assumes the sensor at the robot centre; an offset of a few
-                    // centimetres blurs walls by that much. Said once, not silently.
+                    // The own SLAM matches scans as taken at the robot centre; an offset of a
+                    // few centimetres blurs walls by that much. Said once, not silently.
                     self.offset_warned = true;
                     tracing::warn!(
-                        "laser sensor_offset is not applied yet: scans are mapped from the robot centre"
+                        "laser sensor_offset is not applied with localization = slam: scans are mapped from the robot centre"
                     );
                 }
                 let scan = LaserScan {
@@ -267,7 +267,7 @@ impl Node {
                     range_max: s.range_max,
                     ranges: s.ranges,
                 };
-                self.agent.on_scan(t, &scan);
+                self.agent.on_scan_mounted(t, &scan, mount);
                 self.stats.scans += 1;
             }
             Input::Tile(t) => {
