@@ -30,7 +30,7 @@ struct Cli {
     #[arg(long)]
     connect: Option<String>,
     /// Speak ROS 2 (rmw_zenoh) for the robot's own streams: subscribe to the robot's `scan`,
-    /// `odom`, `/tf` and `/tf_static`, publish `cmd_vel`, the merged `map`, `cairn/goal` and
+    /// `odom`, `tf` and `tf_static`, publish `cmd_vel`, the merged `map`, `cairn/goal` and
     /// `cairn/frontiers` (the `[ros2]` table of the config file has the rest).
     #[arg(long)]
     ros2: bool,

@@ -3,9 +3,10 @@
 //! on Cairn's keys; only what a ROS robot publishes and obeys changes.
 //!
 //! In: `<ns>/scan` (`sensor_msgs/msg/LaserScan`, sensor-data QoS), `<ns>/odom`
-//! (`nav_msgs/msg/Odometry`, sensor-data QoS), `/tf` (for `map → odom` from AMCL or
-//! slam_toolbox when `localization = external`, and the laser's mounting) and `/tf_static`
-//! (transient local: the laser's mounting, `base_link → <scan frame>`).
+//! (`nav_msgs/msg/Odometry`, sensor-data QoS), `<ns>/tf` (for `map → odom` from AMCL or
+//! slam_toolbox when `localization = external`, and the laser's mounting) and
+//! `<ns>/tf_static` (transient local: the laser's mounting, `base_link → <scan frame>`); the
+//! global `/tf` and `/tf_static` with `tf_in_namespace = false`.
 //! Out: `<ns>/cmd_vel` (`Twist`, or `TwistStamped` with `cmd_vel_stamped`), `<ns>/map` (the
 //! fleet's merged map, `nav_msgs/msg/OccupancyGrid`, transient local as map_server's),
 //! `<ns>/cairn/goal` (`geometry_msgs/msg/PoseStamped`) and `<ns>/cairn/frontiers`
@@ -142,16 +143,22 @@ impl Bridge {
                 Some(map_odom) => ros::pose_from_tf(self.robot, map_odom, odom, sigma, header),
                 None => return Ok(Vec::new()),
             },
-            // The own SLAM takes the first estimate as the start and tracks from there.
+            // The own SLAM takes the first estimate as the start and tracks from there: the
+            // configured start, else the first map → odom with the odometry then.
             Localization::Slam if !self.start_sent => {
-                let [x, y, yaw] = self.settings.start_pose;
-                ros::pose_from_tf(
-                    self.robot,
-                    Pose2::new(x, y, yaw),
-                    Pose2::new(0.0, 0.0, 0.0),
-                    sigma,
-                    header,
-                )
+                match (self.settings.start_pose, self.map_odom) {
+                    (Some([x, y, yaw]), _) => ros::pose_from_tf(
+                        self.robot,
+                        Pose2::new(x, y, yaw),
+                        Pose2::new(0.0, 0.0, 0.0),
+                        sigma,
+                        header,
+                    ),
+                    (None, Some(map_odom)) => {
+                        ros::pose_from_tf(self.robot, map_odom, odom, sigma, header)
+                    }
+                    (None, None) => return Ok(Vec::new()),
+                }
             }
             Localization::Slam => return Ok(Vec::new()),
         };
@@ -256,9 +263,9 @@ pub async fn attach(
         })
         .await?;
     }
-    for (name, qos) in [("/tf", Qos::tf()), ("/tf_static", Qos::tf_static())] {
+    for (name, qos) in [("tf", Qos::tf()), ("tf_static", Qos::tf_static())] {
         let (b, tx, c) = (bridge.clone(), sensors.clone(), counters.clone());
-        node.subscribe::<TFMessage, _>(name, qos, move |m, _| {
+        node.subscribe::<TFMessage, _>(&settings.tf_topic(id, name), qos, move |m, _| {
             let r = b.lock().unwrap_or_else(|p| p.into_inner()).transforms(&m);
             deliver(r, &tx, &c, "tf");
         })
@@ -398,9 +405,24 @@ mod tests {
     }
 
     #[test]
+    fn own_slam_without_a_configured_start_takes_the_first_map_to_odom() {
+        let mut b = Bridge::new(1, settings(), Localization::Slam);
+        assert_eq!(b.odometry(&odom_at(1.0, 1.0)).unwrap().len(), 1);
+        let out = b
+            .transforms(&tf("map", "odom", Pose2::new(3.0, 0.0, 0.0)))
+            .unwrap();
+        assert!((pose_of(&out[0]).unwrap().x - 4.0).abs() < 1e-12);
+        assert!(
+            b.transforms(&tf("map", "odom", Pose2::new(9.0, 0.0, 0.0)))
+                .unwrap()
+                .is_empty()
+        );
+    }
+
+    #[test]
     fn own_slam_gets_the_start_pose_once() {
         let s = Ros2Settings {
-            start_pose: [1.0, 2.0, 0.5],
+            start_pose: Some([1.0, 2.0, 0.5]),
             ..settings()
         };
         let mut b = Bridge::new(1, s, Localization::Slam);

@@ -62,6 +62,9 @@ pub struct DemoConfig {
     /// with its own identity, the router with users and access control; the demo watches as
     /// the viewer.
     pub secure: bool,
+    /// Every robot on the ROS 2 interface: the world serves them as rmw_zenoh drivers and the
+    /// agents run with `--ros2`; the coordinator stays on Cairn's keys.
+    pub ros2: bool,
 }
 
 /// What a demo run produced.
@@ -108,6 +111,10 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         Strategy::Utility => DecisionMode::Utility,
     };
     agent.localization = cfg.localization;
+    anyhow::ensure!(
+        !(cfg.ros2 && cfg.secure),
+        "--ros2 with --secure: the access-control list has no rules for ROS 2 keys yet"
+    );
     let bins = Binaries::beside_this(cfg.bin_dir.as_deref())?;
     let logs = cfg.out.join("logs");
     let mut sup = Supervisor::new(&logs)?;
@@ -129,6 +136,7 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         out: cfg.out.clone(),
         world_config: cfg.world_config.clone(),
         start_pose_only: cfg.localization == cairn_agent::logic::Localization::Slam,
+        ros2: cfg.ros2,
     };
     let robots = u32::try_from(cfg.robots).context("--robots")?;
     let mut launch = FleetLaunch::new(bins, &fleet_name, &endpoint, robots, &cfg.out, world);

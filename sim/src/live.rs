@@ -71,6 +71,159 @@ pub struct LiveConfig {
     /// Publish no localisation but each robot's exact start pose until it moves (agents with
     /// their own SLAM: `cairn-sim world --localization slam`).
     pub start_pose_only: bool,
+    /// Serve each robot as a ROS 2 driver on rmw_zenoh would (`--ros2`): `<ns>/scan`,
+    /// `<ns>/odom`, `<ns>/tf` (`map → odom` from the localisation, `odom → base_link`),
+    /// `<ns>/tf_static` (the laser on the body origin), and obey `<ns>/cmd_vel` (`Twist`),
+    /// instead of Cairn's robot keys. Ground truth stays on Cairn's keys.
+    pub ros2: Option<cairn_transport::ros::Ros2Settings>,
+}
+
+/// A ROS driver's deadman: a `Twist` carries no timeout, so the robot stops this long (sim
+/// seconds) after the last one, as TurtleBot drivers do by default.
+const ROS_CMD_TIMEOUT: f64 = 0.5;
+
+/// The world's robots as ROS 2 drivers: one node per robot, `/robot<i>/cairn_sim_driver`.
+struct RosRobots {
+    settings: cairn_transport::ros::Ros2Settings,
+    robots: Vec<RosRobot>,
+    _nodes: Vec<std::sync::Arc<cairn_transport::rosnode::RosNode>>,
+}
+
+struct RosRobot {
+    scan: cairn_transport::rosnode::RosPublisher<cairn_ros2::msg::sensor_msgs::LaserScan>,
+    odom: cairn_transport::rosnode::RosPublisher<cairn_ros2::msg::nav_msgs::Odometry>,
+    tf: cairn_transport::rosnode::RosPublisher<cairn_ros2::msg::tf2_msgs::TFMessage>,
+    /// Holds the laser's mounting in its cache for late subscribers.
+    _tf_static: cairn_transport::rosnode::RosPublisher<cairn_ros2::msg::tf2_msgs::TFMessage>,
+    /// The latest odometry pose, to turn a localisation fix into `map → odom`.
+    last_odom: Option<cairn_core::geom::Pose2>,
+}
+
+/// The laser's frame on the simulated robots (at the body origin).
+const SCAN_FRAME: &str = "base_scan";
+
+impl RosRobots {
+    async fn declare(
+        session: &zenoh::Session,
+        settings: &cairn_transport::ros::Ros2Settings,
+        n: usize,
+        counters: &Counters,
+        cmds: cairn_transport::Inbox<v1::VelocityCommand>,
+    ) -> anyhow::Result<Self> {
+        use cairn_ros2::msg::geometry_msgs::Twist;
+        use cairn_ros2::qos::Qos;
+        use cairn_transport::ros;
+        let domain = settings.domain()?;
+        let (mut robots, mut nodes) = (Vec::new(), Vec::new());
+        for i in 0..n as u32 {
+            let ns = settings.namespace_for(i);
+            let node = cairn_transport::rosnode::RosNode::new(
+                session.clone(),
+                domain,
+                &ns,
+                "cairn_sim_driver",
+                counters.clone(),
+            )
+            .await?;
+            let tf_static = node
+                .publisher(&settings.tf_topic(i, "tf_static"), Qos::tf_static())
+                .await?;
+            tf_static
+                .put(&ros::tf_message(
+                    &settings.base_frame,
+                    SCAN_FRAME,
+                    cairn_core::geom::Pose2::new(0.0, 0.0, 0.0),
+                    0.0,
+                ))
+                .await?;
+            let tx = cmds.clone();
+            let seqs = std::sync::Mutex::new(0u64);
+            node.subscribe::<Twist, _>(
+                &settings.topic(i, "cmd_vel"),
+                Qos::ros_default(),
+                move |t, _| {
+                    let n = {
+                        let mut s = seqs.lock().unwrap_or_else(|p| p.into_inner());
+                        *s += 1;
+                        *s
+                    };
+                    let header = v1::Header::new(SenderKind::Robot, i, n, 0.0);
+                    if let Ok(c) = ros::command_from_twist(i, &t, ROS_CMD_TIMEOUT, header) {
+                        tx.push(c);
+                    }
+                },
+            )
+            .await?;
+            robots.push(RosRobot {
+                scan: node
+                    .publisher(&settings.topic(i, "scan"), Qos::sensor_data())
+                    .await?,
+                odom: node
+                    .publisher(&settings.topic(i, "odom"), Qos::sensor_data())
+                    .await?,
+                tf: node
+                    .publisher(&settings.tf_topic(i, "tf"), Qos::tf())
+                    .await?,
+                _tf_static: tf_static,
+                last_odom: None,
+            });
+            nodes.push(node);
+        }
+        Ok(Self {
+            settings: settings.clone(),
+            robots,
+            _nodes: nodes,
+        })
+    }
+
+    /// One step's readings, stamped `t` (sim seconds), as the robots' ROS topics. A
+    /// localisation fix becomes `map → odom` at the latest odometry (what AMCL publishes).
+    async fn publish(&mut self, readings: crate::drivers::Readings, t: f64) {
+        use cairn_transport::ros;
+        let s = &self.settings;
+        let warn = |what: &str, e: cairn_transport::rosnode::RosError| {
+            tracing::warn!("publishing {what}: {e}");
+        };
+        for (i, mut m) in readings.odometry.into_iter().enumerate() {
+            let Some(r) = self.robots.get_mut(i) else {
+                continue;
+            };
+            m.header = Some(v1::Header::new(SenderKind::Simulator, 0, 0, t));
+            let pose = cairn_transport::wire::pose_from_wire(m.pose.as_ref());
+            r.last_odom = Some(pose);
+            if let Err(e) = r
+                .odom
+                .put(&ros::odometry_to_ros(&m, &s.odom_frame, &s.base_frame))
+                .await
+            {
+                warn("odom", e);
+            }
+            let tf = ros::tf_message(&s.odom_frame, &s.base_frame, pose, t);
+            if let Err(e) = r.tf.put(&tf).await {
+                warn("tf", e);
+            }
+        }
+        for m in readings.localization {
+            let Some(r) = self.robots.get(m.robot as usize) else {
+                continue;
+            };
+            let Some(odom) = r.last_odom else { continue };
+            let fix = cairn_transport::wire::pose_from_wire(m.pose.as_ref());
+            let tf = ros::tf_message(&s.map_frame, &s.odom_frame, ros::map_to_odom(fix, odom), t);
+            if let Err(e) = r.tf.put(&tf).await {
+                warn("tf", e);
+            }
+        }
+        for (i, mut m) in readings.scans.into_iter().enumerate() {
+            let Some(r) = self.robots.get(i) else {
+                continue;
+            };
+            m.header = Some(v1::Header::new(SenderKind::Simulator, 0, 0, t));
+            if let Err(e) = r.scan.put(&ros::scan_to_ros(&m, SCAN_FRAME)).await {
+                warn("scan", e);
+            }
+        }
+    }
 }
 
 /// Simulation step, seconds.
@@ -149,12 +302,22 @@ pub async fn run(
         cairn_transport::incarnation(),
     );
     let (cmd_tx, mut cmds_rx) = inbox::<v1::VelocityCommand>(4096, "cmd_vel", counters.clone());
-    link.subscribe(
-        &keys::all_robots(&fleet, RobotTopic::CmdVel),
-        cmd_tx,
-        |r: Received<v1::VelocityCommand>| r.msg,
-    )
-    .await?;
+    let mut ros = match &cfg.ros2 {
+        Some(settings) => {
+            let r = RosRobots::declare(link.session(), settings, n, &counters, cmd_tx).await?;
+            tracing::info!(robots = n, "serving the robots as ROS 2 drivers");
+            Some(r)
+        }
+        None => {
+            link.subscribe(
+                &keys::all_robots(&fleet, RobotTopic::CmdVel),
+                cmd_tx,
+                |r: Received<v1::VelocityCommand>| r.msg,
+            )
+            .await?;
+            None
+        }
+    };
     // The world is also the run's evaluator: it counts the coordinator's rounds for the report.
     let (round_tx, mut rounds_rx) = inbox::<(u64, u64)>(1024, "assignment", counters.clone());
     link.subscribe(
@@ -215,20 +378,25 @@ pub async fn run(
         };
         let quiet = settle_until.is_some_and(|u| t >= u - cfg.settle / 2.0);
         let readings = feed.read(&mut world, k, !quiet)?;
-        for (i, mut m) in readings.odometry.into_iter().enumerate() {
-            m.header = Some(link.header(&odom_keys[i], t));
-            put(&link, &odom_keys[i], &m).await;
-        }
-        for mut m in readings.localization {
-            let Some(key) = loc_keys.get(m.robot as usize) else {
-                continue;
-            };
-            m.header = Some(link.header(key, t));
-            put(&link, key, &m).await;
-        }
-        for (i, mut m) in readings.scans.into_iter().enumerate() {
-            m.header = Some(link.header(&scan_keys[i], t));
-            put(&link, &scan_keys[i], &m).await;
+        match ros.as_mut() {
+            Some(ros) => ros.publish(readings, t).await,
+            None => {
+                for (i, mut m) in readings.odometry.into_iter().enumerate() {
+                    m.header = Some(link.header(&odom_keys[i], t));
+                    put(&link, &odom_keys[i], &m).await;
+                }
+                for mut m in readings.localization {
+                    let Some(key) = loc_keys.get(m.robot as usize) else {
+                        continue;
+                    };
+                    m.header = Some(link.header(key, t));
+                    put(&link, key, &m).await;
+                }
+                for (i, mut m) in readings.scans.into_iter().enumerate() {
+                    m.header = Some(link.header(&scan_keys[i], t));
+                    put(&link, &scan_keys[i], &m).await;
+                }
+            }
         }
         if k.is_multiple_of(check_every) {
             coverage = world.coverage(&reachable)?.fraction;

@@ -221,6 +221,14 @@ struct WorldArgs {
     /// for agents with `localization = "slam"`).
     #[arg(long, value_enum, default_value = "truth")]
     localization: LocalizationArg,
+    /// Serve the robots as ROS 2 drivers on rmw_zenoh (`/robot<i>/scan`, `odom`, `tf`,
+    /// `tf_static`; obey `/robot<i>/cmd_vel`) instead of Cairn's robot keys, for agents run
+    /// with `--ros2`.
+    #[arg(long)]
+    ros2: bool,
+    /// ROS_DOMAIN_ID with --ros2 (default: the environment variable, else 0).
+    #[arg(long, requires = "ros2")]
+    ros_domain_id: Option<u32>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -277,6 +285,10 @@ struct DemoArgs {
     /// its own keys.
     #[arg(long)]
     secure: bool,
+    /// Every robot on the ROS 2 interface: the world serves the robots as ROS 2 drivers on
+    /// rmw_zenoh and the agents run with `--ros2`; the coordinator stays on Cairn's keys.
+    #[arg(long)]
+    ros2: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -500,6 +512,11 @@ fn world(args: WorldArgs) -> anyhow::Result<()> {
             .bound_speed
             .unwrap_or_else(|| cairn_agent::logic::AgentConfig::default().motion.max_v),
         start_pose_only: args.localization == LocalizationArg::Slam,
+        ros2: args.ros2.then(|| cairn_transport::ros::Ros2Settings {
+            enabled: true,
+            domain_id: args.ros_domain_id,
+            ..cairn_transport::ros::Ros2Settings::default()
+        }),
     };
     let outcome = runtime()?.block_on(cairn_sim::live::run(
         cfg,
@@ -536,6 +553,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         world_config: args.world_config,
         localization: args.localization.into(),
         secure: args.secure,
+        ros2: args.ros2,
     };
     let o = runtime()?.block_on(cairn_sim::demo::run(cfg))?;
     let s = &o.summary;

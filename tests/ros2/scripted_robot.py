@@ -6,9 +6,9 @@ none of Cairn's code. It stands in for a TurtleBot-class robot to test `cairn-ag
 - a unicycle in a world made from a map file (nav2 YAML + PGM), that stops rather than enter
   an occupied cell, obeying `<ns>/cmd_vel` (geometry_msgs/msg/Twist; stops 0.5 s after the last);
 - publishes `<ns>/odom` (20 Hz) and `<ns>/scan` (10 Hz, 360 beams, 10 m, sensor-data QoS),
-  `/tf` map -> odom (the robot's start: what AMCL would publish) and odom -> base_link, and
-  `/tf_static` base_link -> base_scan (transient local, through zenoh-ext's advanced publisher
-  as rmw_zenoh declares it);
+  `<ns>/tf` map -> odom (the robot's start: what AMCL would publish) and odom -> base_link, and
+  `<ns>/tf_static` base_link -> base_scan (transient local, through zenoh-ext's advanced
+  publisher as rmw_zenoh declares it);
 - each publication carries rmw_zenoh's attachment (sequence number, source timestamp, GID),
   each entity a liveliness token, so `ros2 topic list` would show them;
 - listens to `<ns>/map` (nav_msgs/msg/OccupancyGrid) and, at the end, compares the last map it
@@ -292,8 +292,9 @@ def main():
     node = Node(session, args.domain, ns, "scripted_robot")
     pub_odom = node.publisher(f"{ns}/odom", "nav_msgs/msg/Odometry", QOS_SENSOR)
     pub_scan = node.publisher(f"{ns}/scan", "sensor_msgs/msg/LaserScan", QOS_SENSOR)
-    pub_tf = node.publisher("/tf", "tf2_msgs/msg/TFMessage", QOS_TF)
-    pub_static = node.publisher("/tf_static", "tf2_msgs/msg/TFMessage", QOS_LATCHED)
+    # tf in the robot's namespace, as Nav2's multi-robot bringup remaps it.
+    pub_tf = node.publisher(f"{ns}/tf", "tf2_msgs/msg/TFMessage", QOS_TF)
+    pub_static = node.publisher(f"{ns}/tf_static", "tf2_msgs/msg/TFMessage", QOS_LATCHED)
 
     lock = threading.Lock()
     cmd = {"v": 0.0, "w": 0.0, "at": 0.0, "count": 0}

@@ -182,3 +182,35 @@ fn a_secured_fleet_explores_with_each_process_as_itself() {
     assert!(coordinator.contains("access_control_file"), "{coordinator}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn every_robot_on_ros2_explores_a_small_map() {
+    // The world serves the robots as ROS 2 drivers on rmw_zenoh keys; the agents run --ros2.
+    let (out, run) = demo_run("ros2", &["--robots", "2", "--ros2"]);
+    assert!(run["coverage"].as_f64().unwrap() >= 0.95, "{run}");
+    let world = log_of(&out, "world");
+    assert!(
+        world.contains("serving the robots as ROS 2 drivers"),
+        "{world}"
+    );
+    for i in 0..2 {
+        let log = log_of(&out, &format!("agent-{i}"));
+        assert!(!log.contains("panicked"), "agent-{i} panicked");
+        let stopped = log
+            .lines()
+            .find(|l| l.contains("agent stopped"))
+            .unwrap_or_else(|| panic!("agent-{i} did not stop cleanly:\n{log}"));
+        // Its sensors and commands went over the ROS topics, none refused.
+        for counter in [
+            format!("\"received.ros2./robot{i}/scan\""),
+            format!("\"received.ros2./robot{i}/odom\""),
+            format!("\"received.ros2./robot{i}/tf\""),
+            format!("\"sent.ros2./robot{i}/cmd_vel\""),
+        ] {
+            assert!(stopped.contains(&counter), "{counter} missing: {stopped}");
+        }
+        assert!(!stopped.contains("rejected.ros2"), "{stopped}");
+        assert!(!stopped.contains("\"received.Odometry\""), "{stopped}");
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -48,6 +48,7 @@ async fn agent_first_then_coordinator_restart() {
         out: out.clone(),
         world_config: None,
         start_pose_only: false,
+        ros2: false,
     };
     let mut launch = FleetLaunch::new(bins, FLEET, &ep, 1, &dir, world);
     launch.written_by = "the restart test".into();

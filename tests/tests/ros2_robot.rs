@@ -1,8 +1,8 @@
 //! A ROS 2 robot joins without code of its own: one `cairn-agent --ros2` explores a shipped
 //! map (the small house) by talking to a scripted ROS 2 robot on rmw_zenoh keys (`tests/ros2/scripted_robot.py`:
 //! rosbags for CDR, zenoh's Python package, xxhash for GIDs, numpy; no Cairn code). The robot
-//! publishes `/robot0/scan`, `/robot0/odom`, `/tf` (map → odom, as AMCL would) and
-//! `/tf_static` (its laser 5 cm behind the body origin), obeys `/robot0/cmd_vel`, and judges
+//! publishes `/robot0/scan`, `/robot0/odom`, `/robot0/tf` (map → odom, as AMCL would) and
+//! `/robot0/tf_static` (its laser 5 cm behind the body origin), obeys `/robot0/cmd_vel`, and judges
 //! the `/robot0/map` it receives against the world: coverage of the reachable free space
 //! ≥ 95 %, agreement of the known cells with the world ≥ 97 % (issue 27's shared test).
 //!
@@ -149,7 +149,12 @@ async fn a_scripted_ros2_robot_is_explored_by_one_agent() {
         serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
     let counters = m.get("counters").unwrap_or(&m);
     let count = |k: &str| counters[k].as_u64().unwrap_or(0);
-    for topic in ["/robot0/scan", "/robot0/odom", "/tf", "/tf_static"] {
+    for topic in [
+        "/robot0/scan",
+        "/robot0/odom",
+        "/robot0/tf",
+        "/robot0/tf_static",
+    ] {
         assert!(
             count(&format!("received.ros2.{topic}")) > 0,
             "nothing received on {topic}: {m}"

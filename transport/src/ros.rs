@@ -19,9 +19,11 @@ use cairn_ros2::msg::builtin_interfaces::{Duration as RosDuration, Time};
 use cairn_ros2::msg::geometry_msgs::{
     Point, Pose, PoseStamped, Quaternion, Transform, Twist, TwistStamped, Vector3,
 };
+use cairn_ros2::msg::geometry_msgs::{PoseWithCovariance, TransformStamped, TwistWithCovariance};
 use cairn_ros2::msg::nav_msgs::{MapMetaData, OccupancyGrid, Odometry};
 use cairn_ros2::msg::sensor_msgs::LaserScan;
 use cairn_ros2::msg::std_msgs::{ColorRGBA, Header};
+use cairn_ros2::msg::tf2_msgs::TFMessage;
 use cairn_ros2::msg::visualization_msgs::{Marker, MarkerArray};
 use serde::{Deserialize, Serialize};
 
@@ -54,8 +56,14 @@ pub struct Ros2Settings {
     /// no `/tf_static` for it; `None` = from `/tf_static` (the body origin until one arrives).
     pub laser_offset: Option<[f64; 3]>,
     /// With `localization = slam`: the robot's start pose in the fleet frame, `[x, y, yaw]`
-    /// (robots released from one entry point in a known arrangement).
-    pub start_pose: [f64; 3],
+    /// (robots released from one entry point in a known arrangement); `None` = the first
+    /// `map → odom` on tf composed with the odometry then (a known start published as a
+    /// static transform, e.g. `static_transform_publisher`).
+    pub start_pose: Option<[f64; 3]>,
+    /// `tf` and `tf_static` are the robot's own, in its namespace (`<ns>/tf`, as Nav2's
+    /// multi-robot bringup remaps them, frames unprefixed); `false` = the global `/tf` and
+    /// `/tf_static` (one robot, or frames prefixed per robot in `map_frame`, `odom_frame`, ...).
+    pub tf_in_namespace: bool,
     /// Standard deviations `[x (m), y (m), yaw (rad)]` given to poses composed from `/tf`'s
     /// `map → odom` and `/odom` (tf carries no covariance).
     pub tf_pose_sigma: [f64; 3],
@@ -74,7 +82,8 @@ impl Default for Ros2Settings {
             cmd_vel_stamped: false,
             map_period: 2.0,
             laser_offset: None,
-            start_pose: [0.0; 3],
+            start_pose: None,
+            tf_in_namespace: true,
             tf_pose_sigma: [0.05, 0.05, 0.02],
         }
     }
@@ -121,6 +130,15 @@ impl Ros2Settings {
         format!("{}/{name}", self.namespace_for(id))
     }
 
+    /// The fully qualified name of tf topic `name` (`"tf"` or `"tf_static"`) for robot `id`.
+    pub fn tf_topic(&self, id: u32, name: &str) -> String {
+        if self.tf_in_namespace {
+            self.topic(id, name)
+        } else {
+            format!("/{name}")
+        }
+    }
+
     /// Checks what can be checked without a network.
     pub fn validate(&self) -> Result<(), Ros2SettingsError> {
         let bad = |field, problem: &str| {
@@ -154,7 +172,7 @@ impl Ros2Settings {
         if self.laser_offset.is_some_and(|o| !finite(&o)) {
             return bad("laser_offset", "three finite numbers [x, y, yaw]");
         }
-        if !finite(&self.start_pose) {
+        if self.start_pose.is_some_and(|p| !finite(&p)) {
             return bad("start_pose", "three finite numbers [x, y, yaw]");
         }
         if !self.tf_pose_sigma.iter().all(|s| s.is_finite() && *s > 0.0) {
@@ -319,6 +337,83 @@ pub fn pose_from_tf(
     };
     msg.validate()?;
     Ok(msg)
+}
+
+/// The other direction, for a simulator serving its robots as ROS 2 drivers would: wire
+/// odometry (stamped by its header) as `nav_msgs/msg/Odometry` from `odom_frame` to
+/// `base_frame`, its 3 × 3 covariance spread into ROS's 6 × 6 (z, roll and pitch unknown: 0).
+pub fn odometry_to_ros(o: &v1::Odometry, odom_frame: &str, base_frame: &str) -> Odometry {
+    let stamp = o.header.as_ref().map_or(0.0, |h| h.stamp);
+    let mut covariance = [0.0; 36];
+    if let Some(c) = &o.covariance
+        && c.m.len() == 9
+    {
+        let idx = [0usize, 1, 5];
+        for (i, &ri) in idx.iter().enumerate() {
+            for (j, &rj) in idx.iter().enumerate() {
+                covariance[ri * 6 + rj] = c.m[3 * i + j];
+            }
+        }
+    }
+    Odometry {
+        header: header(odom_frame, stamp),
+        child_frame_id: base_frame.to_owned(),
+        pose: PoseWithCovariance {
+            pose: ros_pose(crate::wire::pose_from_wire(o.pose.as_ref())),
+            covariance,
+        },
+        twist: TwistWithCovariance {
+            twist: Twist {
+                linear: Vector3 {
+                    x: o.v,
+                    y: 0.0,
+                    z: 0.0,
+                },
+                angular: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: o.w,
+                },
+            },
+            covariance: [0.0; 36],
+        },
+    }
+}
+
+/// A wire scan (stamped by its header) as `sensor_msgs/msg/LaserScan` in `frame`, REP 117
+/// values kept.
+pub fn scan_to_ros(s: &v1::LaserScan, frame: &str) -> LaserScan {
+    let stamp = s.header.as_ref().map_or(0.0, |h| h.stamp);
+    let n = s.ranges.len().max(1) as f64;
+    LaserScan {
+        header: header(frame, stamp),
+        angle_min: s.angle_min as f32,
+        angle_max: (s.angle_min + (n - 1.0) * s.angle_increment) as f32,
+        angle_increment: s.angle_increment as f32,
+        time_increment: 0.0,
+        scan_time: 0.0,
+        range_min: s.range_min as f32,
+        range_max: s.range_max as f32,
+        ranges: s.ranges.clone(),
+        intensities: Vec::new(),
+    }
+}
+
+/// One transform `parent → child` at `stamp`, as a tf message.
+pub fn tf_message(parent: &str, child: &str, pose: Pose2, stamp: f64) -> TFMessage {
+    TFMessage {
+        transforms: vec![TransformStamped {
+            header: header(parent, stamp),
+            child_frame_id: child.to_owned(),
+            transform: ros_transform(pose),
+        }],
+    }
+}
+
+/// The `map → odom` transform that puts a body whose odometry pose is `odom_base` at `map_base`
+/// (what a localisation node such as AMCL publishes).
+pub fn map_to_odom(map_base: Pose2, odom_base: Pose2) -> Pose2 {
+    map_base.compose(odom_base.inverse())
 }
 
 /// A wire velocity command as a ROS twist.
@@ -524,6 +619,59 @@ mod tests {
     }
 
     #[test]
+    fn the_simulator_side_round_trips_through_the_agent_side() {
+        let odom = v1::Odometry {
+            header: Some(hdr(4.5)),
+            robot: 3,
+            pose: Some(crate::wire::pose_to_wire(Pose2::new(1.0, 2.0, 0.3))),
+            v: 0.4,
+            w: -0.1,
+            covariance: Some(v1::Covariance3 {
+                m: vec![0.01, 0.0, 0.001, 0.0, 0.02, 0.0, 0.001, 0.0, 0.03],
+            }),
+        };
+        let ros = odometry_to_ros(&odom, "odom", "base_link");
+        assert_eq!(ros.pose.covariance[5], 0.001);
+        assert_eq!(ros.pose.covariance[35], 0.03);
+        let back = odometry_from_ros(3, &ros, hdr(4.5)).unwrap();
+        let (a, b) = (back.pose.unwrap(), odom.pose.unwrap());
+        assert!((a.x - b.x).abs() < 1e-12 && (a.yaw - b.yaw).abs() < 1e-12);
+        assert_eq!(
+            (back.v, back.w, back.covariance),
+            (0.4, -0.1, odom.covariance)
+        );
+        assert!((seconds(&ros.header.stamp) - 4.5).abs() < 1e-9);
+
+        let scan = v1::LaserScan {
+            header: Some(hdr(1.0)),
+            robot: 3,
+            angle_min: -1.0,
+            angle_increment: 0.5,
+            range_min: 0.1,
+            range_max: 10.0,
+            ranges: vec![1.0, f32::INFINITY, f32::NAN, f32::NEG_INFINITY, 2.0],
+            sensor_offset: None,
+        };
+        let ros = scan_to_ros(&scan, "base_scan");
+        assert_eq!(ros.angle_max, 1.0);
+        let back = scan_from_ros(3, &ros, None, hdr(1.0)).unwrap();
+        assert_eq!(back.ranges[0], 1.0);
+        assert!(back.ranges[1] == f32::INFINITY && back.ranges[2].is_nan());
+        assert_eq!(
+            back.ranges[3],
+            f32::NEG_INFINITY,
+            "REP 117's too-close value is kept"
+        );
+
+        let (map_base, odom_base) = (Pose2::new(5.0, -1.0, 1.0), Pose2::new(0.5, 0.2, -0.4));
+        let m = map_to_odom(map_base, odom_base);
+        let p = m.compose(odom_base);
+        assert!(
+            (p.x - 5.0).abs() < 1e-12 && (p.y + 1.0).abs() < 1e-12 && (p.yaw - 1.0).abs() < 1e-12
+        );
+    }
+
+    #[test]
     fn the_map_is_row_major_from_the_lower_left_in_ros_values() {
         let g = GridGeometry::new(3, 2, 0.1, [-1.0, 2.0]);
         let mut cells = Grid::filled(g, Cell::Unknown);
@@ -553,6 +701,13 @@ mod tests {
             ..s.clone()
         };
         assert_eq!(root.topic(2, "cmd_vel"), "/cmd_vel");
+        assert_eq!(root.tf_topic(2, "tf"), "/tf");
+        assert_eq!(s.tf_topic(2, "tf_static"), "/robot2/tf_static");
+        let global = Ros2Settings {
+            tf_in_namespace: false,
+            ..s.clone()
+        };
+        assert_eq!(global.tf_topic(2, "tf"), "/tf");
         let named = Ros2Settings {
             namespace: Some("tb3_0/".into()),
             ..s.clone()

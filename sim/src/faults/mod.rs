@@ -177,6 +177,7 @@ fn prepare(cfg: &FaultsConfig) -> anyhow::Result<Prepared> {
         out: cfg.out.clone(),
         world_config: None,
         start_pose_only: false,
+        ros2: false,
     };
     let mut launch = FleetLaunch::new(
         bins,

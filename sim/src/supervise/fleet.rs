@@ -115,6 +115,8 @@ pub struct WorldRun {
     pub world_config: Option<PathBuf>,
     /// Only the robots' start poses on the localisation topic (`--localization slam`).
     pub start_pose_only: bool,
+    /// The robots as ROS 2 drivers (`--ros2`), and the agents with `[ros2] enabled`.
+    pub ros2: bool,
 }
 
 /// A fleet to launch: see the module docs. Build it with [`FleetLaunch::new`] and adjust the
@@ -209,12 +211,14 @@ impl FleetLaunch {
 
     /// The agents' config file (the robot id comes from `--robot-id`).
     pub fn agent_file(&self) -> AgentFile {
-        AgentFile {
+        let mut file = AgentFile {
             fleet: self.fleet.clone(),
             zenoh: ZenohSettings::client(self.endpoint.clone()),
             agent: self.agent.clone(),
             ..AgentFile::default()
-        }
+        };
+        file.ros2.enabled = self.world.ros2;
+        file
     }
 
     /// The coordinator's config file: on the world's clock, hosting the router or a client
@@ -387,6 +391,9 @@ impl FleetLaunch {
         if w.start_pose_only {
             args.extend(["--localization".to_owned(), "slam".to_owned()]);
         }
+        if w.ros2 {
+            args.push("--ros2".to_owned());
+        }
         sup.spawn(
             "world",
             Spec {
@@ -439,6 +446,7 @@ mod tests {
             out: dir.to_path_buf(),
             world_config: None,
             start_pose_only: false,
+            ros2: false,
         };
         let mut l = FleetLaunch::new(bins, "roundtrip", "tcp/127.0.0.1:17447", 2, dir, world);
         l.router = router;
