@@ -61,6 +61,9 @@ pub struct FleetInit {
     pub out: PathBuf,
     /// Where the coordinator's router listens (and everyone else connects).
     pub endpoint: String,
+    /// ROS 2 robots on this domain (agents with `--ros2`, robots' topics in `/robotN`): their
+    /// keys get rules too.
+    pub ros2_domain: Option<u32>,
 }
 
 /// A random password: 32 hex digits from the operating system's generator.
@@ -112,7 +115,12 @@ pub fn run(cfg: &FleetInit) -> anyhow::Result<Vec<PathBuf>> {
     written.push(users_path.clone());
 
     let acl_path = out.join("acl.json5");
-    let acl = serde_json::to_string_pretty(&access_control(&fleet, cfg.robots))?;
+    let acl = serde_json::to_string_pretty(&access_control(
+        &fleet,
+        cfg.robots,
+        cfg.ros2_domain
+            .map(|domain| cairn_transport::identity::RosAcl { domain }),
+    ))?;
     write_atomic(&acl_path, acl.as_bytes())
         .with_context(|| format!("writing {}", acl_path.display()))?;
     written.push(acl_path.clone());

@@ -43,6 +43,10 @@ enum Command {
         /// The router's endpoint: the coordinator listens there, everyone else connects.
         #[arg(long, default_value = "tcp/127.0.0.1:7447")]
         endpoint: String,
+        /// The robots run ROS 2 on this ROS_DOMAIN_ID (agents with --ros2, each robot's topics
+        /// in /robotN): the access control gets rules for their rmw_zenoh keys.
+        #[arg(long)]
+        ros2_domain_id: Option<u32>,
     },
     /// Solve a LAPMAT1 cost matrix REPS times, printing `<solve_ms> <total_cost>` per solve.
     Solve {
@@ -107,11 +111,13 @@ fn main() -> std::process::ExitCode {
             robots,
             out,
             endpoint,
+            ros2_domain_id,
         } => cairn_coordinator::fleet_init::run(&cairn_coordinator::fleet_init::FleetInit {
             fleet,
             robots,
             out,
             endpoint,
+            ros2_domain: ros2_domain_id,
         })
         .map(|files| {
             for f in files {

@@ -111,10 +111,6 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
         Strategy::Utility => DecisionMode::Utility,
     };
     agent.localization = cfg.localization;
-    anyhow::ensure!(
-        !(cfg.ros2 && cfg.secure),
-        "--ros2 with --secure: the access-control list has no rules for ROS 2 keys yet"
-    );
     let bins = Binaries::beside_this(cfg.bin_dir.as_deref())?;
     let logs = cfg.out.join("logs");
     let mut sup = Supervisor::new(&logs)?;
@@ -154,6 +150,7 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
             robots,
             out: dir.clone(),
             endpoint: endpoint.clone(),
+            ros2_domain: cfg.ros2.then_some(0),
         })
         .context("--secure: fleet-init")?;
         launch.secure = Some(dir.clone());

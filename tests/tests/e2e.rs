@@ -214,3 +214,21 @@ fn every_robot_on_ros2_explores_a_small_map() {
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn a_secured_fleet_of_ros2_robots_explores() {
+    // fleet-init with the ROS 2 domain: robot N's identities may publish in /robotN only.
+    let (out, run) = demo_run("ros2-secure", &["--robots", "2", "--ros2", "--secure"]);
+    assert!(run["coverage"].as_f64().unwrap() >= 0.95, "{run}");
+    let acl = std::fs::read_to_string(out.join("fleet/acl.json5")).unwrap();
+    assert!(acl.contains("0/robot1/**"), "{acl}");
+    for i in 0..2 {
+        let log = log_of(&out, &format!("agent-{i}"));
+        let stopped = log.lines().find(|l| l.contains("agent stopped")).unwrap();
+        assert!(
+            stopped.contains(&format!("\"received.ros2./robot{i}/scan\"")),
+            "{stopped}"
+        );
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -14,7 +14,14 @@
 //! | `viewer` | nothing |
 //!
 //! Every identity may subscribe, watch tokens and query anywhere under `cairn/<fleet>/`, and
-//! receive anything there. A router process's own session is not behind its access control
+//! receive anything there.
+//!
+//! With ROS 2 robots ([`RosAcl`]: `fleet-init --ros2-domain-id D`), robot N's topics live in the
+//! namespace `/robotN` on domain D (rmw_zenoh keys `D/robotN/**`, zenoh-ext's `@adv` keys below
+//! them, liveliness tokens `@ros2_lv/D/…/%robotN/…`). `robot-N` and `driver-N` may publish,
+//! declare tokens and answer queries there (both: a ROS subscriber declares tokens and queries
+//! on the topics it reads, so the split by key the Cairn keys have does not exist for ROS
+//! topics); `sim` in every robot's namespace; everyone may read and ask on domain D. A router process's own session is not behind its access control
 //! (zenoh applies it to the links), so the coordinator that embeds the router is trusted as the
 //! router is.
 
@@ -100,10 +107,48 @@ impl Role {
     }
 }
 
+/// ROS 2 robots in a secured fleet: robot N's topics in namespace `/robotN` on `domain`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RosAcl {
+    /// `ROS_DOMAIN_ID`.
+    pub domain: u32,
+}
+
+impl RosAcl {
+    /// Robot `n`'s ROS keys: its namespace's data keys and the liveliness tokens of nodes in
+    /// its namespace.
+    pub fn robot_keys(self, n: u32) -> [String; 2] {
+        let d = self.domain;
+        [
+            format!("{d}/robot{n}/**"),
+            format!("@ros2_lv/{d}/*/*/*/*/*/%robot{n}/**"),
+        ]
+    }
+
+    /// Everything of the domain (what everyone may read and ask about).
+    pub fn domain_keys(self) -> [String; 2] {
+        let d = self.domain;
+        [format!("{d}/**"), format!("@ros2_lv/{d}/**")]
+    }
+
+    /// The ROS keys `role` may publish, declare tokens and answer queries on.
+    pub fn publishes(self, role: Role, robots: u32) -> BTreeSet<String> {
+        let ids: Vec<u32> = match role {
+            Role::Agent(n) | Role::Driver(n) => vec![n],
+            Role::Simulator => (0..robots).collect(),
+            Role::Coordinator | Role::Viewer => Vec::new(),
+        };
+        ids.into_iter().flat_map(|n| self.robot_keys(n)).collect()
+    }
+}
+
 /// The router's `access_control` section for a fleet of `robots` (zenoh's configuration
-/// format, as JSON).
-pub fn access_control(fleet: &Fleet, robots: u32) -> Value {
-    let everything = format!("cairn/{}/**", fleet.as_str());
+/// format, as JSON), with the ROS 2 robots' keys when `ros` is given.
+pub fn access_control(fleet: &Fleet, robots: u32, ros: Option<RosAcl>) -> Value {
+    let mut everything = vec![format!("cairn/{}/**", fleet.as_str())];
+    if let Some(r) = ros {
+        everything.extend(r.domain_keys());
+    }
     let mut rules = vec![
         json!({
             "id": "receive",
@@ -113,7 +158,7 @@ pub fn access_control(fleet: &Fleet, robots: u32) -> Value {
             ],
             "flows": ["egress"],
             "permission": "allow",
-            "key_exprs": [everything],
+            "key_exprs": everything,
         }),
         json!({
             "id": "ask",
@@ -122,14 +167,19 @@ pub fn access_control(fleet: &Fleet, robots: u32) -> Value {
             ],
             "flows": ["ingress"],
             "permission": "allow",
-            "key_exprs": [everything],
+            "key_exprs": everything,
         }),
     ];
     let mut subjects = Vec::new();
     let mut policies = Vec::new();
     for role in Role::all(robots) {
         let user = role.user();
-        let (puts, answers) = role.publishes(fleet, robots);
+        let (mut puts, mut answers) = role.publishes(fleet, robots);
+        if let Some(r) = ros {
+            let keys = r.publishes(role, robots);
+            puts.extend(keys.iter().cloned());
+            answers.extend(keys);
+        }
         let mut own = vec!["receive".to_owned(), "ask".to_owned()];
         if !puts.is_empty() {
             rules.push(json!({
@@ -205,7 +255,7 @@ mod tests {
     #[test]
     fn the_list_names_every_identity_once() {
         let fleet = Fleet::new("f").unwrap();
-        let acl = access_control(&fleet, 3);
+        let acl = access_control(&fleet, 3, None);
         assert_eq!(acl["default_permission"], "deny");
         let users: Vec<&str> = acl["subjects"]
             .as_array()
@@ -215,5 +265,29 @@ mod tests {
             .collect();
         assert_eq!(users.len(), 3 + 2 * 3);
         assert_eq!(users.iter().collect::<BTreeSet<_>>().len(), users.len());
+    }
+
+    #[test]
+    fn ros_robots_get_their_own_namespace_only() {
+        let fleet = Fleet::new("f").unwrap();
+        let ros = RosAcl { domain: 4 };
+        let agent = ros.publishes(Role::Agent(2), 3);
+        assert!(agent.contains("4/robot2/**"));
+        assert!(agent.contains("@ros2_lv/4/*/*/*/*/*/%robot2/**"));
+        assert!(!agent.iter().any(|k| k.contains("robot1")));
+        assert_eq!(ros.publishes(Role::Simulator, 3).len(), 6);
+        assert!(ros.publishes(Role::Coordinator, 3).is_empty());
+        let acl = access_control(&fleet, 3, Some(ros));
+        let receive = &acl["rules"][0]["key_exprs"];
+        assert!(
+            receive.as_array().unwrap().iter().any(|k| k == "4/**"),
+            "{receive}"
+        );
+        assert!(acl.to_string().contains("4/robot2/**"));
+        assert!(
+            !access_control(&fleet, 3, None)
+                .to_string()
+                .contains("robot2/**")
+        );
     }
 }

@@ -212,6 +212,7 @@ fn prepare(cfg: &FaultsConfig) -> anyhow::Result<Prepared> {
             robots: plan.run.robots,
             out: dir.clone(),
             endpoint: launch.endpoint.clone(),
+            ros2_domain: None,
         })
         .context("--secure: fleet-init")?;
         launch.secure = Some(dir);
