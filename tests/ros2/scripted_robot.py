@@ -97,7 +97,8 @@ class Node:
             except Exception as e:  # a broken sample is counted, never fatal
                 print(f"scripted_robot: undecodable {topic}: {e}", file=sys.stderr)
                 return
-            callback(msg)
+            att = sample.attachment
+            callback(msg, None if att is None else bytes(att.to_bytes()))
 
         self.keep.append(self.s.declare_subscriber(key, on_sample))
 
@@ -228,6 +229,37 @@ class World:
         return best[1], best[2]
 
 
+def graph(session, domain, ns, gids):
+    """What `ros2 node list` and `ros2 topic list -v` would see of the agent: its liveliness
+    tokens, parsed as rmw_zenoh's graph cache parses them, and whether the GID in its cmd_vel
+    attachments is the one its cmd_vel publisher token names (XXH3-128 of the token key)."""
+    tokens = [str(r.ok.key_expr) for r in session.liveliness().get(f"@ros2_lv/{domain}/**", timeout=5.0)
+              if r.ok is not None]
+    mine = [t.split("/") for t in tokens if f"/{mangle(ns)}/cairn_agent" in t]
+    nodes = [t for t in mine if t[5] == "NN"]
+    entities = {}
+    for t in mine:
+        if t[5] in ("MP", "MS") and len(t) >= 13:
+            entities[(t[5], t[9].replace("%", "/"), t[10], t[11])] = "/".join(t)
+    want = {
+        ("MP", f"{ns}/cmd_vel", "geometry_msgs/msg/Twist"),
+        ("MP", f"{ns}/map", "nav_msgs/msg/OccupancyGrid"),
+        ("MS", f"{ns}/scan", "sensor_msgs/msg/LaserScan"),
+        ("MS", f"{ns}/odom", "nav_msgs/msg/Odometry"),
+    }
+    missing = [f"{k} {topic} {ty}" for k, topic, ty in sorted(want)
+               if (k, topic, dds(ty), TS.hash_rihs01(ty)) not in entities]
+    cmd_key = entities.get(("MP", f"{ns}/cmd_vel", dds("geometry_msgs/msg/Twist"),
+                            TS.hash_rihs01("geometry_msgs/msg/Twist")))
+    gid_ok = False
+    if cmd_key is not None:
+        h = xxhash.xxh3_128(cmd_key.encode()).intdigest()
+        gid = ((h & (2**64 - 1)).to_bytes(8, "little") + (h >> 64).to_bytes(8, "little")).hex()
+        gid_ok = gids["cmd_vel"] == {gid}
+    return dict(agent_nodes=len(nodes), missing_entities=missing, cmd_gid_matches_token=gid_ok,
+                bad_attachments=gids["bad_attachments"], cmd_seq_gaps=gids["seq_gaps"])
+
+
 def judge(world, grid_msg, reach):
     """Coverage and agreement of a received OccupancyGrid against the world."""
     info = grid_msg.info
@@ -300,12 +332,23 @@ def main():
     cmd = {"v": 0.0, "w": 0.0, "at": 0.0, "count": 0}
     maps = {"last": None, "count": 0}
 
-    def on_cmd(msg):
+    gids = {"cmd_vel": set(), "bad_attachments": 0, "last_seq": 0, "seq_gaps": 0}
+
+    def on_cmd(msg, att):
         with lock:
             cmd.update(v=float(msg.linear.x), w=float(msg.angular.z), at=time.monotonic(),
                        count=cmd["count"] + 1)
+            # rmw_zenoh's attachment: (int64 sequence number, int64 source timestamp, 16-byte GID).
+            try:
+                seq, ts, gid = zext.z_deserialize(tuple[zext.Int64, zext.Int64, bytes], zenoh.ZBytes(att))
+                gids["cmd_vel"].add(bytes(gid).hex())
+                if gids["last_seq"] and seq != gids["last_seq"] + 1:
+                    gids["seq_gaps"] += 1
+                gids["last_seq"] = seq
+            except Exception:
+                gids["bad_attachments"] += 1
 
-    def on_map(msg):
+    def on_map(msg, _att):
         with lock:
             maps["last"], maps["count"] = msg, maps["count"] + 1
 
@@ -380,6 +423,7 @@ def main():
             if cov >= args.stop_at or elapsed >= args.duration:
                 break
         time.sleep(max(0.0, dt - (time.monotonic() - tick)))
+    result.update(graph(session, args.domain, ns, gids))
     Path(args.out).write_text(json.dumps(result))
     print(json.dumps(result), flush=True)
     session.close()

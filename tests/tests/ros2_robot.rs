@@ -4,7 +4,10 @@
 //! publishes `/robot0/scan`, `/robot0/odom`, `/robot0/tf` (map → odom, as AMCL would) and
 //! `/robot0/tf_static` (its laser 5 cm behind the body origin), obeys `/robot0/cmd_vel`, and judges
 //! the `/robot0/map` it receives against the world: coverage of the reachable free space
-//! ≥ 95 %, agreement of the known cells with the world ≥ 97 % (issue 27's shared test).
+//! ≥ 95 %, agreement of the known cells with the world ≥ 97 % (issue 27's shared test). It
+//! also reads the ROS graph from the liveliness tokens as rmw_zenoh's graph cache does: the
+//! agent's node and its cmd_vel, map, scan and odom entities with the right types and hashes,
+//! and the GID in every cmd_vel attachment equal to its publisher token's.
 //!
 //! It needs a Python with those packages, named by `CAIRN_ROSBAGS_PYTHON`, so it is built only
 //! with the `ros2-robot` feature, which CI turns on (`.ci/run`; the same venv as the rosbags
