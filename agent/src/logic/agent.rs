@@ -200,9 +200,10 @@ impl Agent {
         self.pose.current()
     }
 
-    /// Whether a laser mounting off the body origin is ignored (the own SLAM's limitation).
-    pub fn mount_ignored(&self) -> bool {
-        self.slam.is_some()
+    /// Whether a laser at `mount` is mapped from the body origin instead (with the own SLAM:
+    /// a mounting that appeared after its first node, or changed).
+    pub fn mount_ignored(&self, mount: Pose2) -> bool {
+        self.slam.as_ref().is_some_and(|s| s.mount_ignored(mount))
     }
 
     /// The own SLAM (`localization = slam`), once started.
@@ -272,18 +273,14 @@ impl Agent {
 
     /// [`Agent::on_scan`] for a laser mounted at `mount` in the body frame (a TurtleBot's
     /// `base_scan` sits a few centimetres behind the body origin): its beams start at the
-    /// sensor. With the own SLAM the mounting is not applied yet (the SLAM matches scans as
-    /// taken at the body origin); [`Agent::mount_ignored`] says so.
+    /// sensor. The own SLAM takes the mounting of its first scan and tracks the laser
+    /// ([`Agent::mount_ignored`] says when a mounting is not applied).
     pub fn on_scan_mounted(&mut self, now: f64, scan: &LaserScan, mount: Pose2) {
         let Some(body) = self.current_pose() else {
             return;
         };
         let at_origin = mount.x == 0.0 && mount.y == 0.0 && mount.yaw == 0.0;
-        let pose = if self.slam.is_some() || at_origin {
-            body
-        } else {
-            body.compose(mount)
-        };
+        let pose = if at_origin { body } else { body.compose(mount) };
         if !now.is_finite()
             || !scan.angle_min.is_finite()
             || !scan.angle_increment.is_finite()
@@ -322,7 +319,7 @@ impl Agent {
         }
         if let Some(slam) = self.slam.as_mut() {
             let odom = self.pose.odometry().unwrap_or(pose);
-            match slam.on_scan(now, odom, &mapped) {
+            match slam.on_scan(now, odom, &mapped, mount) {
                 ScanStep::NotStarted => {}
                 ScanStep::Refused => self.status.rejected_inputs += 1,
                 ScanStep::Pose {

@@ -55,8 +55,18 @@ pub struct SlamState {
     last_rebuild: f64,
     shift: f64,
     period: f64,
+    /// The start given (the body's pose in the fleet frame).
+    start: Option<Pose2>,
+    /// The laser's mounting on the body, when off the origin: the SLAM then tracks the laser
+    /// (its poses, nodes and map are the laser's), and the body's pose is the laser's with the
+    /// mounting undone. Taken from the first scan, before any node.
+    mount: Option<Pose2>,
     /// Layer rebuilds so far.
     pub rebuilds: u64,
+}
+
+fn at_origin(p: Pose2) -> bool {
+    p.x == 0.0 && p.y == 0.0 && p.yaw == 0.0
 }
 
 impl SlamState {
@@ -72,6 +82,8 @@ impl SlamState {
             last_rebuild: f64::NEG_INFINITY,
             shift,
             period,
+            start: None,
+            mount: None,
             rebuilds: 0,
         }
     }
@@ -80,8 +92,15 @@ impl SlamState {
     pub fn start(&mut self, pose: Pose2) -> Result<(), cairn_slam::config::ConfigError> {
         if self.slam.is_none() {
             self.slam = Some(Slam::new(self.cfg.clone(), pose)?);
+            self.start = Some(pose);
         }
         Ok(())
+    }
+
+    /// Whether a laser at `mount` is mapped from the body origin instead: a mounting that
+    /// first showed up after the SLAM had nodes, or differs from the one it took.
+    pub fn mount_ignored(&self, mount: Pose2) -> bool {
+        !at_origin(mount) && self.mount != Some(mount)
     }
 
     /// Whether the start is known.
@@ -99,11 +118,22 @@ impl SlamState {
         self.slam.as_ref().is_some_and(Slam::lost)
     }
 
-    /// One scan at `now` with the odometry pose at its time.
-    pub fn on_scan(&mut self, now: f64, odom: Pose2, scan: &LaserScan) -> ScanStep {
+    /// One scan at `now` with the odometry pose at its time, from a laser at `mount` on the
+    /// body (the origin for most simulated robots).
+    pub fn on_scan(&mut self, now: f64, odom: Pose2, scan: &LaserScan, mount: Pose2) -> ScanStep {
         let Some(slam) = self.slam.as_mut() else {
             return ScanStep::NotStarted;
         };
+        if !at_origin(mount) && self.mount.is_none() && slam.node_count() == 0 {
+            // The first scan of a laser off the body origin: track the laser from the start.
+            let start = self.start.unwrap_or_else(|| slam.pose());
+            match Slam::new(self.cfg.clone(), start.compose(mount)) {
+                Ok(s) => *slam = s,
+                Err(_) => return ScanStep::Refused,
+            }
+            self.mount = Some(mount);
+        }
+        let odom = self.mount.map_or(odom, |m| odom.compose(m));
         let nodes = slam.node_count();
         if slam.add_scan(now, odom, scan).is_err() {
             return ScanStep::Refused;
@@ -119,7 +149,9 @@ impl SlamState {
             self.optimisations = optimisations;
             self.moved = true;
         }
-        let pose = slam.pose();
+        let pose = self
+            .mount
+            .map_or(slam.pose(), |m| slam.pose().compose(m.inverse()));
         let rebuild = self.moved && now - self.last_rebuild >= self.period && {
             self.moved = false;
             self.max_shift() > self.shift

@@ -142,8 +142,16 @@ impl TestWorld {
 
     /// A scan from robot `me`: `beams` beams over the full circle, up to `range_max`.
     pub fn scan(&self, me: usize, beams: usize, range_max: f64) -> LaserScan {
+        self.scan_at(me, self.poses[me], beams, range_max)
+    }
+
+    /// The scan of robot `me`'s laser mounted at `mount` on its body.
+    pub fn scan_mounted(&self, me: usize, mount: Pose2, beams: usize, range_max: f64) -> LaserScan {
+        self.scan_at(me, self.poses[me].compose(mount), beams, range_max)
+    }
+
+    fn scan_at(&self, me: usize, p: Pose2, beams: usize, range_max: f64) -> LaserScan {
         let g = *self.map.geometry();
-        let p = self.poses[me];
         let inc = std::f64::consts::TAU / beams as f64;
         let mut ranges = Vec::with_capacity(beams);
         for b in 0..beams {

@@ -250,15 +250,12 @@ impl Node {
                     return None;
                 }
                 let mount = wire::pose_from_wire(s.sensor_offset.as_ref());
-                if (mount.x != 0.0 || mount.y != 0.0 || mount.yaw != 0.0)
-                    && self.agent.mount_ignored()
-                    && !self.offset_warned
-                {
-                    // The own SLAM matches scans as taken at the robot centre; an offset of a
-                    // few centimetres blurs walls by that much. Said once, not silently.
+                if self.agent.mount_ignored(mount) && !self.offset_warned {
+                    // The own SLAM took another mounting (or none) with its first scans; an
+                    // offset of a few centimetres blurs walls by that much. Said once.
                     self.offset_warned = true;
                     tracing::warn!(
-                        "laser sensor_offset is not applied with localization = slam: scans are mapped from the robot centre"
+                        "laser sensor_offset changed after the SLAM started: scans are mapped with the first one"
                     );
                 }
                 let scan = LaserScan {

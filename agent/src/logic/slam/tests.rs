@@ -53,6 +53,12 @@ struct Run {
 /// (the agent's, and odometry's alone) and the fraction of the map's known cells whose class is
 /// wrong. With `External` localisation the agent dead-reckons from the start.
 fn explore(ticks: usize, localization: Localization) -> Run {
+    explore_mounted(ticks, localization, Pose2::new(0.0, 0.0, 0.0), true)
+}
+
+/// [`explore`] with the laser at `mount` on the body; `told`: the agent is given the mounting
+/// (else it maps as if the laser were at the body origin).
+fn explore_mounted(ticks: usize, localization: Localization, mount: Pose2, told: bool) -> Run {
     let map = rooms();
     let start = Pose2::new(1.4, 1.4, 0.2);
     let mut world = TestWorld::new(map.clone(), vec![start], 0.2);
@@ -85,7 +91,12 @@ fn explore(ticks: usize, localization: Localization) -> Run {
                 Pose2::new(0.0, 0.0, 0.0)
             },
         );
-        agent.on_scan(now, &world.scan(0, BEAMS, RANGE));
+        let scan = world.scan_mounted(0, mount, BEAMS, RANGE);
+        if told {
+            agent.on_scan_mounted(now, &scan, mount);
+        } else {
+            agent.on_scan(now, &scan);
+        }
         let out = agent.tick(now);
         let est = agent.pose().expect("a pose");
         slam_error = slam_error.max(est.distance(&truth));
@@ -108,6 +119,30 @@ fn explore(ticks: usize, localization: Localization) -> Run {
         lost: agent.status().localization_lost,
         done,
     }
+}
+
+#[test]
+fn a_laser_off_the_body_origin_is_tracked_as_mounted() {
+    // 25 cm behind and 10 cm left of the body origin, turned 0.1 rad.
+    let mount = Pose2::new(-0.25, 0.1, 0.1);
+    let told = explore_mounted(1500, Localization::Slam, mount, true);
+    let ignored = explore_mounted(1500, Localization::Slam, mount, false);
+    eprintln!(
+        "mount applied: {:.3} m, {:.3} wrong; ignored: {:.3} m, {:.3} wrong",
+        told.slam_error, told.coverage_wrong, ignored.slam_error, ignored.coverage_wrong
+    );
+    assert!(
+        told.slam_error < 0.2 && told.coverage_wrong < 0.08 && !told.lost,
+        "mounted: {:.3} m, {:.3} wrong",
+        told.slam_error,
+        told.coverage_wrong
+    );
+    assert!(
+        ignored.slam_error > told.slam_error,
+        "the mounting matters: {:.3} m ignored, {:.3} m applied",
+        ignored.slam_error,
+        told.slam_error
+    );
 }
 
 #[test]
