@@ -264,22 +264,15 @@ fn the_compose_file_builds_the_image_and_runs_a_command_the_coordinator_accepts(
         copy.contains(&format!("target/release/{package}")),
         "{copy}"
     );
-    let entry: Vec<String> = serde_json::from_str(
-        lines
-            .iter()
-            .find(|l| l.starts_with("ENTRYPOINT "))
-            .unwrap()
-            .trim_start_matches("ENTRYPOINT "),
-    )
-    .unwrap();
-    assert_eq!(entry, vec![format!("/usr/local/bin/{package}")]);
-    let cmd: Vec<String> = serde_json::from_str(
-        lines
-            .iter()
-            .find(|l| l.starts_with("CMD "))
-            .unwrap()
-            .trim_start_matches("CMD "),
-    )
-    .unwrap();
-    accepted(&bin(package), &cmd).unwrap();
+    // The exec form of an instruction: a JSON list.
+    let exec_form = |instruction: &str| -> Vec<String> {
+        let prefix = format!("{instruction} ");
+        let line = lines.iter().find(|l| l.starts_with(&prefix)).unwrap();
+        serde_json::from_str(line.trim_start_matches(&prefix)).unwrap()
+    };
+    assert_eq!(
+        exec_form("ENTRYPOINT"),
+        vec![format!("/usr/local/bin/{package}")]
+    );
+    accepted(&bin(package), &exec_form("CMD")).unwrap();
 }
