@@ -6,6 +6,10 @@
 //! robots alive (from liveliness). When the world ends (explored or time limit) the others get
 //! SIGINT and must exit cleanly. The world writes the report (`report.json`, `report.md`, PNGs).
 //! Success: every process exited 0 and the coverage reached `min_coverage`.
+//!
+//! Unless told not to, it also runs `cairn-view`, recording every sample into
+//! `DIR/recording.mcap` and, with `--view ADDR`, serving the live page there (the URL is
+//! printed once the page is up).
 
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -62,7 +66,14 @@ pub struct DemoConfig {
     /// with its own identity, the router with users and access control; the demo watches as
     /// the viewer.
     pub secure: bool,
+    /// Serve the live view (`cairn-view`) on this address, e.g. `127.0.0.1:8080`.
+    pub view: Option<String>,
+    /// Record every sample of the run into `OUT/recording.mcap` (with `cairn-view`).
+    pub record: bool,
 }
+
+/// Where the demo's recording goes, in its out folder.
+pub const RECORDING: &str = "recording.mcap";
 
 /// What a demo run produced.
 #[derive(Debug, Clone)]
@@ -86,6 +97,60 @@ pub(crate) fn coverage_bar(show: bool) -> indicatif::ProgressBar {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     b
+}
+
+/// Tells the user watching a progress bar where the page is (the bar redraws over stdout).
+fn bar_note(progress: bool, url: &str) {
+    if progress {
+        eprintln!("live view: {url}");
+    }
+}
+
+/// Starts `cairn-view` as `view` if the demo shows or records the run; whether it did.
+fn start_view(
+    cfg: &DemoConfig,
+    launch: &FleetLaunch,
+    sup: &mut Supervisor,
+) -> anyhow::Result<bool> {
+    if cfg.view.is_none() && !cfg.record {
+        return Ok(false);
+    }
+    let program = launch.bins.view.clone().ok_or_else(|| {
+        anyhow::anyhow!(
+            "cairn-view not found next to cairn-sim: build all binaries first (`cargo build \
+             --release --bins`), or pass --no-record and no --view"
+        )
+    })?;
+    let mut args: Vec<String> = vec![
+        "--fleet".into(),
+        launch.fleet.clone(),
+        "--listen".into(),
+        cfg.view.clone().unwrap_or_else(|| "127.0.0.1:0".into()),
+        "--resolution".into(),
+        launch.agent.resolution.to_string(),
+        "--map-extent".into(),
+        launch.agent.map_extent.to_string(),
+    ];
+    match &launch.secure {
+        Some(dir) => args.extend([
+            "--zenoh-config".to_owned(),
+            dir.join("viewer.toml").display().to_string(),
+        ]),
+        None => args.extend(["--connect".to_owned(), launch.endpoint.clone()]),
+    }
+    if cfg.record {
+        let path = cfg.out.join(RECORDING);
+        args.extend(["--record".to_owned(), path.display().to_string()]);
+    }
+    sup.spawn(
+        "view",
+        crate::supervise::Spec {
+            program,
+            args,
+            metrics_dir: None,
+        },
+    )?;
+    Ok(true)
 }
 
 /// Runs the demo; see the module docs.
@@ -155,7 +220,17 @@ pub async fn run(cfg: DemoConfig) -> anyhow::Result<DemoOutcome> {
     };
 
     let started = Instant::now();
+    // The view first: it waits for the router, so it records from the fleet's first sample.
+    let view = start_view(&cfg, &launch, &mut sup)?;
     launch.start(&mut sup)?;
+    if view {
+        let ready = sup.ready("view", Duration::from_secs(60)).await?;
+        if cfg.view.is_some() {
+            let url = ready.url.unwrap_or_default();
+            println!("cairn-sim demo: live view on {url}");
+            bar_note(cfg.progress, &url);
+        }
+    }
 
     // Watch the run from our own client session.
     let counters = Counters::default();

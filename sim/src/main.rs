@@ -277,6 +277,14 @@ struct DemoArgs {
     /// its own keys.
     #[arg(long)]
     secure: bool,
+    /// Serve the live view of the run (cairn-view) on this address, e.g. 127.0.0.1:8080; the
+    /// URL is printed once the page is up.
+    #[arg(long, value_name = "ADDR")]
+    view: Option<String>,
+    /// Do not record the run into OUT/recording.mcap (recorded by default; replay with
+    /// `cairn-view --replay OUT/recording.mcap`, or open it in Foxglove).
+    #[arg(long)]
+    no_record: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -518,6 +526,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("{e}"))
         .context("--strategy")?;
     let out = args.out.clone();
+    let recorded = !args.no_record;
     probe_out(&out)?;
     let cfg = cairn_sim::demo::DemoConfig {
         map: args.map,
@@ -536,6 +545,8 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         world_config: args.world_config,
         localization: args.localization.into(),
         secure: args.secure,
+        view: args.view,
+        record: !args.no_record,
     };
     let o = runtime()?.block_on(cairn_sim::demo::run(cfg))?;
     let s = &o.summary;
@@ -557,6 +568,13 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         out.display(),
         out.display()
     );
+    if recorded {
+        eprintln!(
+            "recording: {}/{} (cairn-view --replay FILE, or open it in Foxglove)",
+            out.display(),
+            cairn_sim::demo::RECORDING
+        );
+    }
     Ok(())
 }
 

@@ -9,7 +9,8 @@
 //! the agents and the world with the config files it writes for them.
 //!
 //! Readiness is machine-readable: once up, the daemons print one line on stdout,
-//! `CAIRN_READY {"role":"coordinator","epoch":N}` or `CAIRN_READY {"role":"agent","robot":N}`
+//! `CAIRN_READY {"role":"coordinator","epoch":N}`, `CAIRN_READY {"role":"agent","robot":N}` or
+//! `CAIRN_READY {"role":"view","url":"http://…/"}`
 //! ([`READY_PREFIX`], [`Ready`]), and [`Supervisor::ready`] waits for it in the process's log.
 
 use std::path::{Path, PathBuf};
@@ -39,6 +40,9 @@ pub struct Ready {
     /// The agent's robot id.
     #[serde(default)]
     pub robot: Option<u32>,
+    /// `cairn-view`'s page.
+    #[serde(default)]
+    pub url: Option<String>,
 }
 
 /// What to run for one supervised process.

@@ -49,6 +49,8 @@ pub struct Binaries {
     pub agent: PathBuf,
     /// `cairn-sim` (its `world` subcommand).
     pub sim: PathBuf,
+    /// `cairn-view`, if it was built (the demo's live view and recording).
+    pub view: Option<PathBuf>,
 }
 
 impl Binaries {
@@ -58,6 +60,7 @@ impl Binaries {
             coordinator: find_bin(dir, "cairn-coordinator")?,
             agent: find_bin(dir, "cairn-agent")?,
             sim: find_bin(dir, "cairn-sim")?,
+            view: find_bin(dir, "cairn-view").ok(),
         })
     }
 
@@ -73,6 +76,7 @@ impl Binaries {
             coordinator: find_bin(&dir, "cairn-coordinator")?,
             agent: find_bin(&dir, "cairn-agent")?,
             sim: exe,
+            view: find_bin(&dir, "cairn-view").ok(),
         })
     }
 }
@@ -425,6 +429,7 @@ mod tests {
             coordinator: "cairn-coordinator".into(),
             agent: "cairn-agent".into(),
             sim: "cairn-sim".into(),
+            view: None,
         };
         let world = WorldRun {
             map: "map.yaml".into(),
