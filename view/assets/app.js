@@ -23,9 +23,11 @@ const view = {
   // Screen transform: pixel = (world - centre) * scale + canvas centre; y up.
   cx: 0, cy: 0, scale: 40, userMoved: false,
   dirty: true, frames: 0, snapshots: 0, updates: 0,
+  drawnStamps: [],       // stamps of the tiles changed since the last frame
   bounds: null,          // world bounds of the tiles, metres
 };
 
+window.cairnLatency = [];
 const canvas = document.getElementById("map");
 const ctx = canvas.getContext("2d");
 const stats = document.getElementById("stats");
@@ -72,7 +74,7 @@ function reset() {
 function apply(u) {
   switch (u.type) {
     case "grid": view.resolution = u.resolution; view.tileSize = u.tile_size; break;
-    case "tile": decodeTile(u); break;
+    case "tile": decodeTile(u); if (u.stamp > 1e9) view.drawnStamps.push(u.stamp); break;
     case "robot": view.robots.set(u.id, u); break;
     case "trail": {
       let t = view.trails.get(u.robot);
@@ -211,6 +213,14 @@ function draw() {
     ctx.fillText(String(r.id), x + s, y - s);
     drawn.push(r.id);
   }
+  // Publication -> drawn, for tiles stamped with UNIX time (outside the simulator): read by
+  // the view's latency bench (view/benches/page.rs) as window.cairnLatency, seconds.
+  const now = Date.now() / 1000;
+  for (const s of view.drawnStamps) {
+    window.cairnLatency.push(now - s);
+    if (window.cairnLatency.length > 100000) window.cairnLatency.shift();
+  }
+  view.drawnStamps = [];
   view.frames++;
   stats.dataset.robotsDrawn = drawn.sort((a, b) => a - b).join(",");
   stats.dataset.assignmentLines = String(lines);

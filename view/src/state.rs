@@ -96,6 +96,9 @@ pub enum Update {
         ty: i32,
         /// Encoded classes.
         cells: String,
+        /// The header stamp of the tile message that changed it (seconds; UNIX time outside
+        /// the simulator), so the page can measure publication → pixels. 0 in snapshots.
+        stamp: f64,
     },
     /// A robot's current state (the whole record: small, and the page replaces its copy).
     Robot(RobotView),
@@ -441,7 +444,10 @@ impl ViewState {
             }
         };
         match self.map.apply_delta(&delta) {
-            Ok(ApplyOutcome::Applied { .. }) => self.tile_update(delta.tile).into_iter().collect(),
+            Ok(ApplyOutcome::Applied { .. }) => {
+                let stamp = tile.header.as_ref().map_or(0.0, |h| h.stamp);
+                self.tile_update(delta.tile, stamp).into_iter().collect()
+            }
             Ok(ApplyOutcome::Stale { .. }) => Vec::new(),
             Err(e) => {
                 self.reject(
@@ -456,7 +462,7 @@ impl ViewState {
     }
 
     /// The merged tile `key` as the page draws it; refreshes the known-cell count.
-    fn tile_update(&mut self, key: TileKey) -> Option<Update> {
+    fn tile_update(&mut self, key: TileKey, stamp: f64) -> Option<Update> {
         let (known, cells) = self.tile_cells(key)?;
         let old = self.known.insert(key, known).unwrap_or(0);
         self.known_total = self.known_total + u64::from(known) - u64::from(old);
@@ -464,6 +470,7 @@ impl ViewState {
             tx: key.x,
             ty: key.y,
             cells,
+            stamp,
         })
     }
 
@@ -614,6 +621,7 @@ impl ViewState {
                     tx: key.x,
                     ty: key.y,
                     cells,
+                    stamp: 0.0,
                 });
             }
         }

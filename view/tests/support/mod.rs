@@ -78,6 +78,11 @@ impl ScriptedFleet {
         }
     }
 
+    /// The router's session as a typed link (for publishers of their own).
+    pub fn link(&self) -> &Link {
+        &self.link
+    }
+
     /// Robot `r` goes away (its token is undeclared).
     pub fn lose(&mut self, r: u32) {
         self.tokens.remove(&r);
@@ -285,7 +290,8 @@ impl ScriptedFleet {
         self.frame += 1;
     }
 
-    async fn put<M: cairn_proto::WireMessage>(&self, key: &str, msg: &M) {
+    /// Publishes `msg` on `key` with a fresh header (the Link numbers each key's messages).
+    pub async fn put<M: cairn_proto::WireMessage>(&self, key: &str, msg: &M) {
         // A fresh header per key (the Link numbers each key's messages).
         let mut msg = msg.clone();
         let stamp = msg.header().map_or(0.0, |h| h.stamp);
@@ -302,6 +308,11 @@ pub struct ViewProcess {
 }
 
 impl ViewProcess {
+    /// Its process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// Starts `cairn-view` with `args` (its stderr into `log`) and waits for its ready line.
     pub fn start(args: &[&str], log: &Path) -> ViewProcess {
         let mut child = Command::new(env!("CARGO_BIN_EXE_cairn-view"))
