@@ -54,6 +54,34 @@ function decodeTile(u) {
     img.data.set(s, (y * n + x) * 4);
   }
   g.putImageData(img, 0, 0);
+  compose(t.tx, t.ty, img);
+}
+
+// All tiles in one canvas at one pixel per cell, so a frame is one drawImage however many tiles
+// there are. It covers the tiles seen so far plus a margin and grows (copying itself) when a
+// tile lands outside; beyond COMPOSITE_MAX cells a side the page draws tile by tile instead.
+const COMPOSITE_MAX = 8192;
+const composite = { canvas: null, x0: 0, y0: 0, w: 0, h: 0, off: false };
+
+function compose(tx, ty, img) {
+  if (composite.off) return;
+  const n = view.tileSize;
+  const cx0 = tx * n, cy0 = ty * n;
+  const c = composite;
+  if (!c.canvas || cx0 < c.x0 || cy0 < c.y0 || cx0 + n > c.x0 + c.w || cy0 + n > c.y0 + c.h) {
+    const margin = 4 * n;
+    const x0 = Math.min(c.canvas ? c.x0 : cx0, cx0 - margin), y0 = Math.min(c.canvas ? c.y0 : cy0, cy0 - margin);
+    const x1 = Math.max(c.canvas ? c.x0 + c.w : cx0 + n, cx0 + n + margin);
+    const y1 = Math.max(c.canvas ? c.y0 + c.h : cy0 + n, cy0 + n + margin);
+    if (x1 - x0 > COMPOSITE_MAX || y1 - y0 > COMPOSITE_MAX) { composite.off = true; c.canvas = null; return; }
+    const next = document.createElement("canvas");
+    next.width = x1 - x0; next.height = y1 - y0;
+    const g = next.getContext("2d");
+    g.fillStyle = "rgb(128,128,128)"; g.fillRect(0, 0, next.width, next.height);
+    if (c.canvas) g.drawImage(c.canvas, c.x0 - x0, (y1) - (c.y0 + c.h));
+    Object.assign(c, { canvas: next, x0, y0, w: x1 - x0, h: y1 - y0 });
+  }
+  c.canvas.getContext("2d").putImageData(img, cx0 - c.x0, (c.y0 + c.h) - (cy0 + n));
 }
 
 function growBounds(tx, ty) {
@@ -67,6 +95,7 @@ function growBounds(tx, ty) {
 }
 
 function reset() {
+  Object.assign(composite, { canvas: null, x0: 0, y0: 0, w: 0, h: 0, off: false });
   view.tiles.clear(); view.robots.clear(); view.trails.clear(); view.bids.clear();
   view.assignment = null; view.coverage = []; view.counters = {}; view.bounds = null;
 }
@@ -102,11 +131,11 @@ function connect() {
   es.addEventListener("snapshot", (e) => {
     reset();
     for (const u of JSON.parse(e.data)) apply(u);
-    view.snapshots++; view.dirty = true; refreshPanel();
+    view.snapshots++; view.dirty = true; view.panelDirty = true;
   });
   es.addEventListener("update", (e) => {
     for (const u of JSON.parse(e.data)) apply(u);
-    view.updates++; view.dirty = true; refreshPanel();
+    view.updates++; view.dirty = true; view.panelDirty = true;
   });
 }
 
@@ -145,7 +174,12 @@ function draw() {
   ctx.imageSmoothingEnabled = false;
   const m = view.tileSize * view.resolution;
   const [wx0, wy1] = toWorld(0, 0), [wx1, wy0] = toWorld(canvas.width, canvas.height);
-  for (const t of view.tiles.values()) {
+  if (composite.canvas) {
+    const res = view.resolution;
+    const [sx, sy] = toScreen(composite.x0 * res, (composite.y0 + composite.h) * res);
+    ctx.drawImage(composite.canvas, sx, sy, composite.w * res * view.scale, composite.h * res * view.scale);
+  }
+  for (const t of composite.canvas ? [] : view.tiles.values()) {
     const x0 = t.tx * m, y0 = t.ty * m;
     if (x0 > wx1 || x0 + m < wx0 || y0 > wy1 || y0 + m < wy0) continue;
     const [sx, sy] = toScreen(x0, y0 + m);
@@ -156,10 +190,13 @@ function draw() {
   for (const [id, targets] of view.bids) {
     ctx.strokeStyle = colorOf(id);
     ctx.lineWidth = 1;
+    // One path per robot: a stroke per square costs more than the squares.
+    ctx.beginPath();
     for (const t of targets) {
       const [x, y] = toScreen(t.viewpoint[0], t.viewpoint[1]);
-      ctx.strokeRect(x - 3, y - 3, 6, 6);
+      ctx.rect(x - 3, y - 3, 6, 6);
     }
+    ctx.stroke();
   }
   // Trajectories.
   for (const [id, pts] of view.trails) {
@@ -290,7 +327,8 @@ function refreshPanel() {
     li.dataset.alive = String(r.alive);
     li.dataset.phase = r.phase;
     li.className = id === view.selected ? "selected" : "";
-    li.innerHTML = `<span class="swatch" style="background:${colorOf(id)}"></span>robot ${id} · ${r.phase}`;
+    const html = `<span class="swatch" style="background:${colorOf(id)}"></span>robot ${id} · ${r.phase}`;
+    if (li._html !== html) { li._html = html; li.innerHTML = html; }
   });
   const counters = document.getElementById("counters");
   counters.textContent = "";
@@ -374,6 +412,8 @@ function pick(e) {
 // Redraws only when something changed (or continuously with ?animate, to measure frame rates).
 const animate = new URLSearchParams(location.search).has("animate");
 function frame() {
+  // The side panel at most once a frame, however many batches arrived.
+  if (view.panelDirty) { view.panelDirty = false; refreshPanel(); }
   if (view.dirty || animate) { view.dirty = false; draw(); drawCoverage(); }
   requestAnimationFrame(frame);
 }
