@@ -487,7 +487,8 @@ pub enum Party {
     FaultRunner,
     /// The fault layer inside each process run under a fault plan.
     FaultLayers,
-    /// Operators' tools; none in Cairn reads the key.
+    /// Operators' tools: `cairn-view` (which records every key of a fleet and draws the ones
+    /// its README lists).
     Operators,
 }
 
@@ -537,7 +538,7 @@ impl Party {
             Party::Demo => "cairn-sim demo",
             Party::FaultRunner => "cairn-sim faults",
             Party::FaultLayers => "fault layers",
-            Party::Operators => "operators' tools (none in Cairn)",
+            Party::Operators => "operators' tools (cairn-view)",
         }
     }
 }
