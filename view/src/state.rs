@@ -422,7 +422,7 @@ impl ViewState {
                 self.pose(robot, pose, t)
             }
             (Key::Robot { robot, .. }, AnyMessage::RobotStatus(s)) => self.status(robot, &s, t),
-            (Key::Robot { robot, .. }, AnyMessage::BidReport(b)) => self.bid(robot, &b),
+            (Key::Robot { robot, .. }, AnyMessage::BidReport(b)) => self.bid(robot, &b, t),
             (_, AnyMessage::Assignment(a)) => self.assign(&a),
             (_, AnyMessage::GroundTruth(g)) => self.truth(&g, t),
             // Sensors, commands, digests, intents, localisation: recorded, not drawn.
@@ -543,8 +543,8 @@ impl ViewState {
         vec![Update::Robot(r.clone())]
     }
 
-    fn bid(&mut self, robot: u32, b: &v1::BidReport) -> Vec<Update> {
-        if !self.robots.contains_key(&robot) && self.robot_mut(robot, 0.0).is_none() {
+    fn bid(&mut self, robot: u32, b: &v1::BidReport, t: f64) -> Vec<Update> {
+        if self.robot_mut(robot, t).is_none() {
             return Vec::new();
         }
         let mut targets: Vec<TargetView> = b
