@@ -11,7 +11,7 @@
 //!
 //! It needs a Python with those packages, named by `CAIRN_ROSBAGS_PYTHON`, so it is built only
 //! with the `ros2-robot` feature, which CI turns on (`.ci/run`; the same venv as the rosbags
-//! cross-check): `cargo test -p cairn-tests --features ros2-robot --test ros2_robot`. Built,
+//! cross-check): `cargo test --workspace --features cairn-tests/ros2-robot --test ros2_robot`. Built,
 //! it fails when the variable is unset or the Python side breaks; it never skips.
 #![cfg(feature = "ros2-robot")]
 #![allow(clippy::unwrap_used)]
