@@ -168,7 +168,10 @@ pub(crate) fn cast(
     let res = geometry.resolution;
     let start = geometry.world_to_grid(sx, sy);
     let end = geometry.world_to_grid(sx + dx * limit, sy + dy * limit);
-    let mut wall: Option<f64> = None;
+    // The visit only notes the stopping cell: kept this small, it is inlined into the
+    // traversal's loop. With the wall's distance computed inside it, it was a call per cell
+    // (with its register saves), half of the laser's time.
+    let mut stop: Option<(i64, i64)> = None;
     traverse_cells(start, end, |x, y| {
         let stops = match geometry.index(x, y) {
             Some(i) => {
@@ -178,14 +181,16 @@ pub(crate) fn cast(
             None => true,
         };
         if stops {
-            // Slab entry: the later of the parameters at which the beam enters the cell's x and
-            // y bands (grid units, scaled to metres by the resolution).
-            let tx = slab_entry(x, start[0], dx);
-            let ty = slab_entry(y, start[1], dy);
-            wall = Some((tx.max(ty).max(0.0) * res).min(limit));
-            return false;
+            stop = Some((x, y));
         }
-        true
+        !stops
+    });
+    // Slab entry: the later of the parameters at which the beam enters the stopping cell's x
+    // and y bands (grid units, scaled to metres by the resolution).
+    let wall = stop.map(|(x, y)| {
+        let tx = slab_entry(x, start[0], dx);
+        let ty = slab_entry(y, start[1], dy);
+        (tx.max(ty).max(0.0) * res).min(limit)
     });
     match wall {
         Some(t) => Hit::At(t),
