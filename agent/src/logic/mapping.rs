@@ -406,6 +406,34 @@ impl MapState {
             .any(|k| self.tile_generation.get(k).is_some_and(|&g| g > generation))
     }
 
+    /// The tiles of the ternary mirror in which some cell may have changed class after
+    /// generation `generation`, as rectangles of mirror cells (clipped to the mirror), for
+    /// bringing what was derived from the mirror at that generation up to date; `None` when
+    /// only a full recomputation is safe: the mirror was rebuilt since (its cells renumbered),
+    /// or a refresh ever failed (its changes may have gone unrecorded).
+    pub fn changed_tiles_since(&self, generation: u64) -> Option<Vec<CellRect>> {
+        if self.rebuilt_at > generation || self.mirror_errors > 0 {
+            return None;
+        }
+        let w = self.cells.rect();
+        Some(
+            self.tile_generation
+                .iter()
+                .filter(|&(_, &g)| g > generation)
+                .map(|(key, _)| {
+                    let r = key.rect().intersection(&w);
+                    CellRect {
+                        x0: r.x0 - w.x0,
+                        y0: r.y0 - w.y0,
+                        x1: r.x1 - w.x0,
+                        y1: r.y1 - w.y0,
+                    }
+                })
+                .filter(|r| !r.is_empty())
+                .collect(),
+        )
+    }
+
     /// Brings the frontier set up to date with the ternary mirror (see
     /// [`MapState::frontier_targets`]).
     pub fn update_frontier(&mut self) {

@@ -14,7 +14,8 @@ use std::collections::BTreeMap;
 use cairn_core::frontier::FrontierConfig;
 use cairn_core::ig::{self, BeamFan, IgScratch, SensorSpec};
 use cairn_core::planning::{
-    CostField, TightBand, Traversability, UnknownPolicy, astar, inflate_banded, smooth_path,
+    CostField, TightBand, Traversability, UnknownPolicy, astar, inflate_banded, reinflate_banded,
+    smooth_path,
 };
 use cairn_core::{Cell, Grid, GridGeometry};
 use rayon::prelude::*;
@@ -65,11 +66,25 @@ pub struct PlanCycle {
 /// result is exactly what recomputing would give. Entries not looked up in a cycle are dropped.
 /// Gains are taken from the centre of the viewpoint's cell, with the beams traced once
 /// ([`BeamFan`]).
+///
+/// The inflated mirror is kept too, with the generation it is of, and brought up to date from
+/// the tiles that changed class since ([`MapState::changed_tiles_since`],
+/// [`reinflate_banded`]): exactly the inflation afresh, for the changed area's work.
 #[derive(Debug, Default)]
 pub struct Planner {
     ig_cache: BTreeMap<(i64, i64), (f64, u64)>,
     ig_used: BTreeMap<(i64, i64), (f64, u64)>,
     fan: Option<BeamFan>,
+    inflation: Option<Inflation>,
+}
+
+/// An inflation of the ternary mirror as of a map generation, with what it was inflated by.
+#[derive(Debug)]
+struct Inflation {
+    trav: Traversability,
+    generation: u64,
+    radius: f64,
+    band: TightBand,
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -210,21 +225,83 @@ fn stamped_cells(g: &GridGeometry, points: &[[f64; 2]], radius: f64) -> Vec<(i64
     out
 }
 
+/// The tight band of [`inflated`].
+fn tight_band(cfg: &AgentConfig) -> TightBand {
+    TightBand {
+        radius_m: cfg.planning_radius(),
+        factor: cfg.tight_factor,
+    }
+}
+
 /// `cells` inflated for planning (unknown cells blocked): blocked within the footprint's
 /// [`AgentConfig::blocking_radius`] of an obstacle, tight out to the preferred
 /// [`AgentConfig::planning_radius`].
 fn inflated(cells: &Grid<Cell>, cfg: &AgentConfig) -> Option<Traversability> {
-    let band = TightBand {
-        radius_m: cfg.planning_radius(),
-        factor: cfg.tight_factor,
-    };
     inflate_banded(
         cells,
         cfg.blocking_radius(),
-        Some(band),
+        Some(tight_band(cfg)),
         UnknownPolicy::Blocked,
     )
     .ok()
+}
+
+/// [`inflated`] of `map`'s ternary mirror `cells`, from the inflation kept in `slot` brought up
+/// to date where the mirror changed since, or afresh when that is not possible (none kept, the
+/// mirror rebuilt, other settings, or more changed than a fresh inflation would cost); the
+/// result is kept in `slot`.
+fn inflated_from(
+    slot: &mut Option<Inflation>,
+    map: &MapState,
+    cells: &Grid<Cell>,
+    cfg: &AgentConfig,
+) -> Option<Traversability> {
+    let (radius, band) = (cfg.blocking_radius(), tight_band(cfg));
+    let g = cells.geometry();
+    let kept = slot
+        .take()
+        .filter(|k| k.radius == radius && k.band == band && k.trav.geometry() == g);
+    let updated = kept.and_then(|mut k| {
+        let mut changed = map.changed_tiles_since(k.generation)?;
+        // Neighbouring tiles of one row as one rectangle: each rectangle's surroundings are
+        // redone, so that of two side by side twice.
+        changed.sort_unstable_by_key(|r| (r.y0, r.x0));
+        changed.dedup_by(|next, run| {
+            let joins = next.y0 == run.y0 && next.y1 == run.y1 && next.x0 == run.x1;
+            if joins {
+                run.x1 = next.x1;
+            }
+            joins
+        });
+        // Each rectangle's obstacles within twice the band's reach are stamped again: once
+        // that adds up to the mirror's area, a fresh inflation is cheaper.
+        let reach = 2 * (band.radius_m / g.resolution).ceil() as i64;
+        let work: i64 = changed.iter().map(|r| r.expanded(reach).area()).sum();
+        if work >= g.len() as i64 {
+            return None;
+        }
+        reinflate_banded(
+            &mut k.trav,
+            cells,
+            &changed,
+            radius,
+            Some(band),
+            UnknownPolicy::Blocked,
+        )
+        .ok()?;
+        Some(k.trav)
+    });
+    let trav = match updated {
+        Some(t) => t,
+        None => inflated(cells, cfg)?,
+    };
+    *slot = Some(Inflation {
+        trav: trav.clone(),
+        generation: map.generation(),
+        radius,
+        band,
+    });
+    Some(trav)
 }
 
 /// [`inflated`], with the cells `extra` as obstacles too.
@@ -267,8 +344,9 @@ impl Planner {
         // behind it unreachable (in small rooms with several robots, every target). Only the
         // path actually followed now avoids them (`peer_trav`).
         let mark_cells = stamped_cells(&g, marks, 0.0);
+        let inflation = &mut self.inflation;
         let fields_of = || {
-            let base = inflated(cells, cfg)?;
+            let base = inflated_from(inflation, map, cells, cfg)?;
             let peer_trav = if peer_pts.is_empty() {
                 None
             } else {
@@ -585,6 +663,68 @@ mod tests {
         let intents = [[[0.0, 8.5], [0.0, 9.0]]];
         assert_eq!(choose_utility(&all, &intents, &cfg).map(|s| s.id), Some(0));
         assert_eq!(choose_nearest(&[]), None);
+    }
+
+    #[test]
+    fn the_kept_inflation_brought_up_to_date_equals_inflating_afresh() {
+        use super::super::testsim::{TestWorld, grid_from_rows, upsample};
+        use cairn_core::RobotId;
+        // Three rooms along a corridor, 0.2 m characters upsampled to 0.1 m cells; the robot
+        // maps it scan by scan, its peer from the far end, and every cycle's inflation (kept
+        // and brought up to date) must be the fresh one.
+        let mut rows = vec!["#".repeat(60)];
+        for y in 0..20 {
+            let door = (8..12).contains(&y);
+            let row: String = (0..60)
+                .map(|x| {
+                    let wall = x == 0 || x == 59 || ((x == 20 || x == 40) && !door);
+                    if wall { '#' } else { '.' }
+                })
+                .collect();
+            rows.push(row);
+        }
+        rows.push("#".repeat(60));
+        let refs: Vec<&str> = rows.iter().map(String::as_str).collect();
+        let world_map = upsample(&grid_from_rows(&refs, 0.2), 2);
+        let mut cfg = AgentConfig {
+            resolution: 0.1,
+            ..AgentConfig::default()
+        };
+        cfg.sensor.max_range = 4.0;
+        let mut map = MapState::new(RobotId(0), &cfg).unwrap();
+        let mut peer = MapState::new(RobotId(1), &cfg).unwrap();
+        let mut planner = Planner::default();
+        let mut brought_up_to_date = 0;
+        for k in 0..30 {
+            let x = 1.0 + 0.35 * k as f64;
+            let me = Pose2::new(x, 2.0 + 0.5 * (k % 3) as f64, 0.3 * k as f64);
+            let other = Pose2::new(11.0 - x, 2.2, -0.2 * k as f64);
+            let w = TestWorld::new(world_map.clone(), vec![me, other], 0.2);
+            map.insert_scan(me, &w.scan(0, 90, 4.0));
+            peer.insert_scan(other, &w.scan(1, 90, 4.0));
+            if k % 2 == 1 {
+                for d in peer.take_deltas(k as f64, 0.0) {
+                    map.apply_peer(&d).unwrap();
+                }
+            }
+            if let Some(kept) = &planner.inflation
+                && map
+                    .changed_tiles_since(kept.generation)
+                    .is_some_and(|c| !c.is_empty())
+                && kept.trav.geometry() == map.cells().unwrap().geometry()
+            {
+                brought_up_to_date += 1;
+            }
+            let Some(plan) = planner.plan_cycle(&mut map, me, &[], 0, &cfg) else {
+                continue;
+            };
+            let fresh = inflated(map.cells().unwrap(), &cfg).unwrap();
+            assert!(plan.trav == fresh, "cycle {k}: the kept inflation is stale");
+        }
+        assert!(
+            brought_up_to_date > 5,
+            "only {brought_up_to_date} cycles brought the kept inflation up to date"
+        );
     }
 
     #[test]

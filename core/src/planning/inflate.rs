@@ -1,7 +1,7 @@
 //! Inflation of obstacles by the robot radius into a traversability map.
 
 use super::PlanningError;
-use crate::grid::{Cell, Grid, GridGeometry};
+use crate::grid::{Cell, CellRect, Grid, GridGeometry};
 
 /// How unknown cells are treated when planning.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -387,95 +387,184 @@ pub fn inflate_banded(
     band: Option<TightBand>,
     policy: UnknownPolicy,
 ) -> Result<Traversability, PlanningError> {
-    if !(radius_m.is_finite() && radius_m >= 0.0) {
-        return Err(PlanningError::InvalidRadius(radius_m));
-    }
-    if let Some(b) = band
-        && !(b.radius_m.is_finite() && b.radius_m >= radius_m)
-    {
-        return Err(PlanningError::InvalidRadius(b.radius_m));
-    }
-    let factor = match policy {
-        UnknownPolicy::Penalty(f) => {
-            if !(f.is_finite() && f >= 1.0) {
-                return Err(PlanningError::InvalidPenalty(f));
-            }
-            f
-        }
-        _ => 1.0,
-    };
-    let mut t = Traversability::blank(*grid.geometry(), factor)?;
+    let stamp = Stamp::new(grid.resolution(), radius_m, band, policy)?;
+    let mut t = Traversability::blank(*grid.geometry(), stamp.unknown_factor)?;
     if let Some(b) = band {
         t.set_tight_factor(b.factor)?;
     }
-    let w = grid.width() as usize;
-    let h = grid.height() as usize;
-    if w == 0 || h == 0 {
-        return Ok(t);
-    }
-    let unknown_passage = match policy {
-        UnknownPolicy::Penalty(_) => Passage::Penalised,
-        _ => Passage::Blocked,
+    let all = CellRect {
+        x0: 0,
+        y0: 0,
+        x1: i64::from(grid.width()),
+        y1: i64::from(grid.height()),
     };
-    let unknown_inflates = policy == UnknownPolicy::Obstacle;
-    let inflating = |c: Cell| c == Cell::Occupied || (unknown_inflates && c == Cell::Unknown);
-    let data = grid.data();
-    for (y, row) in data.chunks_exact(w).enumerate() {
-        let base = (y + 1) * t.stride + 1;
-        for (x, c) in row.iter().enumerate() {
-            t.cells[base + x] = match c {
-                Cell::Free => Passage::Free as u8,
-                Cell::Unknown => unknown_passage as u8,
-                Cell::Occupied => Passage::Blocked as u8,
-            };
-        }
-    }
-    let spans = disc_spans(radius_m, grid.resolution());
-    let band_spans = band.map(|b| disc_spans(b.radius_m, grid.resolution()));
-    let trivial = |s: &[(i64, i64)]| s.len() <= 1 && s.first().is_none_or(|s| s.1 == 0);
-    if trivial(&spans) && band_spans.as_deref().is_none_or(trivial) {
-        // Radius below one cell: only the obstacles themselves block.
-        if unknown_inflates {
-            for (y, row) in data.chunks_exact(w).enumerate() {
-                let base = (y + 1) * t.stride + 1;
-                for (x, c) in row.iter().enumerate() {
-                    if *c == Cell::Unknown {
-                        t.cells[base + x] = Passage::Blocked as u8;
-                    }
-                }
-            }
-        }
-        return Ok(t);
-    }
-    // Stamping a disc only around obstacle cells with a non-obstacle 4-neighbour covers every
-    // cell any obstacle covers: the obstacle nearest a covered cell always has a 4-neighbour
-    // closer to that cell, which is therefore not an obstacle. This skips wall interiors and,
-    // under `Obstacle`, the bulk of unknown space.
-    let at = |x: usize, y: usize| data[y * w + x];
-    for y in 0..h {
-        for x in 0..w {
-            if !inflating(at(x, y)) {
-                continue;
-            }
-            let boundary = (x > 0 && !inflating(at(x - 1, y)))
-                || (x + 1 < w && !inflating(at(x + 1, y)))
-                || (y > 0 && !inflating(at(x, y - 1)))
-                || (y + 1 < h && !inflating(at(x, y + 1)));
-            if !boundary {
-                // Interior obstacles are blocked by their own class already, except unknown
-                // cells under a penalty policy, which never get here.
-                if unknown_inflates {
-                    t.cells[(y + 1) * t.stride + x + 1] = Passage::Blocked as u8;
-                }
-                continue;
-            }
-            match &band_spans {
-                Some(b) => t.fill_banded(x as i64, y as i64, &spans, b),
-                None => t.fill_disc(x as i64, y as i64, &spans),
-            }
-        }
-    }
+    stamp.classes(&mut t, grid, all);
+    stamp.discs(&mut t, grid, all);
     Ok(t)
+}
+
+/// Brings `trav`, [`inflate_banded`] of an earlier version of `grid` with the same `radius_m`,
+/// `band` and `policy`, up to date with `grid`, where the two versions differ only in cells
+/// inside `changed`: afterwards `trav` is exactly `inflate_banded(grid, radius_m, band,
+/// policy)`. The work is proportional to the changed area (plus the band's reach around it),
+/// not to the grid.
+///
+/// A cell's passage depends only on its own class and on the obstacles within the band's
+/// radius `r` (cells) of it. So only cells within `r` of a change can differ; they are reset to
+/// their class, and the discs of every obstacle within `2r` of a change are stamped again.
+/// Stamps reaching beyond the reset cells come from unchanged obstacles whose discs are there
+/// already, and stamping is a union, so they change nothing.
+///
+/// Errors as [`inflate_banded`], and with [`PlanningError::GeometryMismatch`] when `trav` is
+/// not on `grid`'s geometry.
+pub fn reinflate_banded(
+    trav: &mut Traversability,
+    grid: &Grid<Cell>,
+    changed: &[CellRect],
+    radius_m: f64,
+    band: Option<TightBand>,
+    policy: UnknownPolicy,
+) -> Result<(), PlanningError> {
+    let stamp = Stamp::new(grid.resolution(), radius_m, band, policy)?;
+    if trav.geometry() != grid.geometry() {
+        return Err(PlanningError::GeometryMismatch);
+    }
+    let all = CellRect {
+        x0: 0,
+        y0: 0,
+        x1: i64::from(grid.width()),
+        y1: i64::from(grid.height()),
+    };
+    let reach = stamp.reach();
+    // All resets before any stamp: a stamp must not be wiped by a later rectangle's reset.
+    for r in changed {
+        stamp.classes(trav, grid, r.expanded(reach).intersection(&all));
+    }
+    for r in changed {
+        stamp.discs(trav, grid, r.expanded(2 * reach).intersection(&all));
+    }
+    Ok(())
+}
+
+/// What inflation stamps: the validated parameters of one [`inflate_banded`].
+struct Stamp {
+    unknown_factor: f64,
+    unknown_passage: Passage,
+    unknown_inflates: bool,
+    spans: Vec<(i64, i64)>,
+    band_spans: Option<Vec<(i64, i64)>>,
+    /// No disc reaches beyond its own cell.
+    trivial: bool,
+}
+
+impl Stamp {
+    fn new(
+        resolution: f64,
+        radius_m: f64,
+        band: Option<TightBand>,
+        policy: UnknownPolicy,
+    ) -> Result<Self, PlanningError> {
+        if !(radius_m.is_finite() && radius_m >= 0.0) {
+            return Err(PlanningError::InvalidRadius(radius_m));
+        }
+        if let Some(b) = band
+            && !(b.radius_m.is_finite() && b.radius_m >= radius_m)
+        {
+            return Err(PlanningError::InvalidRadius(b.radius_m));
+        }
+        let unknown_factor = match policy {
+            UnknownPolicy::Penalty(f) => {
+                if !(f.is_finite() && f >= 1.0) {
+                    return Err(PlanningError::InvalidPenalty(f));
+                }
+                f
+            }
+            _ => 1.0,
+        };
+        let spans = disc_spans(radius_m, resolution);
+        let band_spans = band.map(|b| disc_spans(b.radius_m, resolution));
+        let trivial = |s: &[(i64, i64)]| s.len() <= 1 && s.first().is_none_or(|s| s.1 == 0);
+        Ok(Self {
+            unknown_factor,
+            unknown_passage: match policy {
+                UnknownPolicy::Penalty(_) => Passage::Penalised,
+                _ => Passage::Blocked,
+            },
+            unknown_inflates: policy == UnknownPolicy::Obstacle,
+            trivial: trivial(&spans) && band_spans.as_deref().is_none_or(trivial),
+            spans,
+            band_spans,
+        })
+    }
+
+    /// How far (cells, on either axis) a stamped disc reaches from its centre.
+    fn reach(&self) -> i64 {
+        if self.trivial {
+            return 0;
+        }
+        let outer = self.band_spans.as_deref().unwrap_or(&self.spans);
+        outer.len() as i64 / 2
+    }
+
+    fn inflating(&self, c: Cell) -> bool {
+        c == Cell::Occupied || (self.unknown_inflates && c == Cell::Unknown)
+    }
+
+    /// Sets the cells of `rect` (inside the grid) to their own class's passage.
+    fn classes(&self, t: &mut Traversability, grid: &Grid<Cell>, rect: CellRect) {
+        if rect.is_empty() {
+            return;
+        }
+        let w = grid.width() as usize;
+        let data = grid.data();
+        let (x0, x1) = (rect.x0 as usize, rect.x1 as usize);
+        for y in rect.y0 as usize..rect.y1 as usize {
+            let base = (y + 1) * t.stride + 1;
+            for (x, c) in data[y * w + x0..y * w + x1].iter().enumerate() {
+                t.cells[base + x0 + x] = match c {
+                    Cell::Free => Passage::Free as u8,
+                    Cell::Unknown => self.unknown_passage as u8,
+                    Cell::Occupied => Passage::Blocked as u8,
+                };
+            }
+        }
+    }
+
+    /// Stamps the discs (and band) of the obstacles in `rect` (inside the grid).
+    fn discs(&self, t: &mut Traversability, grid: &Grid<Cell>, rect: CellRect) {
+        if self.trivial || rect.is_empty() {
+            // Radius below one cell: only the obstacles themselves block, as their classes
+            // say (an unknown cell that inflates is blocked by its class already).
+            return;
+        }
+        let w = grid.width() as usize;
+        let h = grid.height() as usize;
+        let data = grid.data();
+        // Stamping a disc only around obstacle cells with a non-obstacle 4-neighbour covers
+        // every cell any obstacle covers: the obstacle nearest a covered cell always has a
+        // 4-neighbour closer to that cell, which is therefore not an obstacle. This skips wall
+        // interiors and, under `Obstacle`, the bulk of unknown space.
+        let at = |x: usize, y: usize| data[y * w + x];
+        for y in rect.y0 as usize..rect.y1 as usize {
+            for x in rect.x0 as usize..rect.x1 as usize {
+                if !self.inflating(at(x, y)) {
+                    continue;
+                }
+                let boundary = (x > 0 && !self.inflating(at(x - 1, y)))
+                    || (x + 1 < w && !self.inflating(at(x + 1, y)))
+                    || (y > 0 && !self.inflating(at(x, y - 1)))
+                    || (y + 1 < h && !self.inflating(at(x, y + 1)));
+                if !boundary {
+                    // Interior obstacles are blocked by their own class already.
+                    continue;
+                }
+                match &self.band_spans {
+                    Some(b) => t.fill_banded(x as i64, y as i64, &self.spans, b),
+                    None => t.fill_disc(x as i64, y as i64, &self.spans),
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -582,6 +671,57 @@ mod tests {
             t.block_discs(&extra, radius).unwrap();
             proptest::prop_assert!(t == inflate(&marked, radius, policy).unwrap());
         }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(128))]
+        #[test]
+        fn reinflating_the_changed_rectangles_equals_inflating_afresh(
+            before in proptest::collection::vec(0u8..3, 24 * 17),
+            edits in proptest::collection::vec(
+                ((0i64..24, 0i64..17, 1i64..7, 1i64..7), proptest::collection::vec(0u8..3, 36)),
+                0..4,
+            ),
+            radius in 0.0f64..0.45,
+            extra in 0.0f64..0.3,
+            banded in proptest::bool::ANY,
+            policy in 0u8..3,
+        ) {
+            let cell = |c: &u8| match c { 0 => Cell::Unknown, 1 => Cell::Free, _ => Cell::Occupied };
+            let old = Grid::from_vec(geom(24, 17), before.iter().map(cell).collect()).unwrap();
+            let policy = match policy { 0 => UnknownPolicy::Blocked, 1 => UnknownPolicy::Obstacle, _ => UnknownPolicy::Penalty(2.5) };
+            let band = banded.then_some(TightBand { radius_m: radius + extra, factor: 3.0 });
+            // Each edit rewrites the cells of one rectangle (it may reach past the grid's edge:
+            // the rectangles handed over are not clipped either).
+            let mut new = old.clone();
+            let mut changed = Vec::new();
+            for ((x0, y0, w, h), cells) in &edits {
+                let rect = CellRect { x0: *x0, y0: *y0, x1: x0 + w, y1: y0 + h };
+                for (k, (x, y)) in (rect.y0..rect.y1)
+                    .flat_map(|y| (rect.x0..rect.x1).map(move |x| (x, y)))
+                    .enumerate()
+                {
+                    if let Some(c) = new.get_mut(x, y) {
+                        *c = cell(&cells[k % cells.len()]);
+                    }
+                }
+                changed.push(rect);
+            }
+            let mut t = inflate_banded(&old, radius, band, policy).unwrap();
+            reinflate_banded(&mut t, &new, &changed, radius, band, policy).unwrap();
+            proptest::prop_assert!(t == inflate_banded(&new, radius, band, policy).unwrap());
+        }
+    }
+
+    #[test]
+    fn reinflating_refuses_another_grid() {
+        let grid = Grid::filled(geom(3, 3), Cell::Free);
+        let mut t = inflate(&grid, 0.1, UnknownPolicy::Blocked).unwrap();
+        let other = Grid::filled(geom(4, 3), Cell::Free);
+        assert_eq!(
+            reinflate_banded(&mut t, &other, &[], 0.1, None, UnknownPolicy::Blocked),
+            Err(PlanningError::GeometryMismatch)
+        );
     }
 
     #[test]

@@ -18,6 +18,7 @@ pub use astar::{AStar, AStarStatus, astar};
 pub use field::{CostField, FieldSearch};
 pub use inflate::{
     Passage, TightBand, Traversability, UnknownPolicy, disc_offsets, inflate, inflate_banded,
+    reinflate_banded,
 };
 pub use smooth::{path_length, segment_clear, smooth_path};
 
