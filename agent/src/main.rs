@@ -50,14 +50,7 @@ struct Cli {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     cairn_transport::init_logging(cli.log_json);
-    match run(cli) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            tracing::error!("{e:#}");
-            eprintln!("cairn-agent: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    cairn_transport::exit_code("cairn-agent", run(cli))
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {

@@ -193,6 +193,22 @@ pub async fn shutdown_signal() {
     tracing::info!("shutdown requested");
 }
 
+/// A daemon's exit status for `result`: success, or the error (with its causes, as `{:#}`
+/// prints them) logged and printed on stderr as `<binary>: <error>`.
+pub fn exit_code<E: std::fmt::Display>(
+    binary: &str,
+    result: Result<(), E>,
+) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            eprintln!("{binary}: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 /// Sets up `tracing` logs on stderr: `RUST_LOG` filters (default `info`); `json` selects JSON
 /// lines instead of human-readable ones.
 pub fn init_logging(json: bool) {

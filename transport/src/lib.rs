@@ -34,8 +34,8 @@ pub mod wire;
 
 #[cfg(feature = "zenoh")]
 pub use daemon::{
-    AttachError, CLEAN_SHUTDOWN, METRICS_PERIOD, OpenError, RunFlags, RunOptions, incarnation,
-    init_logging, open, shutdown_signal, unix_now,
+    AttachError, CLEAN_SHUTDOWN, METRICS_PERIOD, OpenError, RunFlags, RunOptions, exit_code,
+    incarnation, init_logging, open, shutdown_signal, unix_now,
 };
 #[cfg(feature = "zenoh")]
 pub use faults::FaultLayer;
