@@ -47,7 +47,15 @@ pub struct Bridge {
     /// Mountings `base_frame → frame` from tf.
     mounts: HashMap<String, Pose2>,
     start_sent: bool,
+    /// Stamp of the first scan seen without its frame's mounting (see [`MOUNT_WAIT`]).
+    unmounted_since: Option<f64>,
 }
+
+/// Seconds (scan stamps) scans from a laser frame whose mounting is unknown are held back,
+/// waiting for its `tf_static`, which a late-joining subscriber receives after the first
+/// scans: a map begun from the wrong sensor origin (and a SLAM that took it) stays that way.
+/// After this long the laser is taken to sit at the body origin.
+pub const MOUNT_WAIT: f64 = 3.0;
 
 /// Frame ids as tf compares them: without a leading slash (tf2 strips it).
 fn frame(id: &str) -> &str {
@@ -66,6 +74,7 @@ impl Bridge {
             map_odom: None,
             mounts: HashMap::new(),
             start_sent: false,
+            unmounted_since: None,
         }
     }
 
@@ -74,16 +83,34 @@ impl Bridge {
         v1::Header::new(SenderKind::Robot, self.robot, self.seq, stamp)
     }
 
-    /// A laser scan; `Err` says why it was refused.
-    pub fn scan(&mut self, msg: &LaserScan) -> Result<Input, String> {
+    /// A laser scan; `Ok(None)` while it is held back waiting for the laser's mounting
+    /// ([`MOUNT_WAIT`]); `Err` says why it was refused.
+    pub fn scan(&mut self, msg: &LaserScan) -> Result<Option<Input>, String> {
         let stamp = ros::seconds(&msg.header.stamp);
+        let laser = frame(&msg.header.frame_id);
         let offset = match self.settings.laser_offset {
             Some([x, y, yaw]) => Some(Pose2::new(x, y, yaw)),
-            None => self.mounts.get(frame(&msg.header.frame_id)).copied(),
+            None if laser.is_empty() || laser == self.settings.base_frame => None,
+            None => match self.mounts.get(laser) {
+                Some(m) => Some(*m),
+                None => {
+                    let since = *self.unmounted_since.get_or_insert(stamp);
+                    if stamp - since < MOUNT_WAIT {
+                        return Ok(None);
+                    }
+                    if stamp - since < MOUNT_WAIT + 1.0 {
+                        tracing::warn!(
+                            frame = laser,
+                            "no tf for the laser's frame after {MOUNT_WAIT} s: taking it at the body origin"
+                        );
+                    }
+                    None
+                }
+            },
         };
         let header = self.header(stamp);
         ros::scan_from_ros(self.robot, msg, offset, header)
-            .map(Input::Scan)
+            .map(|s| Some(Input::Scan(s)))
             .map_err(|e| e.to_string())
     }
 
@@ -205,23 +232,15 @@ impl std::fmt::Debug for RosSide {
     }
 }
 
-/// Counts and logs (the first time per stream) a refused ROS message.
-fn refuse(counters: &Counters, what: &str, why: &str) {
-    let name = format!("rejected.ros2.{what}");
-    if counters.get(&name) == 0 {
-        tracing::warn!(what, why, "refused a ROS 2 message");
-    }
-    counters.incr(&name);
-}
-
-fn deliver(r: Result<Vec<Input>, String>, tx: &Inbox<Input>, c: &Counters, what: &str) {
+/// The bridge's inputs to the sensor inbox, or the refusal counted on `topic`.
+fn deliver(r: Result<Vec<Input>, String>, tx: &Inbox<Input>, c: &Counters, topic: &str) {
     match r {
         Ok(inputs) => {
             for i in inputs {
                 tx.push(i);
             }
         }
-        Err(why) => refuse(c, what, &why),
+        Err(why) => cairn_transport::rosnode::reject(c, topic, &why),
     }
 }
 
@@ -243,31 +262,37 @@ pub async fn attach(
     let bridge = Arc::new(Mutex::new(Bridge::new(id, settings.clone(), localization)));
     let topic = |name: &str| settings.topic(id, name);
     {
-        let (b, tx, c) = (bridge.clone(), sensors.clone(), counters.clone());
-        node.subscribe::<LaserScan, _>(&topic("scan"), Qos::sensor_data(), move |m, _| {
+        let (b, tx, c, t) = (
+            bridge.clone(),
+            sensors.clone(),
+            counters.clone(),
+            topic("scan"),
+        );
+        node.subscribe::<LaserScan, _>(&t.clone(), Qos::sensor_data(), move |m, _| {
             let r = b.lock().unwrap_or_else(|p| p.into_inner()).scan(&m);
-            match r {
-                Ok(input) => {
-                    tx.push(input);
-                }
-                Err(why) => refuse(&c, "scan", &why),
-            }
+            deliver(r.map(|i| i.into_iter().collect()), &tx, &c, &t);
         })
         .await?;
     }
     {
-        let (b, tx, c) = (bridge.clone(), sensors.clone(), counters.clone());
-        node.subscribe::<Odometry, _>(&topic("odom"), Qos::sensor_data(), move |m, _| {
+        let (b, tx, c, t) = (
+            bridge.clone(),
+            sensors.clone(),
+            counters.clone(),
+            topic("odom"),
+        );
+        node.subscribe::<Odometry, _>(&t.clone(), Qos::sensor_data(), move |m, _| {
             let r = b.lock().unwrap_or_else(|p| p.into_inner()).odometry(&m);
-            deliver(r, &tx, &c, "odom");
+            deliver(r, &tx, &c, &t);
         })
         .await?;
     }
     for (name, qos) in [("tf", Qos::tf()), ("tf_static", Qos::tf_static())] {
+        let t = settings.tf_topic(id, name);
         let (b, tx, c) = (bridge.clone(), sensors.clone(), counters.clone());
-        node.subscribe::<TFMessage, _>(&settings.tf_topic(id, name), qos, move |m, _| {
+        node.subscribe::<TFMessage, _>(&t.clone(), qos, move |m, _| {
             let r = b.lock().unwrap_or_else(|p| p.into_inner()).transforms(&m);
-            deliver(r, &tx, &c, "tf");
+            deliver(r, &tx, &c, &t);
         })
         .await?;
     }
@@ -451,14 +476,28 @@ mod tests {
             ..LaserScan::default()
         };
         scan.header.frame_id = "base_scan".into();
-        let offset = |i: Input| match i {
-            Input::Scan(s) => s.sensor_offset,
+        let offset = |i: Option<Input>| match i {
+            Some(Input::Scan(s)) => s.sensor_offset,
             _ => None,
         };
-        assert!(offset(b.scan(&scan).unwrap()).is_none());
+        // Held back while the laser frame's mounting is unknown, then taken from tf.
+        assert!(b.scan(&scan).unwrap().is_none(), "held for its tf_static");
         b.transforms(&tf("/base_link", "base_scan", Pose2::new(-0.064, 0.0, 0.0)))
             .unwrap();
         assert_eq!(offset(b.scan(&scan).unwrap()).unwrap().x, -0.064);
+        // A frame that never gets one: held for MOUNT_WAIT, then at the body origin.
+        scan.header.frame_id = "laser_without_tf".into();
+        assert!(b.scan(&scan).unwrap().is_none());
+        scan.header.stamp = ros::ros_time(MOUNT_WAIT - 0.1);
+        assert!(b.scan(&scan).unwrap().is_none());
+        scan.header.stamp = ros::ros_time(MOUNT_WAIT);
+        let late = b.scan(&scan).unwrap();
+        assert!(matches!(late, Some(Input::Scan(_))) && offset(late).is_none());
+        // The body's own frame needs no mounting.
+        let mut b = Bridge::new(1, settings(), Localization::External);
+        scan.header.frame_id = "base_link".into();
+        assert!(b.scan(&scan).unwrap().is_some());
+        scan.header.frame_id = "base_scan".into();
         let fixed = Ros2Settings {
             laser_offset: Some([0.2, 0.0, 0.0]),
             ..settings()

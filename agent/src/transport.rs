@@ -216,13 +216,14 @@ pub async fn run(
             _ = map_timer.tick(), if ros.is_some() => {
                 let map = node.agent().map();
                 let generation = map.generation();
+                // The ternary mirror the planner keeps up to date, not a fresh classification.
                 if map_published != Some(generation)
-                    && let Some(cells) = map.export_all()
+                    && let Some(cells) = map.cells()
                 {
                     map_published = Some(generation);
                     let stamp = node.clock().unwrap_or(0.0);
                     let frame = ros.as_ref().map_or("map", |r| r.map_frame());
-                    let grid = cairn_transport::ros::occupancy_grid(&cells, frame, stamp);
+                    let grid = cairn_transport::ros::occupancy_grid(cells, frame, stamp);
                     send_ros(&out_tx, &counters, stamp, Some(crate::ros2::RosOutput::Map(grid)));
                 }
             }

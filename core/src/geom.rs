@@ -32,6 +32,11 @@ impl Pose2 {
         [self.x, self.y]
     }
 
+    /// True when this is exactly the identity (`0, 0, 0`): composing with it changes nothing.
+    pub fn is_identity(&self) -> bool {
+        self.x == 0.0 && self.y == 0.0 && self.yaw == 0.0
+    }
+
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()

@@ -148,6 +148,9 @@ class World:
         ox, oy = [float(v) for v in meta["origin"].strip("[]").split(",")[:2]]
         self.origin = (ox, oy)
         img = Path(yaml_path).parent / meta["image"]
+        if not img.is_file():
+            # Maps saved elsewhere name an absolute image path; the file sits beside the YAML.
+            img = Path(yaml_path).parent / Path(meta["image"]).name
         data = img.read_bytes()
         fields, pos = [], 0
         while len(fields) < 4:  # P5, width, height, maxval; comments skipped

@@ -228,7 +228,9 @@ impl RosNode {
     }
 }
 
-fn reject(counters: &Counters, topic: &str, detail: &str) {
+/// Counts a ROS 2 sample refused on `topic` as `rejected.ros2.<topic>` (whether it did not
+/// decode or its contents were refused), logging the first one per topic as a warning.
+pub fn reject(counters: &Counters, topic: &str, detail: &str) {
     let name = format!("rejected.ros2.{topic}");
     if counters.get(&name) == 0 {
         tracing::warn!(topic, detail, "rejected ROS 2 sample");

@@ -279,8 +279,11 @@ impl Agent {
         let Some(body) = self.current_pose() else {
             return;
         };
-        let at_origin = mount.x == 0.0 && mount.y == 0.0 && mount.yaw == 0.0;
-        let pose = if at_origin { body } else { body.compose(mount) };
+        let pose = if mount.is_identity() {
+            body
+        } else {
+            body.compose(mount)
+        };
         if !now.is_finite()
             || !scan.angle_min.is_finite()
             || !scan.angle_increment.is_finite()

@@ -55,18 +55,12 @@ pub struct SlamState {
     last_rebuild: f64,
     shift: f64,
     period: f64,
-    /// The start given (the body's pose in the fleet frame).
-    start: Option<Pose2>,
     /// The laser's mounting on the body, when off the origin: the SLAM then tracks the laser
     /// (its poses, nodes and map are the laser's), and the body's pose is the laser's with the
     /// mounting undone. Taken from the first scan, before any node.
     mount: Option<Pose2>,
     /// Layer rebuilds so far.
     pub rebuilds: u64,
-}
-
-fn at_origin(p: Pose2) -> bool {
-    p.x == 0.0 && p.y == 0.0 && p.yaw == 0.0
 }
 
 impl SlamState {
@@ -82,7 +76,6 @@ impl SlamState {
             last_rebuild: f64::NEG_INFINITY,
             shift,
             period,
-            start: None,
             mount: None,
             rebuilds: 0,
         }
@@ -92,7 +85,6 @@ impl SlamState {
     pub fn start(&mut self, pose: Pose2) -> Result<(), cairn_slam::config::ConfigError> {
         if self.slam.is_none() {
             self.slam = Some(Slam::new(self.cfg.clone(), pose)?);
-            self.start = Some(pose);
         }
         Ok(())
     }
@@ -100,7 +92,12 @@ impl SlamState {
     /// Whether a laser at `mount` is mapped from the body origin instead: a mounting that
     /// first showed up after the SLAM had nodes, or differs from the one it took.
     pub fn mount_ignored(&self, mount: Pose2) -> bool {
-        !at_origin(mount) && self.mount != Some(mount)
+        !mount.is_identity()
+            && match self.mount {
+                Some(taken) => taken != mount,
+                // Not taken yet: it will be with the next scan unless a node came first.
+                None => self.slam.as_ref().is_some_and(|s| s.node_count() > 0),
+            }
     }
 
     /// Whether the start is known.
@@ -124,10 +121,10 @@ impl SlamState {
         let Some(slam) = self.slam.as_mut() else {
             return ScanStep::NotStarted;
         };
-        if !at_origin(mount) && self.mount.is_none() && slam.node_count() == 0 {
-            // The first scan of a laser off the body origin: track the laser from the start.
-            let start = self.start.unwrap_or_else(|| slam.pose());
-            match Slam::new(self.cfg.clone(), start.compose(mount)) {
+        if !mount.is_identity() && self.mount.is_none() && slam.node_count() == 0 {
+            // The first scan of a laser off the body origin: track the laser from where the
+            // body is (the start, until a node moves it).
+            match Slam::new(self.cfg.clone(), slam.pose().compose(mount)) {
                 Ok(s) => *slam = s,
                 Err(_) => return ScanStep::Refused,
             }

@@ -93,6 +93,8 @@ fn explore_mounted(ticks: usize, localization: Localization, mount: Pose2, told:
         );
         let scan = world.scan_mounted(0, mount, BEAMS, RANGE);
         if told {
+            // Taken with the first scan, applied ever after: never reported as ignored.
+            assert!(!agent.mount_ignored(mount), "tick {k}");
             agent.on_scan_mounted(now, &scan, mount);
         } else {
             agent.on_scan(now, &scan);
